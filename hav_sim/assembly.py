@@ -1,0 +1,283 @@
+"""Assembly of MJCF models: a hand-arm model on a prescribed handle or on the shaker fixture.
+
+Two ways to hold a handle (README, "Assemblies"):
+
+* :func:`handle_driven` — the hand-arm model alone; its ``grip_z`` joint is the handle
+  displacement and is the driven coordinate (the thesis's Ch. 4-5 analyses).
+* :func:`fixture_driven` — the hand-arm model coupled to the split instrumented handle
+  on the shaker fixture; ``fixture_z`` is driven and the handle's own dynamics are in
+  the loop (Ch. 2). Without a hand-arm model it is the bare handle.
+
+Coupling merges the hand-arm's ``grip`` placeholder into the holder's ``grip`` body:
+the contact-tissue bodies and sites move onto the holder's grip, every other body of the
+hand-arm is placed so that the two grips coincide, and the hand-arm's tendons keep
+referring to ``grip_z``, which is now the holder's joint. The merge works on the MJCF
+text, before compilation, because MjSpec's XML writer rounds numbers to 6 digits.
+Parameter files are applied afterwards to the merged specification, each through the
+``hav:param`` map of the file it belongs to; the trunk's pelvic joint stays grounded to
+the earth, not to the shaker.
+"""
+
+from __future__ import annotations
+
+import copy
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from hav_sim import conventions, models, params
+from hav_sim.errors import HavSimError
+
+_ORIENTATION_ATTRS = ("quat", "euler", "axisangle", "xyaxes", "zaxis")
+_MERGED_SECTIONS = ("asset", "tendon", "sensor", "equality", "actuator", "contact", "custom")
+
+
+@dataclass
+class Assembly:
+    """A compiled model with what the analyses need to know about it.
+
+    Attributes
+    ----------
+    name : str
+        e.g. ``"bent_arm"`` or ``"bent_arm+shaker_fixture"``.
+    model : mujoco.MjModel
+        The compiled model: the single source of truth for M, C and K.
+    spec : mujoco.MjSpec
+        The specification it was compiled from.
+    annotations : conventions.Annotations
+        Contacts, outputs, forces and substructures of the assembly.
+    driven : str
+        Name of the driven (prescribed-motion) slide joint.
+    parameter_sets : dict
+        Role (``"hand_arm"``, ``"fixture"``) -> the :class:`params.ParameterSet` applied.
+    values : dict
+        Role -> symbol -> SI value applied.
+    """
+
+    name: str
+    model: mujoco.MjModel
+    spec: mujoco.MjSpec
+    annotations: conventions.Annotations
+    driven: str
+    parameter_sets: dict = field(default_factory=dict)
+    values: dict = field(default_factory=dict)
+
+    def xml(self) -> str:
+        """The assembled model as MJCF (MuJoCo's writer; numbers to 6 digits)."""
+        return self.spec.to_xml()
+
+
+def _read_xml(path: Path) -> ET.Element:
+    try:
+        return ET.parse(path).getroot()
+    except ET.ParseError as exc:
+        raise HavSimError(f"model {path.name}: invalid XML: {exc}") from None
+    except OSError as exc:
+        raise HavSimError(f"model {path}: cannot read: {exc.strerror}") from None
+
+
+def _vec(el: ET.Element, attr: str = "pos") -> np.ndarray:
+    return np.array([float(x) for x in el.get(attr, "0 0 0").split()])
+
+
+def _find_grip(root: ET.Element, where: str) -> tuple[ET.Element, ET.Element, np.ndarray]:
+    """The ``grip`` body, its parent and its world position (translations only)."""
+    world = root.find("worldbody")
+    if world is None:
+        raise HavSimError(f"model {where}: has no <worldbody>")
+    parents = {child: parent for parent in world.iter() for child in parent}
+    for body in world.iter("body"):
+        if body.get("name") == conventions.GRIP_BODY:
+            pos = np.zeros(3)
+            node = body
+            while node is not world:
+                if any(node.get(a) for a in _ORIENTATION_ATTRS):
+                    raise HavSimError(f"model {where}: the grip body and its parents must not be rotated")
+                pos += _vec(node)
+                node = parents[node]
+            joints = [j.get("name") for j in body.findall("joint")]
+            if joints != [conventions.GRIP_JOINT]:
+                raise HavSimError(f"model {where}: body 'grip' must have exactly one joint, 'grip_z'")
+            return body, parents[body], pos
+    raise HavSimError(f"model {where}: no body named 'grip' (the driving point; see README conventions)")
+
+
+def couple_xml(holder: ET.Element, hand: ET.Element, holder_name: str, hand_name: str) -> ET.Element:
+    """Merge a hand-arm MJCF tree into a holder's, uniting their ``grip`` bodies.
+
+    Parameters
+    ----------
+    holder, hand : xml.etree.ElementTree.Element
+        Root ``<mujoco>`` elements; neither is modified.
+    holder_name, hand_name : str
+        Names for error messages.
+
+    Returns
+    -------
+    xml.etree.ElementTree.Element
+        The merged tree. The hand-arm's ``hav:param`` entries are dropped (parameters
+        are applied per source model); its light and its placeholder grip's geoms too.
+    """
+    out = copy.deepcopy(holder)
+    hand = copy.deepcopy(hand)
+    out.set("model", f"{hand.get('model', hand_name)}+{holder.get('model', holder_name)}")
+    for tag in ("compiler",):
+        a, b = out.find(tag), hand.find(tag)
+        if a is not None and b is not None and a.get("angle") != b.get("angle"):
+            raise HavSimError(f"model {hand_name}: compiler angle units differ from {holder_name}'s")
+
+    h_grip, h_parent, h_pos = _find_grip(out, holder_name)
+    g_grip, g_parent, g_pos = _find_grip(hand, hand_name)
+    if g_parent is not hand.find("worldbody"):
+        raise HavSimError(f"model {hand_name}: the grip placeholder must be a child of <worldbody>")
+
+    for child in list(g_grip):
+        if child.tag in ("body", "site"):
+            h_grip.append(child)
+    frame = ET.SubElement(out.find("worldbody"), "frame", name="hand_arm",
+                          pos=" ".join(f"{x:.17g}" for x in h_pos - g_pos))
+    for child in list(hand.find("worldbody")):
+        if child is not g_grip and child.tag != "light":
+            frame.append(child)
+
+    hand_default = hand.find("default")
+    if hand_default is not None:
+        out_default = out.find("default")
+        if out_default is None:
+            out_default = ET.SubElement(out, "default")
+        for cls in hand_default.findall("default"):
+            out_default.append(cls)
+
+    for tag in _MERGED_SECTIONS:
+        src = hand.find(tag)
+        if src is None:
+            continue
+        dst = out.find(tag)
+        if dst is None:
+            dst = ET.SubElement(out, tag)
+        have = {(el.tag, el.get("name")): el for el in dst}
+        for el in src:
+            if tag == "custom" and el.get("name", "").startswith("hav:param:"):
+                continue
+            key = (el.tag, el.get("name"))
+            if key in have:
+                if tag == "custom" and el.get("data") == have[key].get("data"):
+                    continue
+                raise HavSimError(f"model {hand_name}: {el.tag} {el.get('name')!r} also exists in {holder_name}")
+            dst.append(el)
+    for el in list(out.find("custom") or []):
+        if el.get("name", "").startswith("hav:param:") and el in list(holder.find("custom") or []):
+            pass
+    return out
+
+
+def _strip_params(root: ET.Element) -> None:
+    custom = root.find("custom")
+    if custom is not None:
+        for el in list(custom):
+            if el.get("name", "").startswith("hav:param:"):
+                custom.remove(el)
+
+
+def _spec_from_tree(root: ET.Element, where: str) -> mujoco.MjSpec:
+    try:
+        return mujoco.MjSpec.from_string(ET.tostring(root, encoding="unicode"))
+    except ValueError as exc:
+        raise HavSimError(f"model {where}: MuJoCo rejected it: {str(exc).splitlines()[0]}") from None
+
+
+def _annotations(path: Path) -> conventions.Annotations:
+    try:
+        spec = mujoco.MjSpec.from_file(str(path))
+    except ValueError as exc:
+        raise HavSimError(f"model {path.name}: MuJoCo rejected it: {str(exc).splitlines()[0]}") from None
+    return conventions.parse(spec)
+
+
+def _default_params(path: Path, model_name: str, chosen: params.ParameterSet | None):
+    if chosen is not None:
+        return chosen
+    return params.select(models.params_dir(path), model_name)
+
+
+def _compile(spec: mujoco.MjSpec, where: str) -> mujoco.MjModel:
+    try:
+        return spec.compile()
+    except ValueError as exc:
+        raise HavSimError(f"model {where}: MuJoCo rejected it: {str(exc).splitlines()[0]}") from None
+
+
+def _apply(spec, ps, ann, role, sets, values):
+    if ps is None:
+        return
+    sets[role] = ps
+    values[role] = params.apply(spec, ps, ann)
+
+
+def handle_driven(hand_arm: str | Path, parameters: params.ParameterSet | None = None) -> Assembly:
+    """A hand-arm model whose handle coordinate ``grip_z`` is prescribed.
+
+    Parameters
+    ----------
+    hand_arm : str or Path
+        A shipped model name (``iso10068``, ``bent_arm``, ``extended_arm``) or an MJCF path.
+    parameters : params.ParameterSet, optional
+        Defaults to the model's default parameter file (the reference condition).
+    """
+    path = models.model_file(hand_arm)
+    root = _read_xml(path)
+    _find_grip(root, path.name)
+    ann_src = _annotations(path)
+    name = root.get("model", path.stem)
+    ps = _default_params(path, name, parameters)
+    _strip_params(root)
+    spec = _spec_from_tree(root, path.name)
+    sets, values = {}, {}
+    _apply(spec, ps, ann_src, "hand_arm", sets, values)
+    model = _compile(spec, path.name)
+    return Assembly(name, model, spec, conventions.parse(spec), conventions.GRIP_JOINT, sets, values)
+
+
+def fixture_driven(
+    hand_arm: str | Path | None = None,
+    parameters: params.ParameterSet | None = None,
+    fixture_parameters: params.ParameterSet | None = None,
+) -> Assembly:
+    """The shaker fixture with its split handle, optionally gripped by a hand-arm model.
+
+    The driven coordinate is ``fixture_z`` (the shaker table).
+
+    Parameters
+    ----------
+    hand_arm : str or Path, optional
+        Hand-arm model; ``None`` gives the bare handle.
+    parameters : params.ParameterSet, optional
+        Hand-arm parameters (default: the model's default file).
+    fixture_parameters : params.ParameterSet, optional
+        Handle preset (default: the instrumented 40 mm handle, 1305 Hz).
+    """
+    fpath = models.model_file("shaker_fixture")
+    holder = _read_xml(fpath)
+    ann_fixture = _annotations(fpath)
+    fps = _default_params(fpath, "shaker_fixture", fixture_parameters)
+    sets, values = {}, {}
+    if hand_arm is None:
+        root, name, ann_hand, hps = holder, "shaker_fixture", None, None
+    else:
+        hpath = models.model_file(hand_arm)
+        hand = _read_xml(hpath)
+        ann_hand = _annotations(hpath)
+        hps = _default_params(hpath, hand.get("model", hpath.stem), parameters)
+        root = couple_xml(holder, hand, fpath.name, hpath.name)
+        name = root.get("model")
+    root = copy.deepcopy(root)
+    _strip_params(root)
+    spec = _spec_from_tree(root, name)
+    _apply(spec, fps, ann_fixture, "fixture", sets, values)
+    if ann_hand is not None:
+        _apply(spec, hps, ann_hand, "hand_arm", sets, values)
+    model = _compile(spec, name)
+    return Assembly(name, model, spec, conventions.parse(spec), "fixture_z", sets, values)

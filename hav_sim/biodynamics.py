@@ -1,0 +1,167 @@
+"""Frequency-domain biodynamic responses of an assembly: DPMI, apparent mass,
+transmissibility, link forces, and the handle's APMS and limiting frequency.
+
+All functions evaluate the linearized compiled model (:mod:`hav_sim.linear`).
+Motion outputs are referred to the handle motion (the ``grip`` coordinate), as the
+thesis refers transmissibility to the handle acceleration (Eq. 4.16).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+from scipy.optimize import brentq
+
+from hav_sim import conventions, linear
+from hav_sim.assembly import Assembly
+from hav_sim.errors import HavSimError
+
+
+@dataclass(frozen=True)
+class Response:
+    """Harmonic response of an assembly on a frequency grid.
+
+    Attributes
+    ----------
+    frequency_hz : ndarray
+    q : ndarray, complex, shape (nf, nv)
+        Coordinate response per unit driven displacement.
+    lin : linear.LinearModel
+    """
+
+    frequency_hz: np.ndarray
+    q: np.ndarray
+    lin: linear.LinearModel
+
+    @property
+    def omega(self) -> np.ndarray:
+        return 2.0 * np.pi * self.frequency_hz
+
+
+def respond(asm: Assembly, freqs_hz: np.ndarray) -> Response:
+    """Linearize an assembly and solve its base-motion response."""
+    freqs_hz = np.asarray(freqs_hz, dtype=float)
+    if freqs_hz.ndim != 1 or freqs_hz.size == 0 or np.any(freqs_hz <= 0):
+        raise HavSimError("frequency: need a non-empty list of positive frequencies (Hz)")
+    lin = linear.linearize(asm.model, asm.driven)
+    return Response(freqs_hz, linear.base_motion_response(lin, freqs_hz), lin)
+
+
+def _dof(asm: Assembly, joint: str) -> int:
+    jid = mujoco.mj_name2id(asm.model, mujoco.mjtObj.mjOBJ_JOINT, joint)
+    if jid < 0:
+        raise HavSimError(f"model: joint {joint!r} does not exist")
+    return int(asm.model.jnt_dofadr[jid])
+
+
+def grip_motion(asm: Assembly, r: Response) -> np.ndarray:
+    """Handle (grip) displacement per unit driven displacement."""
+    return r.q[:, _dof(asm, conventions.GRIP_JOINT)]
+
+
+def tendon_force(asm: Assembly, r: Response, tendon: str) -> np.ndarray:
+    """Tension k s + c ds/dt of a tendon, per unit driven displacement (N/m)."""
+    coef = linear.tendon_coefficients(asm.model, tendon)
+    k, c = linear.tendon_stiffness_damping(asm.model, tendon)
+    return (k + 1j * r.omega * c) * (r.q @ coef)
+
+
+def contact_force(asm: Assembly, r: Response, contact: str) -> np.ndarray:
+    """Force the handle applies to one driving point (Eqs. 4.6a, 4.19).
+
+    f = m_t a_grip + sum over the contact's tendons of coef_grip * tension: the
+    contact tissue's inertia plus the springs and dampers it loads the handle with.
+    """
+    if contact not in asm.annotations.contacts:
+        raise HavSimError(f"contact {contact!r} not in model; contacts: {', '.join(asm.annotations.contacts)}")
+    site, tendons = asm.annotations.contacts[contact]
+    sid = mujoco.mj_name2id(asm.model, mujoco.mjtObj.mjOBJ_SITE, site)
+    if sid < 0:
+        raise HavSimError(f"model: contact site {site!r} does not exist")
+    mass = asm.model.body_mass[asm.model.site_bodyid[sid]]
+    g = _dof(asm, conventions.GRIP_JOINT)
+    force = -(r.omega**2) * mass * r.q[:, g]
+    for t in tendons:
+        force = force + linear.tendon_coefficients(asm.model, t)[g] * tendon_force(asm, r, t)
+    return force
+
+
+def dpmi(asm: Assembly, r: Response, contact: str | None = None) -> np.ndarray:
+    """Driving-point mechanical impedance F / v_grip (N s/m), total or of one contact.
+
+    The total is the sum over the contacts (Eq. 4.20); for a handle-driven assembly it
+    equals the drive's reaction force divided by the handle velocity.
+    """
+    v = 1j * r.omega * grip_motion(asm, r)
+    if contact is not None:
+        return contact_force(asm, r, contact) / v
+    if not asm.annotations.contacts:
+        raise HavSimError("model declares no hav:contact driving points")
+    return sum(contact_force(asm, r, c) for c in asm.annotations.contacts) / v
+
+
+def apparent_mass(asm: Assembly, r: Response, contact: str | None = None) -> np.ndarray:
+    """Apparent mass F / a_grip (kg) = DPMI / (j w)."""
+    return dpmi(asm, r, contact) / (1j * r.omega)
+
+
+def transmissibility(asm: Assembly, r: Response) -> dict[str, np.ndarray]:
+    """Each declared motion output divided by the handle motion (Eqs. 4.16-4.18)."""
+    ann = asm.annotations
+    g = grip_motion(asm, r) if _has_joint(asm, conventions.GRIP_JOINT) else 1.0
+    out = {}
+    for name, (site, axis) in ann.outputs.items():
+        if axis not in ann.axes:
+            raise HavSimError(f"model: output {name!r} uses axis {axis!r} but hav:axis:{axis} is not declared")
+        row = linear.site_jacobian(asm.model, site, ann.axes[axis])
+        out[name] = (r.q @ row) / g
+    return out
+
+
+def _has_joint(asm: Assembly, joint: str) -> bool:
+    return mujoco.mj_name2id(asm.model, mujoco.mjtObj.mjOBJ_JOINT, joint) >= 0
+
+
+def apms(asm: Assembly, r: Response, reference: str = "b") -> np.ndarray:
+    """Apparent mass of the handle from its support-link force (Eqs. 2.3-2.4), kg.
+
+    Parameters
+    ----------
+    reference : {'b', 'h'}
+        Divide by the fixture ('b') or the cap ('h') acceleration.
+    """
+    if "support" not in asm.annotations.forces:
+        raise HavSimError("model declares no hav:force:support link")
+    force = tendon_force(asm, r, asm.annotations.forces["support"])
+    if reference == "b":
+        disp = r.q[:, r.lin.driven]
+    elif reference == "h":
+        disp = grip_motion(asm, r)
+    else:
+        raise HavSimError("reference: must be 'b' (fixture) or 'h' (handle cap)")
+    return force / (-(r.omega**2) * disp)
+
+
+def limiting_frequency(asm: Assembly, reference: str, tolerance: float = 0.05,
+                       f_ref: float = 10.0, f_max: float = 20000.0) -> float:
+    """First frequency where |APMS| deviates from its ``f_ref`` value by ``tolerance``.
+
+    The crossing is bracketed on a 1 Hz grid and then solved to 1e-6 Hz, so the
+    result does not depend on a plotting resolution (MODEL_NOTES: f_L, 5 %, 10 Hz).
+    """
+    ref = abs(apms(asm, respond(asm, np.array([f_ref])), reference)[0])
+
+    def excess(f: float) -> float:
+        val = abs(apms(asm, respond(asm, np.array([f])), reference)[0])
+        return abs(val / ref - 1.0) - tolerance
+
+    grid = np.arange(f_ref + 1.0, f_max, 1.0)
+    vals = np.abs(np.abs(apms(asm, respond(asm, grid), reference)) / ref - 1.0) - tolerance
+    above = np.nonzero(vals > 0)[0]
+    if above.size == 0:
+        raise HavSimError(f"|APMS| stays within {tolerance:.0%} up to {f_max:g} Hz")
+    i = above[0]
+    lo = grid[i - 1] if i > 0 else f_ref
+    return float(brentq(excess, lo, grid[i], xtol=1e-6))

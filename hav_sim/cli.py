@@ -1,0 +1,220 @@
+"""Command-line interface: ``hav-sim modes | frf | handle``.
+
+The JSON printed with ``--json`` is a stable contract (README, "CLI reference").
+Errors from bad input print one line, ``hav-sim: error: ...``, and exit with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import sys
+import traceback
+from pathlib import Path
+
+import numpy as np
+
+from hav_sim import __version__, assembly, biodynamics, handle, linear, modal, models, params
+from hav_sim.errors import HavSimError
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but usage errors are one line like every other error."""
+
+    def error(self, message: str):  # noqa: D102
+        raise HavSimError(f"{message} (see '{self.prog} --help')")
+
+
+def _model_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("model", help="iso10068, bent_arm, extended_arm, or the path of your own MJCF model")
+    p.add_argument("--fit", choices=params.BASES, help="identification basis of the parameter set (default: combined)")
+    p.add_argument("--grip", type=float, metavar="N", help="grip force of the parameter set, N (default 30)")
+    p.add_argument("--push", type=float, metavar="N", help="push force of the parameter set, N (default 50)")
+    p.add_argument("--stage", choices=("before_sensitivity", "after_sensitivity"),
+                   help="Table 4.4 combined columns: before or after the sensitivity analysis (default after)")
+    p.add_argument("--params", metavar="FILE", help="a parameter file to use instead of --fit/--grip/--push")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="hav-sim", description="Hand-arm vibration simulator (MuJoCo).")
+    parser.add_argument("--version", action="version", version=f"hav-sim {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    p = sub.add_parser("modes", help="natural and damped frequencies of a hand-arm model (handle clamped)")
+    _model_options(p)
+    p.add_argument("--json", action="store_true", help="print JSON")
+
+    p = sub.add_parser("frf", help="DPMI, apparent mass and transmissibility on a prescribed handle")
+    _model_options(p)
+    p.add_argument("--fmin", type=float, default=2.5, help="lowest frequency, Hz (default 2.5)")
+    p.add_argument("--fmax", type=float, default=1000.0, help="highest frequency, Hz (default 1000)")
+    p.add_argument("--points", type=int, default=500, help="number of log-spaced frequencies (default 500)")
+    out = p.add_mutually_exclusive_group()
+    out.add_argument("--json", action="store_true", help="print JSON")
+    out.add_argument("--csv", action="store_true", help="print CSV")
+
+    p = sub.add_parser("handle", help="bare instrumented handle on the shaker fixture: k_h, c_h, modes, f_L")
+    p.add_argument("--fn", type=float, metavar="HZ", help="handle natural frequency, Hz (default: the preset's)")
+    p.add_argument("--preset", default=None,
+                   help="Table 2.3 handle: instrumented_40mm (default), instrumented_50mm, tubular_40mm, solid_40mm")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    return parser
+
+
+def _parameter_set(args) -> params.ParameterSet | None:
+    if args.params:
+        if any(v is not None for v in (args.fit, args.grip, args.push, args.stage)):
+            raise HavSimError("--params: give either a parameter file or --fit/--grip/--push/--stage, not both")
+        return params.load(args.params)
+    path = models.model_file(args.model)
+    name = path.stem if args.model not in models.HAND_ARM_MODELS else args.model
+    return params.select(models.params_dir(path), name, args.fit, args.grip, args.push, args.stage)
+
+
+def _source(asm: assembly.Assembly) -> dict:
+    out = {}
+    for role, ps in asm.parameter_sets.items():
+        out[role] = {"file": ps.path.name, "table": ps.source.get("table"), "column": ps.source.get("column")}
+    return out
+
+
+def _mag_phase(x: np.ndarray) -> dict:
+    return {"magnitude": np.abs(x).tolist(), "phase_deg": np.degrees(np.angle(x)).tolist()}
+
+
+def cmd_modes(args) -> int:
+    asm = assembly.handle_driven(args.model, _parameter_set(args))
+    lin = linear.linearize(asm.model, asm.driven)
+    result = modal.modes(lin)
+    if args.json:
+        doc = {
+            "model": asm.name,
+            "parameters": _source(asm),
+            "modes": [
+                {"natural_hz": m.natural_hz, "damped_hz": m.damped_hz, "damping_ratio": m.damping_ratio,
+                 "dominant_dof": m.dominant_dof,
+                 "shape": dict(zip((lin.dof_names[i] for i in lin.free), m.shape.tolist()))}
+                for m in result
+            ],
+        }
+        print(json.dumps(doc, indent=2))
+        return 0
+    print(f"{asm.name} — {', '.join(ps.label for ps in asm.parameter_sets.values()) or 'MJCF defaults'}")
+    print(f"{'natural (Hz)':>13} {'damped (Hz)':>12} {'zeta':>7}  dominant")
+    for m in result:
+        damped = f"{m.damped_hz:12.2f}" if m.damped_hz is not None else f"{'over-damped':>12}"
+        print(f"{m.natural_hz:13.2f} {damped} {m.damping_ratio:7.3f}  {m.dominant_dof}")
+    return 0
+
+
+def frf_document(asm: assembly.Assembly, freqs: np.ndarray) -> dict:
+    """The ``hav-sim frf --json`` document for a handle-driven assembly."""
+    r = biodynamics.respond(asm, freqs)
+    doc = {"model": asm.name, "parameters": _source(asm), "frequency_hz": freqs.tolist(),
+           "dpmi": _mag_phase(biodynamics.dpmi(asm, r))}
+    contacts = list(asm.annotations.contacts)
+    if len(contacts) > 1:
+        for c in contacts:
+            doc[f"dpmi_{c}"] = _mag_phase(biodynamics.dpmi(asm, r, c))
+    doc["apparent_mass"] = _mag_phase(biodynamics.apparent_mass(asm, r))
+    doc["transmissibility"] = {k: _mag_phase(v) for k, v in biodynamics.transmissibility(asm, r).items()}
+    return doc
+
+
+def cmd_frf(args) -> int:
+    if not 0 < args.fmin < args.fmax:
+        raise HavSimError(f"--fmin/--fmax: need 0 < fmin < fmax, got {args.fmin:g} and {args.fmax:g}")
+    if args.points < 2:
+        raise HavSimError("--points: need at least 2")
+    asm = assembly.handle_driven(args.model, _parameter_set(args))
+    doc = frf_document(asm, np.geomspace(args.fmin, args.fmax, args.points))
+    if args.json:
+        print(json.dumps(doc))
+        return 0
+    columns = {"dpmi": doc["dpmi"]}
+    columns.update({k: v for k, v in doc.items() if k.startswith("dpmi_")})
+    columns["apparent_mass"] = doc["apparent_mass"]
+    columns.update(doc["transmissibility"])
+    if args.csv:
+        w = csv.writer(sys.stdout)
+        w.writerow(["frequency_hz"] + [f"{k}_{part}" for k in columns for part in ("magnitude", "phase_deg")])
+        for i, f in enumerate(doc["frequency_hz"]):
+            w.writerow([f"{f:.9g}"] + [f"{columns[k][part][i]:.9g}" for k in columns for part in ("magnitude", "phase_deg")])
+        return 0
+    names = list(columns)
+    print(f"{asm.name}: magnitude (DPMI N s/m, apparent mass kg, transmissibility 1)")
+    print(f"{'f (Hz)':>9} " + " ".join(f"{n:>13}" for n in names))
+    step = max(1, len(doc["frequency_hz"]) // 25)
+    for i in range(0, len(doc["frequency_hz"]), step):
+        print(f"{doc['frequency_hz'][i]:9.2f} " + " ".join(f"{columns[n]['magnitude'][i]:13.4g}" for n in names))
+    return 0
+
+
+def handle_document(fn_hz: float | None = None, preset: str | None = None) -> dict:
+    """The ``hav-sim handle --json`` document: link parameters, modes and f_L."""
+    folder = models.params_dir(models.model_file("shaker_fixture"))
+    if preset is None:
+        ps = params.select(folder, "shaker_fixture")
+    else:
+        names = sorted(p.stem for p in folder.glob("*.toml"))
+        if preset not in names:
+            raise HavSimError(f"--preset: unknown handle {preset!r}; choose one of {', '.join(names)}")
+        ps = params.load(folder / f"{preset}.toml")
+    if fn_hz is not None:
+        if not fn_hz > 0:
+            raise HavSimError(f"--fn: must be a positive frequency in Hz, got {fn_hz:g}")
+        ps.values["f_n"] = params.Quantity(fn_hz, "frequency", f"{fn_hz:g} Hz")
+    asm = assembly.fixture_driven(None, fixture_parameters=ps)
+    lin = linear.linearize(asm.model, asm.driven)
+    modes = modal.modes(lin)
+    v = asm.values["fixture"]
+    return {
+        "fn_hz": modes[-1].natural_hz,
+        "second_mode_hz": modes[0].natural_hz,
+        "k_h": v["k_h"],
+        "c_h": v["c_h"],
+        "fl_base_hz": biodynamics.limiting_frequency(asm, "b"),
+        "fl_handle_hz": biodynamics.limiting_frequency(asm, "h"),
+        "preset": ps.path.stem,
+    }
+
+
+def cmd_handle(args) -> int:
+    doc = handle_document(args.fn, args.preset)
+    if args.json:
+        print(json.dumps(doc, indent=2))
+        return 0
+    print(f"handle {doc['preset']}: f_n = {doc['fn_hz']:.1f} Hz, second mode {doc['second_mode_hz']:.1f} Hz")
+    print(f"  k_h = {doc['k_h'] / 1e3:.0f} kN/m, c_h = {doc['c_h']:.2f} N s/m")
+    print(f"  f_L (5 % APMS deviation): base {doc['fl_base_hz']:.1f} Hz, handle {doc['fl_handle_hz']:.1f} Hz")
+    return 0
+
+
+COMMANDS = {"modes": cmd_modes, "frf": cmd_frf, "handle": cmd_handle}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``hav-sim`` console script."""
+    try:
+        args = build_parser().parse_args(argv)
+        return COMMANDS[args.command](args)
+    except HavSimError as exc:
+        print(f"hav-sim: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("hav-sim: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return 0
+    except Exception as exc:  # a bug, not bad input: still one line unless asked
+        if os.environ.get("HAV_SIM_DEBUG"):
+            traceback.print_exc()
+        print(f"hav-sim: internal error: {type(exc).__name__}: {exc} (set HAV_SIM_DEBUG=1 for a traceback)",
+              file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,118 @@
+"""The ``hav:`` annotations that make an MJCF file a hav-sim model.
+
+MJCF has no notion of a driving point, a transmissibility output or an anatomical
+substructure, so a model declares them in its ``<custom>`` section (README, "Adding
+your own model"):
+
+``<numeric name="hav:axis:z" data="1 0 0"/>``
+    World direction of the z_h (and ``hav:axis:y``: y_h) measurement axis.
+``<text name="hav:contact:NAME" data="SITE TENDON ..."/>``
+    A driving point: the site on the contact-tissue body that rides on ``grip``, then
+    the tendons that load the handle through it (for the finger- and palm-side DPMI).
+``<text name="hav:output:NAME" data="SITE z|y"/>``
+    A motion output (transmissibility): a site and a measurement axis.
+``<text name="hav:force:NAME" data="TENDON"/>``
+    A force output: the tension of a link tendon (e.g. the handle's support sensors).
+``<text name="hav:substructure:NAME" data="TENDON ..."/>``
+    The dampers whose dissipated power is that substructure's VPA (Eq. 5.1).
+``<text name="hav:param:SYMBOL" data="body NAME mass; tendon NAME stiffness|damping"/>``
+    Where a parameter-file symbol goes in the model.
+
+A hand-arm model also has a body ``grip`` with a slide joint ``grip_z``: the handle.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from hav_sim.errors import HavSimError
+
+GRIP_BODY = "grip"
+GRIP_JOINT = "grip_z"
+AXES = ("z", "y")
+
+
+@dataclass(frozen=True)
+class Target:
+    """One model element a parameter sets: ``kind`` is 'body' or 'tendon'."""
+
+    kind: str
+    name: str
+    attribute: str
+
+
+@dataclass
+class Annotations:
+    """The parsed ``hav:`` entries of one model (see module docstring)."""
+
+    axes: dict[str, np.ndarray] = field(default_factory=dict)
+    contacts: dict[str, tuple[str, tuple[str, ...]]] = field(default_factory=dict)
+    outputs: dict[str, tuple[str, str]] = field(default_factory=dict)
+    forces: dict[str, str] = field(default_factory=dict)
+    substructures: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    params: dict[str, tuple[Target, ...]] = field(default_factory=dict)
+
+
+def _words(name: str, data: str, low: int, high: int | None = None) -> list[str]:
+    words = data.split()
+    if len(words) < low or (high is not None and len(words) > high):
+        raise HavSimError(f"model custom text {name!r}: malformed data {data!r}")
+    return words
+
+
+def parse(spec: mujoco.MjSpec) -> Annotations:
+    """Read the ``hav:`` annotations of a model specification.
+
+    Raises
+    ------
+    HavSimError
+        If an annotation is malformed.
+    """
+    ann = Annotations()
+    for num in spec.numerics:
+        if num.name.startswith("hav:axis:"):
+            axis = num.name.split(":", 2)[2]
+            vec = np.asarray(list(num.data), dtype=float)
+            if vec.shape != (3,) or not np.isclose(np.linalg.norm(vec), 1.0):
+                raise HavSimError(f"model numeric {num.name!r}: must be a unit 3-vector")
+            ann.axes[axis] = vec
+    for text in spec.texts:
+        if not text.name.startswith("hav:"):
+            continue
+        parts = text.name.split(":", 2)
+        if len(parts) != 3:
+            raise HavSimError(f"model custom text {text.name!r}: expected 'hav:KIND:NAME'")
+        _, kind, key = parts
+        data = text.data
+        if kind == "contact":
+            words = _words(text.name, data, 2)
+            ann.contacts[key] = (words[0], tuple(words[1:]))
+        elif kind == "output":
+            site, axis = _words(text.name, data, 2, 2)
+            if axis not in AXES:
+                raise HavSimError(f"model custom text {text.name!r}: axis must be one of {AXES}")
+            ann.outputs[key] = (site, axis)
+        elif kind == "force":
+            ann.forces[key] = _words(text.name, data, 1, 1)[0]
+        elif kind == "substructure":
+            ann.substructures[key] = tuple(_words(text.name, data, 1))
+        elif kind == "param":
+            targets = []
+            for clause in data.split(";"):
+                words = _words(text.name, clause, 3, 3)
+                if words[0] not in ("body", "tendon") or words[2] not in ("mass", "stiffness", "damping"):
+                    raise HavSimError(
+                        f"model custom text {text.name!r}: each clause must be "
+                        "'body NAME mass' or 'tendon NAME stiffness|damping'"
+                    )
+                targets.append(Target(*words))
+            ann.params[key] = tuple(targets)
+        else:
+            raise HavSimError(
+                f"model custom text {text.name!r}: unknown kind {kind!r}; "
+                "allowed: contact, output, force, substructure, param"
+            )
+    return ann

@@ -1,0 +1,58 @@
+"""Where the MJCF models and their parameter files live.
+
+A model is a folder ``models_mjcf/<name>/`` holding ``<name>.xml`` and a ``params/``
+folder of parameter files (see :mod:`hav_sim.params`). A user model is any MJCF file
+that follows the conventions in the README ("Adding your own model"); its parameter
+files, if any, sit in a ``params/`` folder beside it.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from hav_sim.errors import HavSimError
+
+#: Hand-arm models shipped with hav-sim.
+HAND_ARM_MODELS = ("iso10068", "bent_arm", "extended_arm")
+#: Holders a hand-arm model can be coupled to.
+HOLDER_MODELS = ("shaker_fixture",)
+
+
+def models_dir() -> Path:
+    """Folder of the shipped models (``$HAV_SIM_MODELS`` overrides it)."""
+    env = os.environ.get("HAV_SIM_MODELS")
+    if env:
+        return Path(env)
+    return Path(__file__).resolve().parent.parent / "models_mjcf"
+
+
+def model_file(name_or_path: str | os.PathLike) -> Path:
+    """Resolve a shipped model name or a path to an MJCF file.
+
+    Raises
+    ------
+    HavSimError
+        If the name is neither a shipped model nor an existing ``.xml`` file.
+    """
+    text = str(name_or_path)
+    shipped = HAND_ARM_MODELS + HOLDER_MODELS
+    if text in shipped:
+        return models_dir() / text / f"{text}.xml"
+    path = Path(text)
+    if path.suffix.lower() == ".xml" and path.is_file():
+        return path.resolve()
+    raise HavSimError(
+        f"model: unknown model {text!r}; choose one of {', '.join(shipped)} "
+        "or give the path of an existing MJCF .xml file"
+    )
+
+
+def params_dir(model_xml: Path) -> Path:
+    """The ``params/`` folder that belongs to a model file."""
+    return model_xml.parent / "params"
+
+
+def anthropometry_file() -> Path:
+    """Table 4.1 anthropometry (segment masses and lengths)."""
+    return models_dir() / "anthropometry" / "table_4_1.toml"

@@ -1,0 +1,100 @@
+"""Frequency-domain vibration power absorption (VPA) of the linearized model (Ch. 5).
+
+Each damper (a tendon with damping c) dissipates the mean power c <ds/dt^2>; under a
+handle acceleration of one-sided PSD G(f) and a stretch response s(f) per unit handle
+displacement, the relative velocity per unit acceleration is s / (j w), so (Eq. 5.1)
+
+    P = integral c |s(f)|^2 G(f) / w^2 df.
+
+Substructure values sum their dampers (``hav:substructure`` map; Eq. 5.2). The total
+equals the driving-point power integral Re[DPMI] G / w^2 (Eq. 1.3), which the tests check.
+Eq. 5.5's 1/B factor is not applied: G is already a density (MODEL_NOTES).
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+from scipy.integrate import quad_vec
+
+from hav_sim import biodynamics, conventions, linear, modal
+from hav_sim.assembly import Assembly
+from hav_sim.errors import HavSimError
+
+
+def damper_names(asm: Assembly) -> list[str]:
+    """All tendons that dissipate (positive damping), in substructure order."""
+    names = []
+    for tendons in asm.annotations.substructures.values():
+        names.extend(t for t in tendons if t not in names)
+    return names
+
+
+def power_density(asm: Assembly, freqs_hz: np.ndarray, psd: np.ndarray) -> dict[str, np.ndarray]:
+    """VPA spectral density (W/Hz) of each damper for a handle-acceleration PSD.
+
+    Parameters
+    ----------
+    freqs_hz : ndarray
+    psd : ndarray
+        One-sided handle acceleration PSD at ``freqs_hz``, (m/s^2)^2/Hz.
+    """
+    r = biodynamics.respond(asm, freqs_hz)
+    per_grip = 1.0 / biodynamics.grip_motion(asm, r)
+    out = {}
+    for t in damper_names(asm):
+        coef = linear.tendon_coefficients(asm.model, t)
+        _, c = linear.tendon_stiffness_damping(asm.model, t)
+        s = (r.q @ coef) * per_grip
+        out[t] = c * np.abs(s) ** 2 * psd / r.omega**2
+    return out
+
+
+def by_substructure(asm: Assembly, per_damper: dict[str, float]) -> dict[str, float]:
+    """Sum damper values into the model's substructures, plus ``total``."""
+    out = {name: sum(per_damper[t] for t in tendons) for name, tendons in asm.annotations.substructures.items()}
+    out["total"] = sum(per_damper.values())
+    return out
+
+
+def absorbed_power(asm: Assembly, psd: Callable[[np.ndarray], np.ndarray], f_lo: float, f_hi: float,
+                   epsrel: float = 1e-9) -> dict[str, float]:
+    """Mean absorbed power (W) per damper over a band, by adaptive quadrature.
+
+    Parameters
+    ----------
+    psd : callable
+        ``psd(f_hz) -> (m/s^2)^2/Hz``, the one-sided handle acceleration PSD.
+    f_lo, f_hi : float
+        Integration band, Hz.
+    """
+    if not 0 < f_lo < f_hi:
+        raise HavSimError(f"band: need 0 < f_lo < f_hi, got {f_lo:g}-{f_hi:g} Hz")
+    names = damper_names(asm)
+    lin = linear.linearize(asm.model, asm.driven)
+    coefs = np.array([linear.tendon_coefficients(asm.model, t) for t in names])
+    cs = np.array([linear.tendon_stiffness_damping(asm.model, t)[1] for t in names])
+    g = lin.dof_names.index(conventions.GRIP_JOINT)
+
+    def density(f: float) -> np.ndarray:
+        q = linear.base_motion_response(lin, np.array([f]))[0]
+        s = coefs @ q / q[g]
+        return cs * np.abs(s) ** 2 * psd(np.array([f]))[0] / (2 * np.pi * f) ** 2
+
+    # Split the band at the natural frequencies so quadrature sees each peak.
+    edges = [f_lo] + sorted(m.natural_hz for m in modal.modes(lin) if f_lo < m.natural_hz < f_hi) + [f_hi]
+    total = np.zeros(len(names))
+    for a, b in zip(edges[:-1], edges[1:]):
+        val, _ = quad_vec(density, a, b, epsrel=epsrel, limit=400)
+        total += val
+    return dict(zip(names, total.tolist()))
+
+
+def flat_psd(level: float, f_lo: float, f_hi: float) -> Callable[[np.ndarray], np.ndarray]:
+    """A flat one-sided PSD of ``level`` (m/s^2)^2/Hz inside [f_lo, f_hi], zero outside."""
+    def psd(f: np.ndarray) -> np.ndarray:
+        f = np.asarray(f, dtype=float)
+        return np.where((f >= f_lo) & (f <= f_hi), level, 0.0)
+
+    return psd

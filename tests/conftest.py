@@ -1,0 +1,51 @@
+"""Shared test helpers.
+
+``reference_equations`` (beside this file) is the independent implementation of the
+dissertation's equations; it imports neither hav_sim nor mujoco.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hav_sim import models, params
+
+ROOT = Path(__file__).resolve().parent.parent
+
+# MuJoCo coordinate (joint) -> thesis coordinate, per model.
+BENT_DOFS = {"finger_z": "z_f", "palm_z": "z_p", "forearm_z": "z_fa", "upper_arm_z": "z_ua",
+             "upper_arm_pitch": "theta_ua", "trunk_pitch": "theta_b"}
+EXTENDED_DOFS = {"finger_z": "z_f", "palm_z": "z_p", "forearm_z": "z_fa", "forearm_pitch": "theta_fa",
+                 "upper_arm_z": "z_ua", "upper_arm_pitch": "theta_ua", "trunk_pitch": "theta_b"}
+
+
+def parameter_files(model: str) -> list[Path]:
+    """Every shipped parameter file of a model."""
+    return sorted(models.params_dir(models.model_file(model)).glob("*.toml"))
+
+
+def si_values(path: Path) -> dict[str, float]:
+    return params.load(path).si()
+
+
+def run_cli(*args: str) -> subprocess.CompletedProcess:
+    """Run the console entry point as a user would, capturing output."""
+    return subprocess.run([sys.executable, "-m", "hav_sim", *args], capture_output=True, text=True, cwd=ROOT)
+
+
+def assert_rel(actual, desired, rtol: float, what: str = "") -> None:
+    """Relative agreement measured against the largest entry (matrices with zeros)."""
+    actual, desired = np.asarray(actual), np.asarray(desired)
+    scale = np.max(np.abs(desired))
+    err = np.max(np.abs(actual - desired)) / scale
+    assert err <= rtol, f"{what}: relative error {err:.3g} > {rtol:g}"
+
+
+@pytest.fixture(scope="session")
+def root() -> Path:
+    return ROOT
