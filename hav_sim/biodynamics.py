@@ -134,7 +134,9 @@ def apms(asm: Assembly, r: Response, reference: str = "b") -> np.ndarray:
     """
     if "support" not in asm.annotations.forces:
         raise HavSimError("model declares no hav:force:support link")
-    force = tendon_force(asm, r, asm.annotations.forces["support"])
+    # The force the support sensors pass from the fixture to the handle: the link's
+    # stretch is z_handle - z_fixture, so that force is minus the link tension.
+    force = -tendon_force(asm, r, asm.annotations.forces["support"])
     if reference == "b":
         disp = r.q[:, r.lin.driven]
     elif reference == "h":

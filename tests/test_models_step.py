@@ -1,0 +1,43 @@
+"""Every model and assembly compiles and steps 1 s without MuJoCo warnings (menagerie-style).
+
+The state starts from a small random velocity so that every mode is excited; the run
+uses the model's own integrator and timestep (RK4, 1e-5 s).
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from hav_sim import assembly
+
+ASSEMBLIES = {
+    "iso10068": lambda: assembly.handle_driven("iso10068"),
+    "bent_arm": lambda: assembly.handle_driven("bent_arm"),
+    "extended_arm": lambda: assembly.handle_driven("extended_arm"),
+    "shaker_fixture": lambda: assembly.fixture_driven(None),
+    "iso10068+shaker_fixture": lambda: assembly.fixture_driven("iso10068"),
+    "bent_arm+shaker_fixture": lambda: assembly.fixture_driven("bent_arm"),
+    "extended_arm+shaker_fixture": lambda: assembly.fixture_driven("extended_arm"),
+}
+
+
+@pytest.mark.parametrize("name", list(ASSEMBLIES))
+def test_compiles_and_steps_without_warnings(name):
+    asm = ASSEMBLIES[name]()
+    m = asm.model
+    m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
+    d = mujoco.MjData(m)
+    d.qvel[:] = np.random.default_rng(0).normal(scale=1e-3, size=m.nv)
+    mujoco.mj_forward(m, d)
+    initial_rate = np.abs(d.ten_velocity).max()
+    steps = int(round(1.0 / m.opt.timestep))
+    mujoco.mj_step(m, d, nstep=steps)
+    assert d.time == pytest.approx(1.0)
+    assert np.all(d.warning.number == 0), [mujoco.mjtWarning(i).name for i in np.nonzero(d.warning.number)[0]]
+    assert np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))
+    # Free vibration decays: every spring-damper's deformation rate dies out. (The
+    # fixture assemblies keep a rigid-body drift: nothing ties the shaker to the earth.)
+    mujoco.mj_forward(m, d)
+    assert np.abs(d.ten_velocity).max() < 0.1 * initial_rate
