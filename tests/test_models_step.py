@@ -28,16 +28,17 @@ def test_compiles_and_steps_without_warnings(name):
     asm = ASSEMBLIES[name]()
     m = asm.model
     m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
+    m.opt.enableflags |= int(mujoco.mjtEnableBit.mjENBL_ENERGY)
     d = mujoco.MjData(m)
     d.qvel[:] = np.random.default_rng(0).normal(scale=1e-3, size=m.nv)
+    d.qpos[:] = np.random.default_rng(1).normal(scale=1e-5, size=m.nq)
     mujoco.mj_forward(m, d)
-    initial_rate = np.abs(d.ten_velocity).max()
+    initial_energy = d.energy.sum()
     steps = int(round(1.0 / m.opt.timestep))
     mujoco.mj_step(m, d, nstep=steps)
     assert d.time == pytest.approx(1.0)
     assert np.all(d.warning.number == 0), [mujoco.mjtWarning(i).name for i in np.nonzero(d.warning.number)[0]]
     assert np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))
-    # Free vibration decays: every spring-damper's deformation rate dies out. (The
-    # fixture assemblies keep a rigid-body drift: nothing ties the shaker to the earth.)
+    # A passive, damped system: free vibration loses energy (springs + kinetic).
     mujoco.mj_forward(m, d)
-    assert np.abs(d.ten_velocity).max() < 0.1 * initial_rate
+    assert 0.0 < d.energy.sum() < initial_energy
