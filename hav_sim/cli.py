@@ -64,6 +64,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _parameter_set(args) -> params.ParameterSet | None:
+    if args.model in models.HOLDER_MODELS:
+        raise HavSimError(f"model: {args.model!r} is a holder, not a hand-arm model; use 'hav-sim handle' "
+                          f"or one of {', '.join(models.HAND_ARM_MODELS)}")
     if args.params:
         if any(v is not None for v in (args.fit, args.grip, args.push, args.stage)):
             raise HavSimError("--params: give either a parameter file or --fit/--grip/--push/--stage, not both")
