@@ -55,6 +55,16 @@ def build_parser() -> argparse.ArgumentParser:
     out.add_argument("--json", action="store_true", help="print JSON")
     out.add_argument("--csv", action="store_true", help="print CSV")
 
+    p = sub.add_parser("run", help="virtual shaker test: simulate a scenario and log it to MCAP")
+    p.add_argument("scenario", help="scenario file (TOML), e.g. scenarios/shaker_bent_arm.toml")
+    p.add_argument("-o", "--output", metavar="PATH", help="MCAP file (default logs/<scenario>-<UTC time>.mcap)")
+    p.add_argument("--duration", type=float, metavar="S", help="override simulation.duration_s")
+    p.add_argument("--seed", type=int, metavar="N", help="override simulation.seed")
+    p.add_argument("--integrator", metavar="NAME", help="override simulation.integrator (RK4, Euler, implicitfast, implicit)")
+    p.add_argument("--timestep", type=float, metavar="S", help="override simulation.timestep_s")
+    p.add_argument("--force", action="store_true", help="overwrite an existing output file")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
     p = sub.add_parser("handle", help="bare instrumented handle on the shaker fixture: k_h, c_h, modes, f_L")
     p.add_argument("--fn", type=float, metavar="HZ", help="handle natural frequency, Hz (default: the preset's)")
     p.add_argument("--preset", default=None,
@@ -195,7 +205,44 @@ def cmd_handle(args) -> int:
     return 0
 
 
-COMMANDS = {"modes": cmd_modes, "frf": cmd_frf, "handle": cmd_handle}
+def cmd_run(args) -> int:
+    from hav_sim import pipeline, scenario  # the simulation stack loads only when needed
+
+    scn = scenario.load(args.scenario).with_overrides(
+        duration_s=args.duration, seed=args.seed, integrator=args.integrator, timestep_s=args.timestep)
+    out = Path(args.output) if args.output else pipeline.default_output(scn)
+    if out.exists() and not args.force:
+        raise HavSimError(f"output: {out} exists; use --force to overwrite")
+    bar = None
+    if not args.no_progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=scn.simulation.duration_s, unit="s", unit_scale=False, desc="simulated",
+                   bar_format="{desc}: {n:.2f}/{total:.2f} s |{bar}| {rate_fmt} [{elapsed}<{remaining}]",
+                   file=sys.stderr, dynamic_ncols=True)
+
+    def progress(t: float) -> None:
+        bar.update(t - bar.n)
+
+    try:
+        summary = pipeline.run_scenario(scn, out, force=args.force, progress=progress if bar else None)
+    except KeyboardInterrupt:
+        if bar:
+            bar.close()
+        print(f"hav-sim: interrupted; the log up to there is in {out}, marked incomplete", file=sys.stderr)
+        return 130
+    finally:
+        if bar:
+            bar.close()
+    print(f"wrote {summary.path}")
+    print(f"applied a_rms = {summary.a_rms:.4g} m/s^2, a_hw = {summary.a_hw:.4g} m/s^2 "
+          f"({scn.simulation.duration_s:g} s simulated in {summary.wall_s:.1f} s)")
+    if summary.energy_closure is not None:
+        print(f"energy ledger residual: {100 * summary.energy_closure:+.3f} % of the input energy")
+    return 0
+
+
+COMMANDS = {"modes": cmd_modes, "frf": cmd_frf, "handle": cmd_handle, "run": cmd_run}
 
 
 def main(argv: list[str] | None = None) -> int:

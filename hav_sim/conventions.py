@@ -17,6 +17,10 @@ your own model"):
     The dampers whose dissipated power is that substructure's VPA (Eq. 5.1).
 ``<text name="hav:param:SYMBOL" data="body NAME mass; tendon NAME stiffness|damping"/>``
     Where a parameter-file symbol goes in the model.
+``<text name="hav:moving_frame" data="JOINT ..."/>``
+    Slide joints that the time-domain simulation steps relative to the drive (the
+    shaker's moving frame) rather than in absolute coordinates: bodies tied to the
+    drive by very stiff links, such as the handle on its force sensors.
 
 A hand-arm model also has a body ``grip`` with a slide joint ``grip_z``: the handle.
 """
@@ -54,6 +58,7 @@ class Annotations:
     forces: dict[str, str] = field(default_factory=dict)
     substructures: dict[str, tuple[str, ...]] = field(default_factory=dict)
     params: dict[str, tuple[Target, ...]] = field(default_factory=dict)
+    moving_frame: tuple[str, ...] = ()
 
 
 def _words(name: str, data: str, low: int, high: int | None = None) -> list[str]:
@@ -81,6 +86,9 @@ def parse(spec: mujoco.MjSpec) -> Annotations:
             ann.axes[axis] = vec
     for text in spec.texts:
         if not text.name.startswith("hav:"):
+            continue
+        if text.name == "hav:moving_frame":
+            ann.moving_frame += tuple(text.data.split())
             continue
         parts = text.name.split(":", 2)
         if len(parts) != 3:
@@ -113,6 +121,6 @@ def parse(spec: mujoco.MjSpec) -> Annotations:
         else:
             raise HavSimError(
                 f"model custom text {text.name!r}: unknown kind {kind!r}; "
-                "allowed: contact, output, force, substructure, param"
+                "allowed: contact, output, force, substructure, param, and hav:moving_frame"
             )
     return ann

@@ -75,6 +75,8 @@
     <text name="hav:output:cap_z" data="cap_accel z"/>
     <text name="hav:force:support" data="support_link"/>
     <text name="hav:force:grip" data="grip_link"/>
+    <!-- Stepped relative to the shaker table: the force-sensor links are 5e7 N/m stiff. -->
+    <text name="hav:moving_frame" data="handle_z grip_z"/>
     <text name="hav:param:m_b" data="body fixture mass"/>
     <text name="hav:param:m_u" data="body handle_body mass"/>
     <text name="hav:param:m_L" data="body grip mass"/>

@@ -1,0 +1,257 @@
+"""A virtual shaker run, end to end: scenario -> assembly -> excitation -> simulation -> MCAP.
+
+:func:`build` resolves a scenario into the assembled model, the stepped model and the
+excitation; :func:`run_scenario` steps it and writes every block to an MCAP log with
+the run configuration, versions and model attached. An interrupt (Ctrl-C) or a
+diverging simulation still finalizes the file, marked incomplete.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import platform
+import sys
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import mcap
+import mujoco
+import numpy as np
+import scipy
+
+from hav_sim import __version__, assembly, biodynamics, excitation, models, params, simulate
+from hav_sim.errors import HavSimError
+from hav_sim.mcap_log import Channel, Group, LogWriter
+from hav_sim.scenario import Scenario
+
+
+@dataclass
+class Prepared:
+    """Everything a run needs, resolved from a scenario."""
+
+    scenario: Scenario
+    assembly: assembly.Assembly
+    driven: simulate.DrivenModel
+    excitation: excitation.Excitation
+
+
+@dataclass
+class RunSummary:
+    path: Path
+    complete: bool
+    a_rms: float
+    a_hw: float
+    duration_s: float
+    wall_s: float
+    energy_closure: float | None
+    reason: str = ""
+
+
+def _hand_params(scn: Scenario) -> params.ParameterSet | None:
+    mc = scn.model
+    if mc.params:
+        return params.load(mc.params)
+    path = models.model_file(mc.hand_arm)
+    name = mc.hand_arm if mc.hand_arm in models.HAND_ARM_MODELS else path.stem
+    return params.select(models.params_dir(path), name, mc.fit, mc.grip_n, mc.push_n, mc.stage)
+
+
+def _fixture_params(scn: Scenario) -> params.ParameterSet:
+    folder = models.params_dir(models.model_file("shaker_fixture"))
+    if scn.model.handle is None:
+        ps = params.select(folder, "shaker_fixture")
+    else:
+        names = sorted(p.stem for p in folder.glob("*.toml"))
+        if scn.model.handle not in names:
+            raise HavSimError(f"model.handle: unknown handle {scn.model.handle!r}; choose one of {', '.join(names)}")
+        ps = params.load(folder / f"{scn.model.handle}.toml")
+    if scn.model.handle_fn_hz is not None:
+        ps.values["f_n"] = params.Quantity(scn.model.handle_fn_hz, "frequency", f"{scn.model.handle_fn_hz:g} Hz")
+    return ps
+
+
+def equalize(asm: assembly.Assembly, target: excitation.Excitation) -> excitation.Excitation:
+    """Fixture drive whose cap (control accelerometer) acceleration equals ``target``.
+
+    A random-vibration controller iterates the drive spectrum until the control
+    accelerometer meets the reference; for a linear model one division by the
+    fixture-to-cap transmissibility of the same compiled model does it exactly.
+    """
+    r = biodynamics.respond(asm, target.frequencies_hz)
+    to_cap = biodynamics.grip_motion(asm, r)
+    return replace(target, phasors=target.phasors / to_cap,
+                   description={**target.description, "equalized_at": "grip (cap)"})
+
+
+def build(scn: Scenario) -> Prepared:
+    """Resolve a scenario into the models and the excitation (no stepping)."""
+    mc, sim = scn.model, scn.simulation
+    hand_ps = _hand_params(scn)
+    if mc.drive == "handle":
+        asm = assembly.handle_driven(mc.hand_arm, hand_ps)
+    else:
+        asm = assembly.fixture_driven(mc.hand_arm, hand_ps, _fixture_params(scn))
+    cfg = dict(scn.excitation)
+    if "path" in cfg and scn.path is not None and not Path(cfg["path"]).is_absolute():
+        cfg["path"] = str(scn.path.parent / cfg["path"])
+    if cfg.get("type") == "sweep":
+        # Synthesize the sweep at the output rate so that none of its components
+        # lies above the output grid's Nyquist frequency.
+        cfg.setdefault("sample_rate_hz", sim.output_rate_hz)
+    exc = excitation.from_config(cfg, sim.duration_s, sim.seed)
+    if mc.equalize:
+        exc = equalize(asm, exc)
+    dm = simulate.prepare(asm, sim.integrator, sim.timestep_s)
+    return Prepared(scn, asm, dm, exc)
+
+
+def versions() -> dict[str, str]:
+    return {"hav_sim": __version__, "mujoco": mujoco.__version__, "numpy": np.__version__,
+            "scipy": scipy.__version__, "mcap": getattr(mcap, "__version__", "unknown"),
+            "python": platform.python_version(), "platform": platform.platform()}
+
+
+def _metadata(prep: Prepared) -> dict[str, str]:
+    scn, asm = prep.scenario, prep.assembly
+    param_info = {role: {"file": str(ps.path), "source": ps.source, "values_si": asm.values[role]}
+                  for role, ps in asm.parameter_sets.items()}
+    return {
+        "scenario_name": scn.name,
+        "scenario_path": str(scn.path or ""),
+        "scenario_toml": scn.source_text,
+        "overrides": json.dumps(scn.overrides),
+        "assembly": asm.name,
+        "drive": asm.driven,
+        "parameters": json.dumps(param_info),
+        "excitation": json.dumps(prep.excitation.summary()),
+        "seed": str(scn.simulation.seed),
+        "integrator": scn.simulation.integrator,
+        "timestep_s": repr(scn.simulation.timestep_s),
+        "output_rate_hz": repr(scn.simulation.output_rate_hz),
+        "duration_s": repr(scn.simulation.duration_s),
+        "versions": json.dumps(versions()),
+        "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "command": " ".join(sys.argv),
+    }
+
+
+def _attachments(prep: Prepared) -> list[tuple[str, str, bytes]]:
+    asm = prep.assembly
+    out = [("model.xml", "application/xml", asm.xml().encode())]
+    sources = {models.model_file("shaker_fixture")} if asm.driven == "fixture_z" else set()
+    if prep.scenario.model.hand_arm:
+        sources.add(models.model_file(prep.scenario.model.hand_arm))
+    for path in sorted(sources):
+        out.append((f"source/{path.name}", "application/xml", path.read_bytes()))
+    for role, ps in asm.parameter_sets.items():
+        out.append((f"params/{role}/{ps.path.name}", "application/toml", ps.path.read_bytes()))
+    if prep.scenario.source_text:
+        out.append(("scenario.toml", "application/toml", prep.scenario.source_text.encode()))
+    return out
+
+
+def _scene(dm: simulate.DrivenModel) -> list[dict]:
+    """Foxglove scene primitives for the model's geoms, attached to their bodies' frames."""
+    m = dm.assembly.model
+    prims = []
+    kinds = {int(mujoco.mjtGeom.mjGEOM_SPHERE): "sphere", int(mujoco.mjtGeom.mjGEOM_CAPSULE): "cylinder",
+             int(mujoco.mjtGeom.mjGEOM_CYLINDER): "cylinder", int(mujoco.mjtGeom.mjGEOM_BOX): "cube",
+             int(mujoco.mjtGeom.mjGEOM_ELLIPSOID): "sphere"}
+    for g in range(m.ngeom):
+        kind = kinds.get(int(m.geom_type[g]))
+        body = int(m.geom_bodyid[g])
+        if kind is None or body == 0:
+            continue
+        sx, sy, sz = m.geom_size[g]
+        if kind == "sphere":
+            size = {"x": 2 * sx, "y": 2 * sx, "z": 2 * sx}
+        elif kind == "cube":
+            size = {"x": 2 * sx, "y": 2 * sy, "z": 2 * sz}
+        else:  # capsule or cylinder: radius, half-length
+            size = {"x": 2 * sx, "y": 2 * sx, "z": 2 * sy + (2 * sx if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_CAPSULE else 0)}
+        w, x, y, z = m.geom_quat[g]
+        px, py, pz = m.geom_pos[g]
+        r, gg, b, a = m.geom_rgba[g]
+        prims.append({"frame_id": mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, body), "id": f"geom{g}", "type": kind,
+                      "pose": {"position": {"x": px, "y": py, "z": pz}, "orientation": {"x": x, "y": y, "z": z, "w": w}},
+                      "size": size, "color": {"r": r, "g": gg, "b": b, "a": a}})
+    return prims
+
+
+def _poses(dm: simulate.DrivenModel, q: np.ndarray, amplification: float):
+    """Body positions and orientations for display, displacements amplified."""
+    pos = np.stack([b["pos"][None, :] + amplification * q @ b["jacp"].T for b in dm.bodies], axis=1)
+    quats = []
+    for b in dm.bodies:
+        rotvec = amplification * q @ b["jacr"].T
+        angle = np.linalg.norm(rotvec, axis=1)
+        half = 0.5 * angle
+        with np.errstate(invalid="ignore", divide="ignore"):
+            axis = np.where(angle[:, None] > 0, rotvec / angle[:, None], 0.0)
+        dq = np.column_stack([np.cos(half), axis * np.sin(half)[:, None]])
+        quats.append(_quat_mul(dq, np.broadcast_to(b["quat"], dq.shape)))
+    return pos, np.stack(quats, axis=1)
+
+
+def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    w1, x1, y1, z1 = a.T
+    w2, x2, y2, z2 = b.T
+    return np.column_stack([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
+
+
+def default_output(scn: Scenario) -> Path:
+    stamp = _dt.datetime.now(_dt.timezone.utc).strftime("%Y%m%dT%H%M%SZ")
+    return Path("logs") / f"{scn.name}-{stamp}.mcap"
+
+
+PREVIEW_TOPICS = ("/hav/drive", "/hav/acceleration", "/hav/force", "/hav/energy")
+
+
+def run_scenario(scn: Scenario, out: Path, force: bool = False, progress=None) -> RunSummary:
+    """Run a scenario and log it to ``out`` (MCAP).
+
+    Parameters
+    ----------
+    progress : callable, optional
+        ``progress(simulated_seconds)`` after each block.
+
+    Raises
+    ------
+    HavSimError
+        On bad input, an existing output without ``force``, or a diverging simulation
+        (the partial log is then closed and marked incomplete; the message says so).
+    """
+    prep = build(scn)
+    dm, sim, lc = prep.driven, scn.simulation, scn.log
+    groups = simulate.channel_groups(dm)
+    mgroups = [Group(topic, tuple(Channel(c.name, c.unit, c.description) for c in chans))
+               for topic, chans in groups.items()]
+    preview = [(topic, c.name) for topic in PREVIEW_TOPICS for c in groups[topic]]
+    pose_every = int(round(sim.output_rate_hz / lc.pose_rate_hz))
+    t_wall = time.perf_counter()
+    writer = LogWriter(out, mgroups, sample_rate_hz=sim.output_rate_hz, precision=lc.precision,
+                       metadata=_metadata(prep), attachments=_attachments(prep), preview=preview,
+                       preview_decimation=int(round(sim.output_rate_hz / lc.preview_rate_hz)),
+                       frames=[b["name"] for b in dm.bodies], force=force)
+    energy = None
+    with writer:
+        writer.set_scene(_scene(dm))
+        try:
+            for block in simulate.run(dm, prep.excitation, sim.duration_s, sim.output_rate_hz, lc.block_s, progress):
+                writer.write_block(block.t0, block.data)
+                idx = np.arange(0, block.q.shape[0], pose_every)
+                t = block.t0 + idx / sim.output_rate_hz
+                pos, quat = _poses(dm, block.q[idx], lc.pose_amplification)
+                writer.write_poses(t, pos, quat)
+                energy = block.data["/hav/energy"][-1]
+        except HavSimError as exc:
+            writer.close(complete=False, reason=str(exc))
+            raise HavSimError(f"{exc}; the log up to there is in {out}, marked incomplete") from None
+        writer.close(complete=True)
+    # Residual of the energy ledger relative to the energy put in (last sample).
+    closure = float(energy[4] / energy[3]) if energy is not None and energy[3] != 0 else None
+    return RunSummary(Path(out), True, prep.excitation.a_rms, prep.excitation.a_hw, sim.duration_s,
+                      time.perf_counter() - t_wall, closure)

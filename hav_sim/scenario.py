@@ -1,0 +1,247 @@
+"""Scenario files (TOML): what to simulate, validated strictly before anything runs.
+
+A scenario has four tables (README, "Scenario format"): ``[model]`` (hand-arm model,
+parameter set, how it is driven), ``[excitation]`` (passed to
+:func:`hav_sim.excitation.from_config`), ``[simulation]`` (duration, seed, integrator,
+timestep, output rate) and ``[log]`` (MCAP layout). Unknown keys, wrong types and
+out-of-range values raise :class:`HavSimError` naming the key and what is allowed.
+Checks that need the assembled model (the timestep's stability limit) are made by
+:mod:`hav_sim.simulate`.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+from hav_sim import models, params
+from hav_sim.errors import HavSimError
+
+INTEGRATORS = ("RK4", "Euler", "implicitfast", "implicit")
+DRIVES = ("handle", "fixture")
+PRECISIONS = ("float32", "float64")
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    hand_arm: str = "bent_arm"
+    fit: str | None = None
+    grip_n: float | None = None
+    push_n: float | None = None
+    stage: str | None = None
+    params: str | None = None
+    drive: str = "handle"
+    handle: str | None = None
+    handle_fn_hz: float | None = None
+    equalize: bool = False
+
+
+@dataclass(frozen=True)
+class SimulationConfig:
+    duration_s: float = 10.0
+    seed: int = 0
+    integrator: str = "RK4"
+    timestep_s: float = 1e-5
+    output_rate_hz: float = 10_000.0
+
+
+@dataclass(frozen=True)
+class LogConfig:
+    block_s: float = 0.1
+    precision: str = "float32"
+    preview_rate_hz: float = 1000.0
+    pose_rate_hz: float = 50.0
+    pose_amplification: float = 1000.0
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario. ``source_text`` is the file as written, for the log."""
+
+    name: str
+    path: Path | None
+    description: str
+    model: ModelConfig
+    excitation: dict
+    simulation: SimulationConfig
+    log: LogConfig
+    source_text: str = ""
+    overrides: dict = field(default_factory=dict)
+
+    def with_overrides(self, **changes: Any) -> "Scenario":
+        """Apply command-line overrides (duration_s, seed, integrator, timestep_s)."""
+        given = {k: v for k, v in changes.items() if v is not None}
+        if not given:
+            return self
+        sim = _simulation({**self.simulation.__dict__, **given}, "command line")
+        return replace(self, simulation=sim, overrides={**self.overrides, **given})
+
+
+_TYPES = {float: (int, float), int: (int,), str: (str,), bool: (bool,)}
+
+
+def _get(table: dict, key: str, kind: type, where: str, default=None, choices=None, positive=False, minimum=None):
+    if key not in table:
+        return default
+    value = table[key]
+    if isinstance(value, bool) and kind is not bool:
+        raise HavSimError(f"{where}.{key}: expected {kind.__name__}, got a boolean")
+    if not isinstance(value, _TYPES[kind]):
+        raise HavSimError(f"{where}.{key}: expected {kind.__name__}, got {type(value).__name__} {value!r}")
+    if kind is float:
+        value = float(value)
+    if choices is not None and value not in choices:
+        raise HavSimError(f"{where}.{key}: {value!r} is not allowed; choose one of {', '.join(choices)}")
+    if positive and not value > 0:
+        raise HavSimError(f"{where}.{key}: must be > 0, got {value!r}")
+    if minimum is not None and value < minimum:
+        raise HavSimError(f"{where}.{key}: must be >= {minimum}, got {value!r}")
+    return value
+
+
+def _check_keys(table: Any, allowed: set[str], where: str) -> dict:
+    if not isinstance(table, dict):
+        raise HavSimError(f"{where}: must be a table")
+    unknown = sorted(set(table) - allowed)
+    if unknown:
+        raise HavSimError(f"{where}.{unknown[0]}: unknown key; allowed: {', '.join(sorted(allowed))}")
+    return table
+
+
+def _model(t: dict, base: Path | None) -> ModelConfig:
+    w = "model"
+    _check_keys(t, set(ModelConfig.__dataclass_fields__), w)
+    hand = _get(t, "hand_arm", str, w, "bent_arm")
+    if hand not in models.HAND_ARM_MODELS:
+        candidate = (base / hand) if base is not None and not Path(hand).is_absolute() else Path(hand)
+        if not (candidate.suffix == ".xml" and candidate.is_file()):
+            raise HavSimError(f"model.hand_arm: unknown model {hand!r}; choose one of "
+                              f"{', '.join(models.HAND_ARM_MODELS)} or the path of an MJCF .xml file")
+        hand = str(candidate.resolve())
+    par = _get(t, "params", str, w)
+    if par is not None:
+        candidate = (base / par) if base is not None and not Path(par).is_absolute() else Path(par)
+        if not candidate.is_file():
+            raise HavSimError(f"model.params: file {par!r} does not exist")
+        par = str(candidate.resolve())
+        if any(k in t for k in ("fit", "grip_n", "push_n", "stage")):
+            raise HavSimError("model.params: give either a parameter file or fit/grip_n/push_n/stage, not both")
+    drive = _get(t, "drive", str, w, "handle", choices=DRIVES)
+    handle = _get(t, "handle", str, w)
+    fn = _get(t, "handle_fn_hz", float, w, positive=True)
+    equalize = _get(t, "equalize", bool, w, False)
+    if drive == "handle" and (handle is not None or fn is not None or equalize):
+        raise HavSimError("model.handle, model.handle_fn_hz and model.equalize need model.drive = \"fixture\"")
+    return ModelConfig(
+        hand_arm=hand,
+        fit=_get(t, "fit", str, w, choices=params.BASES),
+        grip_n=_get(t, "grip_n", float, w, minimum=0.0),
+        push_n=_get(t, "push_n", float, w, minimum=0.0),
+        stage=_get(t, "stage", str, w, choices=("before_sensitivity", "after_sensitivity")),
+        params=par,
+        drive=drive,
+        handle=handle,
+        handle_fn_hz=fn,
+        equalize=equalize,
+    )
+
+
+def _simulation(t: dict, where: str = "simulation") -> SimulationConfig:
+    _check_keys(t, set(SimulationConfig.__dataclass_fields__), where)
+    d = SimulationConfig()
+    sim = SimulationConfig(
+        duration_s=_get(t, "duration_s", float, where, d.duration_s, positive=True),
+        seed=_get(t, "seed", int, where, d.seed, minimum=0),
+        integrator=_get(t, "integrator", str, where, d.integrator, choices=INTEGRATORS),
+        timestep_s=_get(t, "timestep_s", float, where, d.timestep_s, positive=True),
+        output_rate_hz=_get(t, "output_rate_hz", float, where, d.output_rate_hz, positive=True),
+    )
+    ratio = 1.0 / (sim.timestep_s * sim.output_rate_hz)
+    if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
+        raise HavSimError(f"{where}.output_rate_hz: must divide the step rate 1/timestep_s = "
+                          f"{1 / sim.timestep_s:g} Hz by a whole number, got {sim.output_rate_hz:g} Hz")
+    return sim
+
+
+def _log(t: dict, sim: SimulationConfig) -> LogConfig:
+    w = "log"
+    _check_keys(t, set(LogConfig.__dataclass_fields__), w)
+    d = LogConfig()
+    log = LogConfig(
+        block_s=_get(t, "block_s", float, w, d.block_s, positive=True),
+        precision=_get(t, "precision", str, w, d.precision, choices=PRECISIONS),
+        preview_rate_hz=_get(t, "preview_rate_hz", float, w, d.preview_rate_hz, positive=True),
+        pose_rate_hz=_get(t, "pose_rate_hz", float, w, d.pose_rate_hz, positive=True),
+        pose_amplification=_get(t, "pose_amplification", float, w, d.pose_amplification, positive=True),
+    )
+    for key in ("preview_rate_hz", "pose_rate_hz"):
+        rate = getattr(log, key)
+        ratio = sim.output_rate_hz / rate
+        if rate > sim.output_rate_hz or abs(ratio - round(ratio)) > 1e-9 * ratio:
+            raise HavSimError(f"log.{key}: must divide simulation.output_rate_hz = {sim.output_rate_hz:g} Hz "
+                              f"by a whole number, got {rate:g} Hz")
+    per_block = log.block_s * sim.output_rate_hz
+    if abs(per_block - round(per_block)) > 1e-9 * per_block or round(per_block) < 1:
+        raise HavSimError(f"log.block_s: must hold a whole number of output samples "
+                          f"(1/{sim.output_rate_hz:g} s each), got {log.block_s:g} s")
+    return log
+
+
+def _excitation(t: Any, sim: SimulationConfig) -> dict:
+    if not isinstance(t, dict) or "type" not in t:
+        raise HavSimError("excitation.type: missing; choose one of random, multisine, sine, sweep, psd_table, record")
+    band = t.get("band_hz")
+    nyquist = sim.output_rate_hz / 2.0
+    if isinstance(band, list) and len(band) == 2 and all(isinstance(b, (int, float)) for b in band):
+        if band[1] >= nyquist:
+            raise HavSimError(f"excitation.band_hz: upper edge {band[1]:g} Hz is at or above the Nyquist frequency "
+                              f"{nyquist:g} Hz of simulation.output_rate_hz; lower it or raise the output rate")
+    f = t.get("frequency_hz")
+    if isinstance(f, (int, float)) and not isinstance(f, bool) and f >= nyquist:
+        raise HavSimError(f"excitation.frequency_hz: {f:g} Hz is at or above the Nyquist frequency {nyquist:g} Hz")
+    return dict(t)
+
+
+def parse(text: str, path: Path | None = None) -> Scenario:
+    """Parse and validate scenario text.
+
+    Raises
+    ------
+    HavSimError
+        On invalid TOML or any invalid key (the message names it).
+    """
+    where = path.name if path else "scenario"
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise HavSimError(f"{where}: invalid TOML: {exc}") from None
+    _check_keys(doc, {"name", "description", "model", "excitation", "simulation", "log"}, "scenario")
+    if "excitation" not in doc:
+        raise HavSimError("scenario.excitation: missing table [excitation]")
+    base = path.parent if path else None
+    sim = _simulation(doc.get("simulation", {}))
+    name = _get(doc, "name", str, "scenario", path.stem if path else "scenario")
+    return Scenario(
+        name=name,
+        path=path,
+        description=_get(doc, "description", str, "scenario", ""),
+        model=_model(doc.get("model", {}), base),
+        excitation=_excitation(doc["excitation"], sim),
+        simulation=sim,
+        log=_log(doc.get("log", {}), sim),
+        source_text=text,
+    )
+
+
+def load(path: str | Path) -> Scenario:
+    """Read and validate a scenario file."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise HavSimError(f"scenario: file {str(path)!r} does not exist") from None
+    except OSError as exc:
+        raise HavSimError(f"scenario: cannot read {str(path)!r}: {exc.strerror}") from None
+    return parse(text, path.resolve())
