@@ -1,5 +1,5 @@
 # Two commands do all the setup on a fresh machine (README, Quick start):
-#   make run    — create .venv, install hav-sim, run the main job on the default scenario
+#   make run    — create .venv, install hav-sim, run the virtual shaker on the default scenario
 #   make test   — create .venv, install hav-sim with test extras, run the test-suite
 PYTHON ?= python3
 VENV   := .venv
@@ -17,7 +17,7 @@ $(STAMP): pyproject.toml
 install: $(STAMP)
 
 run: $(STAMP)
-	$(BIN)/hav-sim modes bent_arm
+	$(BIN)/hav-sim run scenarios/shaker_bent_arm.toml
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

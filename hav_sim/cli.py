@@ -217,9 +217,9 @@ def cmd_run(args) -> int:
     if not args.no_progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=scn.simulation.duration_s, unit="s", unit_scale=False, desc="simulated",
-                   bar_format="{desc}: {n:.2f}/{total:.2f} s |{bar}| {rate_fmt} [{elapsed}<{remaining}]",
-                   file=sys.stderr, dynamic_ncols=True)
+        bar = tqdm(total=scn.simulation.duration_s, unit="s", desc="simulated",
+                   bar_format="{desc}: {n:.2f}/{total:.2f} s |{bar}| {rate_noinv_fmt} simulated per wall second "
+                              "[{elapsed}<{remaining}]", file=sys.stderr, dynamic_ncols=True)
 
     def progress(t: float) -> None:
         bar.update(t - bar.n)

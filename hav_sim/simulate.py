@@ -319,6 +319,7 @@ class Ledger:
     stored0: float | None = None
     last: tuple | None = None
     peak_input: float = 0.0
+    peak_kinetic: float = 0.0
 
 
 def run(dm: DrivenModel, exc: Excitation, duration_s: float, output_rate_hz: float,
@@ -372,9 +373,10 @@ def run(dm: DrivenModel, exc: Excitation, duration_s: float, output_rate_hz: flo
                                   control_spec=applied, nstep=1)
         block = _channels(dm, groups, sens[:, 0], q, qd, z_out[sl], v_out[sl], a_out[sl], ledger,
                           1.0 / output_rate_hz)
-        stored = block["/hav/energy"][:, 2]
-        if stored.max() > 10.0 * (ledger.peak_input + ledger.stored0) + 1e-9:
-            raise HavSimError(f"simulation diverged near t = {t_now:.6g} s (stored energy grew beyond the input); "
+        # A passive system's kinetic energy never exceeds the energy put in (plus what
+        # it started with); growth far beyond that is a numerical or model instability.
+        if ledger.peak_kinetic > 10.0 * (ledger.peak_input + abs(ledger.stored0)) + 1e-12:
+            raise HavSimError(f"simulation diverged near t = {t_now:.6g} s (kinetic energy grew beyond the energy put in); "
                               "reduce simulation.timestep_s")
         q_full = np.zeros((stop - start, dm.lin.M.shape[0]))
         q_full[:, dm.lin.free] = q + np.outer(z_out[sl], dm.frame)
@@ -429,8 +431,9 @@ def _channels(dm, groups, sens, q, qd, z_b, v_b, a_b, ledger: Ledger, dt_out) ->
 
     power_in = v_b * sum(t["beta"] * tension[t["name"]] for t in dm.tendons)
     qd_abs = qd + np.outer(v_b, dm.frame)
-    stored = 0.5 * np.einsum("ij,jk,ik->i", qd_abs, dm.mass, qd_abs)
-    stored += sum(0.5 * t["k"] * stretch[t["name"]] ** 2 for t in dm.tendons)
+    kinetic = 0.5 * np.einsum("ij,jk,ik->i", qd_abs, dm.mass, qd_abs)
+    ledger.peak_kinetic = max(ledger.peak_kinetic, float(kinetic.max()))
+    stored = kinetic + sum(0.5 * t["k"] * stretch[t["name"]] ** 2 for t in dm.tendons)
     if ledger.stored0 is None:
         ledger.stored0 = float(stored[0])
     cum_in = _cumulative(ledger.energy_in, None if ledger.last is None else ledger.last[0], power_in, dt_out)
