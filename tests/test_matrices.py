@@ -40,26 +40,22 @@ def _check_handle_driven(lin, idx, M, C, K, kb, cb, tissue_mass, what):
     assert lin.K[b, b] == pytest.approx(kb.sum(), rel=RTOL)
 
 
-@pytest.mark.parametrize("path", parameter_files("bent_arm"), ids=lambda p: p.stem)
-def test_bent_arm_matrices(path):
-    p = si_values(path)
-    asm = assembly.handle_driven("bent_arm", params.load(path))
-    lin = linear.linearize(asm.model, asm.driven)
-    idx = _reorder(lin, BENT_DOFS, ref.BENT_COORDS)
-    M, C, K = ref.bent_arm_mck(p)
-    kb, cb = ref.bent_arm_forcing(p)
-    _check_handle_driven(lin, idx, M, C, K, kb, cb, p["m_tf"] + p["m_tp"], path.stem)
+ARMS = {
+    "bent_arm": (BENT_DOFS, ref.BENT_COORDS, ref.bent_arm_mck, ref.bent_arm_forcing),
+    "extended_arm": (EXTENDED_DOFS, ref.EXTENDED_COORDS, ref.extended_arm_mck, ref.extended_arm_forcing),
+}
 
 
-@pytest.mark.parametrize("path", parameter_files("extended_arm"), ids=lambda p: p.stem)
-def test_extended_arm_matrices(path):
+@pytest.mark.parametrize("model, path", [(m, p) for m in ARMS for p in parameter_files(m)],
+                         ids=lambda x: getattr(x, "stem", x))
+def test_hand_arm_matrices(model, path):
+    dofs, coords, mck, forcing = ARMS[model]
     p = si_values(path)
-    asm = assembly.handle_driven("extended_arm", params.load(path))
+    asm = assembly.handle_driven(model, params.load(path))
     lin = linear.linearize(asm.model, asm.driven)
-    idx = _reorder(lin, EXTENDED_DOFS, ref.EXTENDED_COORDS)
-    M, C, K = ref.extended_arm_mck(p)
-    kb, cb = ref.extended_arm_forcing(p)
-    _check_handle_driven(lin, idx, M, C, K, kb, cb, p["m_tf"] + p["m_tp"], path.stem)
+    M, C, K = mck(p)
+    kb, cb = forcing(p)
+    _check_handle_driven(lin, _reorder(lin, dofs, coords), M, C, K, kb, cb, p["m_tf"] + p["m_tp"], path.stem)
 
 
 def test_iso10068_matrices():
