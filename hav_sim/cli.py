@@ -59,11 +59,43 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scenario", help="scenario file (TOML), e.g. scenarios/shaker_bent_arm.toml")
     p.add_argument("-o", "--output", metavar="PATH", help="MCAP file (default logs/<scenario>-<UTC time>.mcap)")
     p.add_argument("--duration", type=float, metavar="S", help="override simulation.duration_s")
+    p.add_argument("--settle", type=float, metavar="S", help="override simulation.settle_s")
     p.add_argument("--seed", type=int, metavar="N", help="override simulation.seed")
     p.add_argument("--integrator", metavar="NAME", help="override simulation.integrator (RK4, Euler, implicitfast, implicit)")
     p.add_argument("--timestep", type=float, metavar="S", help="override simulation.timestep_s")
     p.add_argument("--force", action="store_true", help="overwrite an existing output file")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    p = sub.add_parser("analyze", help="FRFs, VPA in both domains and ISO 5349-1 values of a run log")
+    p.add_argument("log", help="MCAP log written by 'hav-sim run'")
+    p.add_argument("--band", type=float, nargs=2, default=(2.5, 1000.0), metavar=("F1", "F2"),
+                   help="band for overall values and FRFs, Hz (default 2.5 1000)")
+    p.add_argument("--resolution", type=float, default=1.0, metavar="HZ",
+                   help="Welch frequency resolution for FRFs and spectra, Hz (default 1)")
+    p.add_argument("--location", choices=("b", "h"), help="fixture-driven logs: refer to the fixture (b) or handle (h)")
+    cancel = p.add_mutually_exclusive_group()
+    cancel.add_argument("--cancel-mass", type=float, metavar="KG", help="handle inertia cancellation by a stated mass (Eq. 2.9)")
+    cancel.add_argument("--bare", metavar="LOG", help="handle inertia cancellation by a bare-handle run log")
+    p.add_argument("--exposure-hours", type=float, metavar="H", help="daily exposure time for A(8) and the EU verdict")
+    p.add_argument("--report", metavar="DIR", help="write report.md, summary.json and figures to DIR")
+    p.add_argument("--no-model", action="store_true", help="skip the model's frequency-domain results")
+    p.add_argument("--json", action="store_true", help="print the JSON summary")
+
+    p = sub.add_parser("vpa", help="vibration power absorption of a scenario, time vs frequency domain")
+    p.add_argument("scenario", help="scenario file (TOML)")
+    p.add_argument("--compare", action="store_true", required=True,
+                   help="run the time-domain simulation and the frequency-domain evaluation on the same excitation")
+    p.add_argument("--band", type=float, nargs=2, default=(2.5, 1000.0), metavar=("F1", "F2"))
+    p.add_argument("--duration", type=float, metavar="S", help="override simulation.duration_s")
+    p.add_argument("--settle", type=float, metavar="S", help="override simulation.settle_s")
+    p.add_argument("--seed", type=int, metavar="N", help="override simulation.seed")
+    p.add_argument("-o", "--output", metavar="PATH", help="keep the run's MCAP log here (default: a temporary file)")
+    p.add_argument("--force", action="store_true", help="overwrite an existing output file")
+    p.add_argument("--json", action="store_true", help="print JSON")
+
+    p = sub.add_parser("exposure", help="daily vibration exposure A(8) (ISO 5349-1) and the EU 2002/44/EC verdict")
+    p.add_argument("tasks", nargs="+", metavar="AHV:HOURS", help="per task: vibration total value (m/s^2) and hours, e.g. 4.6:2")
+    p.add_argument("--json", action="store_true", help="print JSON")
 
     p = sub.add_parser("handle", help="bare instrumented handle on the shaker fixture: k_h, c_h, modes, f_L")
     p.add_argument("--fn", type=float, metavar="HZ", help="handle natural frequency, Hz (default: the preset's)")
@@ -209,7 +241,8 @@ def cmd_run(args) -> int:
     from hav_sim import pipeline, scenario  # the simulation stack loads only when needed
 
     scn = scenario.load(args.scenario).with_overrides(
-        duration_s=args.duration, seed=args.seed, integrator=args.integrator, timestep_s=args.timestep)
+        duration_s=args.duration, settle_s=args.settle, seed=args.seed, integrator=args.integrator,
+        timestep_s=args.timestep)
     out = Path(args.output) if args.output else pipeline.default_output(scn)
     if out.exists() and not args.force:
         raise HavSimError(f"output: {out} exists; use --force to overwrite")
@@ -242,7 +275,100 @@ def cmd_run(args) -> int:
     return 0
 
 
-COMMANDS = {"modes": cmd_modes, "frf": cmd_frf, "handle": cmd_handle, "run": cmd_run}
+def _summary(result: dict) -> dict:
+    keys = ("a_rms", "a_hw", "band_hz", "vpa_time_mw", "vpa_frequency_mw", "vpa_dpmi_mw", "frf")
+    return {k: result[k] for k in keys if k in result} | {"complete": result["complete"], "warnings": result["warnings"]}
+
+
+def _vpa_table(result: dict) -> str:
+    t, u = result.get("vpa_time_mw", {}), result.get("vpa_time_uncertainty_mw", {})
+    fd = result.get("vpa_frequency_mw", {})
+    lines = [f"{'substructure':<12} {'time (mW)':>12} {'+-1 sigma':>10} {'frequency (mW)':>15} {'diff':>9}"]
+    for k in t:
+        diff = f"{100 * (t[k] / fd[k] - 1):+8.3f}%" if fd.get(k) else ""
+        lines.append(f"{k:<12} {t[k]:12.3f} {u.get(k, 0):10.3f} {fd.get(k, float('nan')):15.3f} {diff:>9}")
+    return "\n".join(lines)
+
+
+def cmd_analyze(args) -> int:
+    from hav_sim import analysis
+
+    result = analysis.analyze(args.log, args.band, args.resolution, args.location, args.cancel_mass, args.bare,
+                              args.exposure_hours, model=not args.no_model)
+    if args.report:
+        from hav_sim import plots, report
+
+        figures = plots.make_figures(result, Path(args.report))
+        path = report.write_report(result, Path(args.report), figures)
+        if not args.json:
+            print(f"wrote {path}")
+    if args.json:
+        print(json.dumps(_summary(result)))
+        return 0
+    for w in result["warnings"]:
+        print(f"warning: {w}", file=sys.stderr)
+    print(f"{result['scenario']}: a_rms = {result['a_rms']:.4g} m/s^2, a_hw = {result['a_hw']:.4g} m/s^2, "
+          f"band {result['band_hz'][0]:g}-{result['band_hz'][1]:g} Hz, window {result['window_s'][0]:g}-"
+          f"{result['window_s'][1]:g} s")
+    if "vpa_time_mw" in result:
+        print(_vpa_table(result))
+        print(f"VPA from the estimated DPMI (Eq. 1.3): {result['vpa_dpmi_mw']:.3f} mW")
+    if "exposure" in result:
+        e = result["exposure"]
+        print(f"A(8) = {e['a8_m_s2']:.3g} m/s^2 for {e['hours']:g} h: {e['verdict']}")
+    return 0
+
+
+def cmd_vpa(args) -> int:
+    import tempfile
+
+    from hav_sim import analysis, pipeline, scenario
+
+    scn = scenario.load(args.scenario).with_overrides(duration_s=args.duration, settle_s=args.settle, seed=args.seed)
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(args.output) if args.output else Path(tmp) / "vpa.mcap"
+        if out.exists() and not args.force:
+            raise HavSimError(f"output: {out} exists; use --force to overwrite")
+        pipeline.run_scenario(scn, out, force=args.force)
+        result = analysis.analyze(out, args.band)
+    if "vpa_frequency_mw" not in result:
+        raise HavSimError("vpa: the frequency-domain evaluation failed: " + "; ".join(result["warnings"]))
+    doc = {"time_mw": result["vpa_time_mw"], "frequency_mw": result["vpa_frequency_mw"],
+           "difference_pct": result["difference_pct"], "time_uncertainty_mw": result["vpa_time_uncertainty_mw"],
+           "band_hz": result["band_hz"], "window_s": result["window_s"], "a_hw": result["a_hw"], "a_rms": result["a_rms"]}
+    if args.json:
+        print(json.dumps(doc))
+        return 0
+    print(f"{scn.name}: VPA over {doc['band_hz'][0]:g}-{doc['band_hz'][1]:g} Hz, analysis window "
+          f"{doc['window_s'][0]:g}-{doc['window_s'][1]:g} s, a_hw = {doc['a_hw']:.4g} m/s^2")
+    print(_vpa_table(result))
+    return 0
+
+
+def cmd_exposure(args) -> int:
+    from hav_sim import weighting
+
+    tasks = []
+    for text in args.tasks:
+        try:
+            a, h = (float(x) for x in text.split(":"))
+        except ValueError:
+            raise HavSimError(f"tasks: {text!r} is not AHV:HOURS, e.g. 4.6:2") from None
+        if a < 0 or h <= 0:
+            raise HavSimError(f"tasks: {text!r}: need a_hv >= 0 m/s^2 and hours > 0")
+        tasks.append((a, h))
+    a8 = weighting.daily_exposure(tasks)
+    doc = {"tasks": [{"a_hv_m_s2": a, "hours": h, "a8_m_s2": weighting.daily_exposure([(a, h)])} for a, h in tasks],
+           "a8_m_s2": a8, "verdict": weighting.eu_verdict(a8)}
+    if args.json:
+        print(json.dumps(doc))
+    else:
+        print(f"A(8) = {a8:.3g} m/s^2: {doc['verdict']}")
+    return 0
+
+
+COMMANDS = {"modes": cmd_modes, "frf": cmd_frf, "handle": cmd_handle, "run": cmd_run, "analyze": cmd_analyze,
+            "vpa": cmd_vpa, "exposure": cmd_exposure}
 
 
 def main(argv: list[str] | None = None) -> int:

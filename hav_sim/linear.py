@@ -129,11 +129,14 @@ def base_motion_response(lin: LinearModel, freqs_hz: np.ndarray) -> np.ndarray:
         raise HavSimError("base motion needs a driven coordinate")
     freqs_hz = np.atleast_1d(np.asarray(freqs_hz, dtype=float))
     f, b = lin.free, lin.driven
+    ix = np.ix_(f, f)
     out = np.zeros((freqs_hz.size, lin.M.shape[0]), dtype=complex)
     out[:, b] = 1.0
-    for k, fr in enumerate(freqs_hz):
-        D = lin.dynamic_stiffness(2.0 * np.pi * fr)
-        out[k, f] = np.linalg.solve(D[np.ix_(f, f)], -D[f, b])
+    # Batched solves, in chunks to bound memory for long line spectra.
+    for s0 in range(0, freqs_hz.size, 4096):
+        w = 2.0 * np.pi * freqs_hz[s0:s0 + 4096, None, None]
+        D = lin.K[None] - w**2 * lin.M[None] + 1j * w * lin.C[None]
+        out[s0:s0 + 4096, f] = np.linalg.solve(D[:, ix[0], ix[1]], -D[:, f, b][..., None])[..., 0]
     return out
 
 

@@ -85,14 +85,19 @@ def equalize(asm: assembly.Assembly, target: excitation.Excitation) -> excitatio
                    description={**target.description, "equalized_at": "grip (cap)"})
 
 
+def assemble(scn: Scenario) -> assembly.Assembly:
+    """The assembled model a scenario describes."""
+    mc = scn.model
+    hand_ps = _hand_params(scn)
+    if mc.drive == "handle":
+        return assembly.handle_driven(mc.hand_arm, hand_ps)
+    return assembly.fixture_driven(mc.hand_arm, hand_ps, _fixture_params(scn))
+
+
 def build(scn: Scenario) -> Prepared:
     """Resolve a scenario into the models and the excitation (no stepping)."""
     mc, sim = scn.model, scn.simulation
-    hand_ps = _hand_params(scn)
-    if mc.drive == "handle":
-        asm = assembly.handle_driven(mc.hand_arm, hand_ps)
-    else:
-        asm = assembly.fixture_driven(mc.hand_arm, hand_ps, _fixture_params(scn))
+    asm = assemble(scn)
     cfg = dict(scn.excitation)
     if "path" in cfg and scn.path is not None and not Path(cfg["path"]).is_absolute():
         cfg["path"] = str(scn.path.parent / cfg["path"])
@@ -100,7 +105,10 @@ def build(scn: Scenario) -> Prepared:
         # Synthesize the sweep at the output rate so that none of its components
         # lies above the output grid's Nyquist frequency.
         cfg.setdefault("sample_rate_hz", sim.output_rate_hz)
-    exc = excitation.from_config(cfg, sim.duration_s, sim.seed)
+    # The excitation's period (random, sweep, record) is the analysis window after the
+    # settle time; the settle time plays the end of that period first, so the window
+    # is one whole period in periodic steady state (leakage-free analysis).
+    exc = excitation.from_config(cfg, sim.duration_s - sim.settle_s, sim.seed)
     if mc.equalize:
         exc = equalize(asm, exc)
     dm = simulate.prepare(asm, sim.integrator, sim.timestep_s)
@@ -131,6 +139,10 @@ def _metadata(prep: Prepared) -> dict[str, str]:
         "timestep_s": repr(scn.simulation.timestep_s),
         "output_rate_hz": repr(scn.simulation.output_rate_hz),
         "duration_s": repr(scn.simulation.duration_s),
+        "settle_s": repr(scn.simulation.settle_s),
+        "substructures": json.dumps(asm.annotations.substructures),
+        "contacts": json.dumps({k: list(v[1]) for k, v in asm.annotations.contacts.items()}),
+        "dampers": json.dumps({t["name"]: t["c"] for t in prep.driven.tendons if t["c"] > 0}),
         "versions": json.dumps(versions()),
         "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "command": " ".join(sys.argv),

@@ -41,6 +41,7 @@ class ModelConfig:
 @dataclass(frozen=True)
 class SimulationConfig:
     duration_s: float = 10.0
+    settle_s: float = 0.0
     seed: int = 0
     integrator: str = "RK4"
     timestep_s: float = 1e-5
@@ -71,7 +72,7 @@ class Scenario:
     overrides: dict = field(default_factory=dict)
 
     def with_overrides(self, **changes: Any) -> "Scenario":
-        """Apply command-line overrides (duration_s, seed, integrator, timestep_s)."""
+        """Apply command-line overrides (duration_s, settle_s, seed, integrator, timestep_s)."""
         given = {k: v for k, v in changes.items() if v is not None}
         if not given:
             return self
@@ -153,11 +154,15 @@ def _simulation(t: dict, where: str = "simulation") -> SimulationConfig:
     d = SimulationConfig()
     sim = SimulationConfig(
         duration_s=_get(t, "duration_s", float, where, d.duration_s, positive=True),
+        settle_s=_get(t, "settle_s", float, where, d.settle_s, minimum=0.0),
         seed=_get(t, "seed", int, where, d.seed, minimum=0),
         integrator=_get(t, "integrator", str, where, d.integrator, choices=INTEGRATORS),
         timestep_s=_get(t, "timestep_s", float, where, d.timestep_s, positive=True),
         output_rate_hz=_get(t, "output_rate_hz", float, where, d.output_rate_hz, positive=True),
     )
+    if sim.settle_s >= sim.duration_s:
+        raise HavSimError(f"{where}.settle_s: must be shorter than duration_s = {sim.duration_s:g} s, "
+                          f"got {sim.settle_s:g} s")
     ratio = 1.0 / (sim.timestep_s * sim.output_rate_hz)
     if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
         raise HavSimError(f"{where}.output_rate_hz: must divide the step rate 1/timestep_s = "

@@ -165,6 +165,8 @@ def prepare(asm: Assembly, integrator: str = "RK4", timestep: float = 1e-5) -> D
     for s in site_names:
         spec.add_sensor(name=f"acc:{s}", type=mujoco.mjtSensor.mjSENS_FRAMELINACC,
                         objtype=mujoco.mjtObj.mjOBJ_SITE, objname=s)
+        spec.add_sensor(name=f"vel:{s}", type=mujoco.mjtSensor.mjSENS_FRAMELINVEL,
+                        objtype=mujoco.mjtObj.mjOBJ_SITE, objname=s)
     tendon_names = [_name(full, mujoco.mjtObj.mjOBJ_TENDON, t) for t in range(full.ntendon)]
     for t in tendon_names:
         spec.add_sensor(name=f"len:{t}", type=mujoco.mjtSensor.mjSENS_TENDONPOS, objtype=mujoco.mjtObj.mjOBJ_TENDON, objname=t)
@@ -211,6 +213,7 @@ def prepare(asm: Assembly, integrator: str = "RK4", timestep: float = 1e-5) -> D
         mujoco.mj_jacSite(full, fdata, jac, None, sid)
         dm.sites[s] = {
             "adr": _sensor(sensor_model, f"acc:{s}"),
+            "vel": _sensor(sensor_model, f"vel:{s}"),
             "frame": jac @ e_full,  # site motion per unit translation of the moving frame
             "mass": float(full.body_mass[full.site_bodyid[sid]]),
         }
@@ -279,6 +282,7 @@ def channel_groups(dm: DrivenModel) -> dict[str, list[Channel]]:
             Channel("drive_disp_z", "m", f"prescribed displacement of {drive} along z_h"),
             Channel("drive_vel_z", "m/s", f"prescribed velocity of {drive} along z_h"),
             Channel("drive_acc_z", "m/s^2", f"prescribed acceleration of {drive} along z_h"),
+            Channel("grip_vel_z", "m/s", "velocity of the gripped surface (driving point)"),
         ],
         "/hav/acceleration": [Channel("grip_acc_z", "m/s^2", "acceleration of the gripped surface (driving point)")]
         + [Channel(_output_channel(n), "m/s^2", f"absolute acceleration at site {s}") for n, (s, _) in ann.outputs.items()],
@@ -399,9 +403,14 @@ def _channels(dm, groups, sens, q, qd, z_b, v_b, a_b, ledger: Ledger, dt_out) ->
         rate[t["name"]] = sens[:, t["vel"]] + t["gamma"] * v_b
         tension[t["name"]] = t["k"] * stretch[t["name"]] + t["c"] * rate[t["name"]]
     axis_z = ann.axes["z"]
-    out = {"/hav/drive": np.column_stack([z_b, v_b, a_b])}
     contacts = list(ann.contacts.items())
     grip_site = contacts[0][1][0] if contacts else None
+    if grip_site:
+        info = dm.sites[grip_site]
+        grip_vel = (sens[:, info["vel"]:info["vel"] + 3] + np.outer(v_b, info["frame"])) @ axis_z
+    else:
+        grip_vel = v_b
+    out = {"/hav/drive": np.column_stack([z_b, v_b, a_b, grip_vel])}
     cols = [acc[grip_site] @ axis_z if grip_site else a_b]
     for name, (site, axis) in dm.outputs.items():
         cols.append(acc[site] @ axis)

@@ -54,3 +54,43 @@ def flat_psd_for_a_hw(a_hw: float, f_lo: float, f_hi: float, points: int = 200_0
     """
     f = np.geomspace(f_lo, f_hi, points)
     return a_hw**2 / float(np.trapezoid(np.abs(w_h(f)) ** 2, f))
+
+
+def a_hw_of_lines(freqs_hz: np.ndarray, phasors: np.ndarray) -> tuple[float, float]:
+    """Unweighted rms and W_h-weighted rms (m/s^2) of a line spectrum of phasors."""
+    ms = np.abs(phasors) ** 2 / 2.0
+    return float(np.sqrt(ms.sum())), float(np.sqrt((np.abs(w_h(freqs_hz)) ** 2 * ms).sum()))
+
+
+def vibration_total_value(a_hwx: float, a_hwy: float, a_hwz: float) -> float:
+    """ISO 5349-1 vibration total value a_hv = sqrt(a_hwx^2 + a_hwy^2 + a_hwz^2), m/s^2."""
+    return float(np.sqrt(a_hwx**2 + a_hwy**2 + a_hwz**2))
+
+
+def daily_exposure(tasks: list[tuple[float, float]]) -> float:
+    """Daily vibration exposure A(8), m/s^2, from (a_hv in m/s^2, duration in hours) per task.
+
+    A_i(8) = a_hv,i sqrt(T_i / 8 h) and A(8) = sqrt(sum A_i(8)^2) (ISO 5349-1, Eqs. 2-3).
+
+    Examples
+    --------
+    >>> round(daily_exposure([(7.4, 2.5)]), 2)          # ISO 5349-2 worked example
+    4.14
+    >>> round(daily_exposure([(4.6, 2.0), (6.0, 1.0), (3.6, 2.0)]), 2)
+    3.61
+    """
+    return float(np.sqrt(sum(a**2 * hours / 8.0 for a, hours in tasks)))
+
+
+#: Directive 2002/44/EC, hand-arm vibration: daily exposure action and limit values (m/s^2).
+EU_ACTION_VALUE = 2.5
+EU_LIMIT_VALUE = 5.0
+
+
+def eu_verdict(a8: float) -> str:
+    """Which side of the 2002/44/EC action (2.5 m/s^2) and limit (5 m/s^2) values A(8) lies."""
+    if a8 >= EU_LIMIT_VALUE:
+        return f"at or above the exposure limit value ({EU_LIMIT_VALUE:g} m/s^2)"
+    if a8 >= EU_ACTION_VALUE:
+        return f"at or above the exposure action value ({EU_ACTION_VALUE:g} m/s^2), below the limit value"
+    return f"below the exposure action value ({EU_ACTION_VALUE:g} m/s^2)"

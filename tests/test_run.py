@@ -26,7 +26,7 @@ def _doctor(path: Path) -> None:
 def default_run(tmp_path_factory):
     """The README default scenario, shortened to 1 s, through the CLI."""
     out = tmp_path_factory.mktemp("run") / "default.mcap"
-    res = run_cli("run", str(DEFAULT), "-o", str(out), "--duration", "1", "--no-progress")
+    res = run_cli("run", str(DEFAULT), "-o", str(out), "--duration", "1", "--settle", "0", "--no-progress")
     assert res.returncode == 0, res.stderr
     return out, res
 
@@ -45,7 +45,7 @@ def test_default_scenario_reads_back_bit_exact(default_run):
     out, _ = default_run
     log = mcap_log.read_log(out)
     assert log.complete and not log.warnings
-    scn = scenario.load(DEFAULT).with_overrides(duration_s=1.0)
+    scn = scenario.load(DEFAULT).with_overrides(duration_s=1.0, settle_s=0.0)
     prep = pipeline.build(scn)
     groups = simulate.channel_groups(prep.driven)
     blocks = list(simulate.run(prep.driven, prep.excitation, 1.0, scn.simulation.output_rate_hz, scn.log.block_s))
@@ -69,7 +69,7 @@ def test_log_carries_run_configuration(default_run):
 
 
 def test_reproducible_with_seed(tmp_path):
-    scn = scenario.load(DEFAULT).with_overrides(duration_s=0.2)
+    scn = scenario.load(DEFAULT).with_overrides(duration_s=0.2, settle_s=0.0)
     a = pipeline.build(scn).excitation
     b = pipeline.build(scn).excitation
     c = pipeline.build(scn.with_overrides(seed=2)).excitation
@@ -80,15 +80,15 @@ def test_reproducible_with_seed(tmp_path):
 def test_never_overwrites_without_force(default_run, tmp_path):
     out = tmp_path / "x.mcap"
     out.write_bytes(b"precious")
-    res = run_cli("run", str(DEFAULT), "-o", str(out), "--duration", "0.1", "--no-progress")
+    res = run_cli("run", str(DEFAULT), "-o", str(out), "--duration", "0.1", "--settle", "0", "--no-progress")
     assert res.returncode == 2 and "--force" in res.stderr and len(res.stderr.strip().splitlines()) == 1
     assert out.read_bytes() == b"precious"
-    res = run_cli("run", str(DEFAULT), "-o", str(out), "--duration", "0.1", "--no-progress", "--force")
+    res = run_cli("run", str(DEFAULT), "-o", str(out), "--duration", "0.1", "--settle", "0", "--no-progress", "--force")
     assert res.returncode == 0, res.stderr
 
 
 def test_default_output_path(tmp_path):
-    res = subprocess.run([sys.executable, "-m", "hav_sim", "run", str(DEFAULT), "--duration", "0.05", "--no-progress"],
+    res = subprocess.run([sys.executable, "-m", "hav_sim", "run", str(DEFAULT), "--duration", "0.05", "--settle", "0", "--no-progress"],
                          capture_output=True, text=True, cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     files = list((tmp_path / "logs").glob("shaker_bent_arm-*Z.mcap"))
@@ -96,7 +96,7 @@ def test_default_output_path(tmp_path):
 
 
 def test_interrupted_run_leaves_valid_incomplete_log(tmp_path):
-    scn = scenario.load(DEFAULT).with_overrides(duration_s=1.0)
+    scn = scenario.load(DEFAULT).with_overrides(duration_s=1.0, settle_s=0.0)
     out = tmp_path / "cut.mcap"
 
     def stop(t):

@@ -1,0 +1,294 @@
+"""Analysis of a virtual shaker log: FRFs, VPA in both domains, ISO 5349-1 values.
+
+:func:`analyze` turns an MCAP log into the numbers a vibration lab publishes (README,
+"Analysis"):
+
+* H1 FRFs with coherence (Welch, Hann, 50 % overlap, resolution ``resolution_hz``):
+  DPMI (total and per driving point), apparent mass and every transmissibility,
+  referred to the handle ('h', the cap accelerometer) or the fixture ('b') for a
+  fixture-driven log, with optional handle-inertia cancellation (Eq. 2.9) by a stated
+  mass or a bare-handle log.
+* VPA per damper and substructure, time domain: from the logged relative velocities
+  of the analysis window (after the settle time), c |dv_k|^2 / 2 summed over the lines
+  in the band; broadband, the steady-state mean of c dv^2 and of F v at the driving point.
+* VPA, frequency domain: from the estimated DPMI, integral of Re[DPMI] G_v (Eq. 1.3);
+  and from the model rebuilt from the log's own scenario, for the handle acceleration
+  actually logged (Eqs. 5.1-5.6), line by line.
+* ISO 5349-1: a_rms, a_hw (W_h applied exactly in the frequency domain), one-third
+  octave band values, A(8) and the 2002/44/EC verdict for a given exposure time.
+
+The analysis window is ``[settle_s, end]``; scenarios make it one whole period of the
+excitation in periodic steady state, so line spectra are leakage-free and the time and
+frequency domains can be compared line by line.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from hav_sim import biodynamics, conventions, linear, mcap_log, metrics, weighting
+from hav_sim.errors import HavSimError
+
+SUBSTRUCTURE_ORDER = ("fingers", "palm", "hand_back", "wrist", "elbow", "shoulder", "trunk")
+RANDOM_KINDS = ("random", "psd_table")
+
+
+def _mag_phase(x: np.ndarray, coherence: np.ndarray | None = None) -> dict:
+    out = {"magnitude": np.abs(x).tolist(), "phase_deg": np.degrees(np.angle(x)).tolist()}
+    if coherence is not None:
+        out["coherence"] = coherence.tolist()
+    return out
+
+
+def _need(log: mcap_log.Log, names, what: str) -> None:
+    missing = [n for n in names if n not in log.channels]
+    if missing:
+        raise HavSimError(f"log: channel {missing[0]!r} is missing; {what} needs it")
+
+
+def _window(log: mcap_log.Log, settle_s: float) -> np.ndarray:
+    t = log.time_s["drive_acc_z"]
+    sel = t >= settle_s - 0.5 / log.sample_rate_hz
+    if sel.sum() < 64:
+        raise HavSimError(f"log: only {int(sel.sum())} samples after the settle time {settle_s:g} s; "
+                          "nothing to analyse")
+    return sel
+
+
+def _model(run: dict, warnings: list[str]):
+    """The assembly the log was made with, rebuilt from its own scenario text."""
+    from hav_sim import pipeline, scenario  # the simulation stack, only when a model is needed
+
+    path = Path(run["scenario_path"]) if run.get("scenario_path") else None
+    try:
+        scn = scenario.parse(run["scenario_toml"], path if path and path.exists() else None)
+        return pipeline.assemble(scn)
+    except (HavSimError, KeyError) as exc:
+        warnings.append(f"the model could not be rebuilt from the log ({exc}); model results are left out")
+        return None
+
+
+def _substructures(run: dict) -> dict[str, list[str]]:
+    subs = json.loads(run.get("substructures", "{}"))
+    ordered = {k: subs[k] for k in SUBSTRUCTURE_ORDER if k in subs}
+    ordered.update({k: v for k, v in subs.items() if k not in ordered})
+    return ordered
+
+
+def _by_substructure(values: dict[str, np.ndarray], subs: dict[str, list[str]]) -> dict[str, np.ndarray]:
+    out = {name: sum(values[t] for t in tendons) for name, tendons in subs.items()}
+    out["total"] = sum(out.values())
+    return out
+
+
+def _mw(d: dict) -> dict[str, float]:
+    return {k: 1e3 * float(v) for k, v in d.items()}
+
+
+def frf_estimates(log: mcap_log.Log, sel: np.ndarray, band, resolution_hz: float, location: str,
+                  cancel_mass_kg: float | None = None, bare: mcap_log.Log | None = None) -> dict:
+    """H1 FRFs with coherence (see module docstring)."""
+    fixture = log.metadata["hav_sim.run"].get("drive") == "fixture_z"
+    ref = ("grip_acc_z" if location == "h" else "drive_acc_z") if fixture else "drive_acc_z"
+    force = "support_force_z" if fixture else "driving_point_force_z"
+    _need(log, [ref, force], "the DPMI")
+    contacts = [c for c in json.loads(log.metadata["hav_sim.run"].get("contacts", "{}"))]
+    forces = [force] + ([f"{c}_force_z" for c in contacts] if not fixture and len(contacts) > 1 else [])
+    if fixture:
+        forces.append("driving_point_force_z")
+    motions = [n for n in log.channels if (n.endswith("_acc_z") or n.endswith("_acc_y"))
+               and n not in ("grip_acc_z", "drive_acc_z", "fixture_acc_z")]
+    cols = [n for n in forces + motions if n in log.channels]
+    f, gxx, gxy, gyy = metrics.cross_spectra(log.channels[ref][sel],
+                                             np.column_stack([log.channels[n][sel] for n in cols]),
+                                             log.sample_rate_hz, resolution_hz)
+    H, coh = h = metrics.h1(gxx, gxy, gyy)
+    keep = (f >= band[0]) & (f <= band[1])
+    f, H, coh = f[keep], H[keep], coh[keep]
+    jw = 2j * np.pi * f
+    am = H[:, 0]
+    if cancel_mass_kg is not None:
+        am = am - cancel_mass_kg
+    elif bare is not None:
+        bsel = _window(bare, float(bare.metadata["hav_sim.run"].get("settle_s", "0")))
+        bare_frf = frf_estimates(bare, bsel, band, resolution_hz, location)
+        if len(bare_frf["frequency_hz"]) != f.size or not np.allclose(bare_frf["frequency_hz"], f):
+            raise HavSimError("--bare: the bare-handle log must have the same sample rate and window length")
+        am = am - bare_frf["_apparent_mass"]
+    out = {"frequency_hz": f.tolist(), "dpmi": _mag_phase(am * jw, coh[:, 0]),
+           "apparent_mass": _mag_phase(am, coh[:, 0]), "_apparent_mass": am, "reference": ref, "force": force}
+    for j, name in enumerate(cols[1:], start=1):
+        if name.endswith("_force_z"):
+            key = "dpmi_interface" if name == "driving_point_force_z" else "dpmi_" + name[:-len("_force_z")]
+            out[key] = _mag_phase(H[:, j] * jw, coh[:, j])
+    out["transmissibility"] = {n.replace("_acc_", "_"): _mag_phase(H[:, j], coh[:, j])
+                               for j, n in enumerate(cols) if n in motions}
+    return out
+
+
+def analyze(path: str | Path, band_hz=(2.5, 1000.0), resolution_hz: float = 1.0, location: str | None = None,
+            cancel_mass_kg: float | None = None, bare_path: str | Path | None = None,
+            exposure_hours: float | None = None, model: bool = True) -> dict:
+    """Analyse a virtual shaker log; returns the JSON-serializable result (README, "Analysis").
+
+    Raises
+    ------
+    HavSimError
+        On a file that is not a hav-sim log, a log without the channels a metric needs,
+        or a band outside the logged range.
+    """
+    log = mcap_log.read_log(path)
+    run = log.metadata.get("hav_sim.run")
+    if not run or "drive_acc_z" not in log.channels:
+        raise HavSimError(f"log {path}: not a hav-sim run log (no hav_sim.run metadata or drive channels)")
+    fs = log.sample_rate_hz
+    f_lo, f_hi = (float(b) for b in band_hz)
+    if not 0 < f_lo < f_hi <= fs / 2:
+        raise HavSimError(f"--band: {f_lo:g}-{f_hi:g} Hz is outside the logged range 0 < f <= {fs / 2:g} Hz")
+    if not resolution_hz > 0:
+        raise HavSimError("--resolution: must be a positive frequency in Hz")
+    fixture = run.get("drive") == "fixture_z"
+    if location not in (None, "b", "h"):
+        raise HavSimError("--location: must be 'b' (fixture) or 'h' (handle)")
+    if location == "b" and not fixture:
+        raise HavSimError("--location b needs a fixture-driven log; this log drives the handle directly")
+    location = location or "h"
+    warnings = list(log.warnings)
+    if not log.complete:
+        warnings.append("the log is incomplete (interrupted or truncated); analysed up to its last complete chunk")
+    settle = float(run.get("settle_s", "0"))
+    sel = _window(log, settle)
+    t = log.time_s["drive_acc_z"][sel]
+    bare = mcap_log.read_log(bare_path) if bare_path else None
+
+    frf = frf_estimates(log, sel, (f_lo, f_hi), resolution_hz, location, cancel_mass_kg, bare)
+    am = frf.pop("_apparent_mass")
+    f_w = np.asarray(frf["frequency_hz"])
+
+    # Levels of the handle acceleration actually applied (the gripped surface).
+    grip = log.channels["grip_acc_z"][sel]
+    fl, A = metrics.line_spectrum(grip, fs)
+    a_rms, a_hw = weighting.a_hw_of_lines(fl, A)
+    ms = np.abs(A) ** 2 / 2.0
+    f_p, g_grip, _, _ = metrics.cross_spectra(grip, grip[:, None], fs, resolution_hz)
+    psd_band = (f_p >= f_lo) & (f_p <= f_hi)
+    centers = metrics.third_octave_centers(max(f_lo, fl[0]), f_hi)
+    lo, hi = metrics.third_octave_edges(centers)
+    band_ms = np.array([metrics.band_sum(fl, ms, a, b) for a, b in zip(lo, hi)])
+    band_wms = np.array([metrics.band_sum(fl, np.abs(weighting.w_h(fl)) ** 2 * ms, a, b) for a, b in zip(lo, hi)])
+
+    result = {
+        "log": str(path), "scenario": run.get("scenario_name", ""), "complete": log.complete, "warnings": warnings,
+        "parameters": "; ".join(f"{role}: {Path(v['file']).name} ({v['source'].get('table', '')})"
+                                for role, v in json.loads(run.get("parameters", "{}")).items()),
+        "band_hz": [f_lo, f_hi], "window_s": [float(t[0]), float(t[-1] + 1 / fs)], "resolution_hz": resolution_hz,
+        "location": location if fixture else "handle", "a_rms": a_rms, "a_hw": a_hw, "frf": frf,
+        "excitation_psd": {"frequency_hz": f_p[psd_band].tolist(), "psd": g_grip[psd_band].tolist(),
+                           "psd_weighted": (np.abs(weighting.w_h(f_p[psd_band])) ** 2 * g_grip[psd_band]).tolist()},
+        "third_octave_acceleration": {"center_hz": centers.tolist(), "rms": np.sqrt(band_ms).tolist(),
+                                      "weighted_rms": np.sqrt(band_wms).tolist()},
+    }
+    if exposure_hours is not None:
+        if not exposure_hours > 0:
+            raise HavSimError("--exposure-hours: must be a positive number of hours")
+        a8 = weighting.daily_exposure([(a_hw, exposure_hours)])
+        result["exposure"] = {"hours": exposure_hours, "a_hv_m_s2": a_hw, "a8_m_s2": a8,
+                              "verdict": weighting.eu_verdict(a8),
+                              "note": "a_hv from the z_h axis alone (the simulated excitation axis)"}
+
+    # VPA from the estimated DPMI (Eq. 1.3): handle velocity PSD = G_a / w^2.
+    g_ref = np.interp(f_w, f_p, g_grip)
+    result["vpa_dpmi_mw"] = 1e3 * float(metrics.band_integral(
+        f_w, np.real(am * 2j * np.pi * f_w) * g_ref / (2 * np.pi * f_w) ** 2, f_lo, f_hi))
+    _vpa(result, log, run, sel, fl, A, f_p, g_grip, (f_lo, f_hi), centers, resolution_hz, model, warnings)
+    return result
+
+
+def _vpa(result, log, run, sel, fl, A, f_p, g_grip, band, centers, resolution_hz, model, warnings) -> None:
+    dampers = json.loads(run.get("dampers", "{}"))
+    subs = _substructures(run)
+    if not subs or not dampers:
+        warnings.append("the log declares no substructures or dampers; VPA is left out")
+        return
+    names = [t for tendons in subs.values() for t in tendons]
+    _need(log, [f"{t}_rel_vel" for t in names], "the VPA")
+    fs = log.sample_rate_hz
+    in_band = (fl >= band[0]) & (fl <= band[1])
+    lo, hi = metrics.third_octave_edges(centers)
+
+    rel = np.column_stack([log.channels[f"{t}_rel_vel"][sel] for t in names])
+    _, V = metrics.line_spectrum(rel, fs)
+    line_power = {t: dampers[t] * np.abs(V[:, i]) ** 2 / 2.0 for i, t in enumerate(names)}
+    per_sub = _by_substructure(line_power, subs)
+    result["vpa_time_mw"] = _mw({k: v[in_band].sum() for k, v in per_sub.items()})
+    random = json.loads(run.get("excitation", "{}")).get("kind") in RANDOM_KINDS
+    # Each line of a Gaussian random signal carries an exponentially distributed power
+    # (std = mean), so the ensemble standard deviation of a band sum is sqrt(sum p_k^2).
+    result["vpa_time_uncertainty_mw"] = _mw({k: np.sqrt((v[in_band] ** 2).sum()) if random else 0.0
+                                             for k, v in per_sub.items()})
+    result["vpa_time_broadband_mw"] = _mw(_by_substructure(
+        {t: np.mean(dampers[t] * log.channels[f"{t}_rel_vel"][sel] ** 2) for t in names}, subs))
+    if "driving_point_force_z" in log.channels and "grip_vel_z" in log.channels:
+        p = log.channels["driving_point_force_z"][sel] * log.channels["grip_vel_z"][sel]
+        mean, err = metrics.mean_power(p)
+        result["vpa_driving_point_mw"] = {"mean": 1e3 * mean, "stderr": 1e3 * err}
+
+    _, _, _, g_rel = metrics.cross_spectra(rel[:, 0], rel, fs, resolution_hz)
+    keep = (f_p >= band[0]) & (f_p <= band[1])
+    dens_time = _by_substructure({t: dampers[t] * g_rel[:, i] for i, t in enumerate(names)}, subs)
+    spectra = {"frequency_hz": f_p[keep].tolist(),
+               "time_w_per_hz": {k: v[keep].tolist() for k, v in dens_time.items() if k != "total"}}
+    octave = {"center_hz": centers.tolist(),
+              "time_mw": {k: [1e3 * float(metrics.band_sum(fl, v, a, b)) for a, b in zip(lo, hi)]
+                          for k, v in per_sub.items() if k != "total"}}
+
+    asm = _model(run, warnings) if model else None
+    if asm is not None:
+        lines = fl[in_band]
+        model_lines = _model_line_power(asm, names, lines)
+        grip_ms = np.abs(A[in_band]) ** 2 / 2.0
+        fd = _by_substructure({t: model_lines[t] * grip_ms for t in names}, subs)
+        result["vpa_frequency_mw"] = _mw({k: v.sum() for k, v in fd.items()})
+        result["difference_pct"] = {k: 100.0 * (result["vpa_time_mw"][k] / v - 1.0) if v else 0.0
+                                    for k, v in result["vpa_frequency_mw"].items()}
+        dens = _model_line_power(asm, names, f_p[keep])
+        spectra["frequency_w_per_hz"] = {k: v.tolist() for k, v in _by_substructure(
+            {t: dens[t] * g_grip[keep] for t in names}, subs).items() if k != "total"}
+        octave["frequency_mw"] = {k: [1e3 * float(metrics.band_sum(lines, v, a, b)) for a, b in zip(lo, hi)]
+                                  for k, v in fd.items() if k != "total"}
+        result["frf_model"] = _model_frf(asm, np.asarray(result["frf"]["frequency_hz"]), run)
+    result["vpa_spectra"] = spectra
+    result["vpa_third_octave"] = octave
+
+
+def _model_line_power(asm, names: list[str], freqs: np.ndarray) -> dict[str, np.ndarray]:
+    """Power per damper per unit mean-square handle acceleration: c |s / z_grip|^2 / w^2."""
+    if freqs.size == 0:
+        return {t: np.zeros(0) for t in names}
+    r = biodynamics.respond(asm, freqs)
+    per_grip = 1.0 / biodynamics.grip_motion(asm, r)
+    out = {}
+    for t in names:
+        s = (r.q @ linear.tendon_coefficients(asm.model, t)) * per_grip
+        out[t] = linear.tendon_stiffness_damping(asm.model, t)[1] * np.abs(s) ** 2 / r.omega**2
+    return out
+
+
+def _model_frf(asm, f: np.ndarray, run: dict) -> dict:
+    """The model's frequency-domain curves on the estimate's frequencies, and ISO 10068's."""
+    from hav_sim import assembly
+
+    r = biodynamics.respond(asm, f)
+    out = {"frequency_hz": f.tolist()}
+    if asm.annotations.contacts:
+        out["dpmi"] = _mag_phase(biodynamics.dpmi(asm, r))
+        if len(asm.annotations.contacts) > 1:
+            for c in asm.annotations.contacts:
+                out[f"dpmi_{c}"] = _mag_phase(biodynamics.dpmi(asm, r, c))
+    out["transmissibility"] = {k: _mag_phase(v) for k, v in biodynamics.transmissibility(asm, r).items()}
+    iso = assembly.handle_driven("iso10068")
+    out["iso10068_dpmi"] = _mag_phase(biodynamics.dpmi(iso, biodynamics.respond(iso, f)))
+    return out

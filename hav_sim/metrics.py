@@ -1,0 +1,130 @@
+"""Biodynamic metrics estimated from logged time series.
+
+* :func:`cross_spectra` — Welch auto and cross spectra of many channels against one
+  reference from a single pass of FFTs (Hann window, 50 % overlap, resolution fs/nperseg),
+  which is what makes H1 for every output cost one FFT per channel.
+* :func:`h1` — H1 frequency-response estimate and coherence.
+* :func:`line_spectrum` — one-sided mean-square per line of a window (rectangular):
+  exact for a window that holds whole periods of a periodic steady state.
+* :func:`band_sum` and :func:`third_octave_centers` — narrow-band to band values.
+* :func:`mean_power` — steady-state mean with a batch-means standard error.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
+from scipy.signal import get_window
+
+from hav_sim.errors import HavSimError
+
+
+def cross_spectra(reference: np.ndarray, outputs: np.ndarray, fs: float, resolution_hz: float,
+                  overlap: float = 0.5) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """One-sided Welch spectra G_xx, G_xy, G_yy (mean-removed Hann segments).
+
+    Parameters
+    ----------
+    reference : ndarray, shape (n,)
+    outputs : ndarray, shape (n, m)
+    fs : float
+        Sample rate, Hz.
+    resolution_hz : float
+        Frequency resolution; the segment length is ``round(fs / resolution_hz)``.
+
+    Returns
+    -------
+    f : ndarray, shape (nf,)
+    gxx : ndarray, shape (nf,)
+    gxy : ndarray, complex, shape (nf, m)
+    gyy : ndarray, shape (nf, m)
+        Densities per Hz, scaled like ``scipy.signal.csd(x, y)`` (conj(X) Y).
+    """
+    nperseg = int(round(fs / resolution_hz))
+    n = reference.shape[0]
+    if nperseg < 8 or nperseg > n:
+        raise HavSimError(f"--resolution: {resolution_hz:g} Hz needs {nperseg} samples per segment, "
+                          f"but the analysed window holds {n}; use a resolution of at least {fs / n:.3g} Hz")
+    step = max(1, int(round(nperseg * (1.0 - overlap))))
+    win = get_window("hann", nperseg)
+    scale = 1.0 / (fs * np.sum(win**2))
+    data = np.column_stack([reference, outputs])
+    segs = sliding_window_view(data, nperseg, axis=0)[::step]  # (nseg, nch, nperseg)
+    segs = segs - segs.mean(axis=2, keepdims=True)
+    spec = np.fft.rfft(segs * win, axis=2)  # (nseg, nch, nf)
+    x, y = spec[:, 0, :], spec[:, 1:, :]
+    gxx = np.mean(np.abs(x) ** 2, axis=0) * scale
+    gxy = np.mean(np.conj(x)[:, None, :] * y, axis=0).T * scale
+    gyy = np.mean(np.abs(y) ** 2, axis=0).T * scale
+    one_sided = np.full(gxx.size, 2.0)
+    one_sided[0] = 1.0
+    if nperseg % 2 == 0:
+        one_sided[-1] = 1.0
+    f = np.fft.rfftfreq(nperseg, 1.0 / fs)
+    return f, gxx * one_sided, gxy * one_sided[:, None], gyy * one_sided[:, None]
+
+
+def h1(gxx: np.ndarray, gxy: np.ndarray, gyy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """H1 = G_xy / G_xx and coherence |G_xy|^2 / (G_xx G_yy), per output column."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        H = gxy / gxx[:, None]
+        coh = np.abs(gxy) ** 2 / (gxx[:, None] * gyy)
+    return H, np.nan_to_num(coh)
+
+
+def line_spectrum(x: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray]:
+    """Complex line amplitudes of a window, as phasors: x(t) = sum Re(X_k e^{j w_k t}).
+
+    Returns
+    -------
+    f : ndarray
+        Line frequencies k fs / n (DC excluded).
+    X : ndarray, complex, shape (nf, ...)
+        Phasors; |X_k|^2 / 2 is the mean square of line k. Exact for a window that
+        holds whole periods of a periodic signal.
+    """
+    n = x.shape[0]
+    X = np.fft.rfft(x, axis=0) * (2.0 / n)
+    f = np.fft.rfftfreq(n, 1.0 / fs)
+    if n % 2 == 0:
+        X[-1] *= 0.5  # the Nyquist line is not doubled
+    return f[1:], X[1:]
+
+
+def band_sum(f: np.ndarray, per_line: np.ndarray, f_lo: float, f_hi: float) -> np.ndarray:
+    """Sum of per-line values (e.g. mean squares) with f_lo <= f <= f_hi."""
+    sel = (f >= f_lo) & (f <= f_hi)
+    return per_line[sel].sum(axis=0)
+
+
+def band_integral(f: np.ndarray, density: np.ndarray, f_lo: float, f_hi: float) -> np.ndarray:
+    """Integral of a density given at uniformly spaced bin centres over [f_lo, f_hi].
+
+    Each bin [f - df/2, f + df/2] contributes the fraction that lies in the band, so
+    band values add up exactly to the total.
+    """
+    df = f[1] - f[0]
+    lo = np.clip(f - df / 2, f_lo, f_hi)
+    hi = np.clip(f + df / 2, f_lo, f_hi)
+    weight = np.clip(hi - lo, 0.0, None)
+    return np.tensordot(weight, density, axes=(0, 0))
+
+
+def third_octave_centers(f_lo: float, f_hi: float) -> np.ndarray:
+    """Exact base-10 one-third-octave centre frequencies 10^(n/10) within [f_lo, f_hi]."""
+    n = np.arange(np.ceil(10 * np.log10(f_lo) - 1e-9), np.floor(10 * np.log10(f_hi) + 1e-9) + 1)
+    return 10.0 ** (n / 10.0)
+
+
+def third_octave_edges(centers: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper band edges f_c 10^(-1/20), f_c 10^(1/20)."""
+    return centers * 10 ** -0.05, centers * 10 ** 0.05
+
+
+def mean_power(x: np.ndarray, n_batches: int = 10) -> tuple[float, float]:
+    """Mean of a steady-state signal and its standard error by batch means."""
+    n = x.shape[0] // n_batches * n_batches
+    if n == 0:
+        raise HavSimError("analysis window is too short to estimate a mean")
+    batches = x[:n].reshape(n_batches, -1).mean(axis=1)
+    return float(x.mean()), float(batches.std(ddof=1) / np.sqrt(n_batches))
