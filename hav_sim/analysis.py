@@ -11,7 +11,8 @@
 * VPA per damper and substructure, time domain: from the logged relative velocities
   of the analysis window (after the settle time), c |dv_k|^2 / 2 summed over the lines
   in the band; broadband, the steady-state mean of c dv^2 and of F v at the driving point.
-* VPA, frequency domain: from the estimated DPMI, integral of Re[DPMI] G_v (Eq. 1.3);
+* VPA, frequency domain: from the DPMI estimated line by line, sum of Re[DPMI] |V|^2 / 2
+  (Eq. 1.3);
   and from the model rebuilt from the log's own scenario, for the handle acceleration
   actually logged (Eqs. 5.1-5.6), line by line.
 * ISO 5349-1: a_rms, a_hw (W_h applied exactly in the frequency domain), one-third
@@ -165,8 +166,7 @@ def analyze(path: str | Path, band_hz=(2.5, 1000.0), resolution_hz: float = 1.0,
     bare = mcap_log.read_log(bare_path) if bare_path else None
 
     frf = frf_estimates(log, sel, (f_lo, f_hi), resolution_hz, location, cancel_mass_kg, bare)
-    am = frf.pop("_apparent_mass")
-    f_w = np.asarray(frf["frequency_hz"])
+    frf.pop("_apparent_mass")
 
     # Levels of the handle acceleration actually applied (the gripped surface).
     grip = log.channels["grip_acc_z"][sel]
@@ -199,10 +199,15 @@ def analyze(path: str | Path, band_hz=(2.5, 1000.0), resolution_hz: float = 1.0,
                               "verdict": weighting.eu_verdict(a8),
                               "note": "a_hv from the z_h axis alone (the simulated excitation axis)"}
 
-    # VPA from the estimated DPMI (Eq. 1.3): handle velocity PSD = G_a / w^2.
-    g_ref = np.interp(f_w, f_p, g_grip)
-    result["vpa_dpmi_mw"] = 1e3 * float(metrics.band_integral(
-        f_w, np.real(am * 2j * np.pi * f_w) * g_ref / (2 * np.pi * f_w) ** 2, f_lo, f_hi))
+    # VPA from the DPMI (Eq. 1.3), estimated line by line over the window: with the
+    # interface force F_k and the handle velocity V_k = A_k / (j w_k), DPMI_k = F_k / V_k
+    # and P = sum Re[DPMI_k] |V_k|^2 / 2. A Welch DPMI would carry the Welch PSD's
+    # scatter (few segments) into this low-frequency-weighted sum.
+    if "driving_point_force_z" in log.channels:
+        _, F = metrics.line_spectrum(log.channels["driving_point_force_z"][sel], fs)
+        V = A / (2j * np.pi * fl)
+        in_band = (fl >= f_lo) & (fl <= f_hi)
+        result["vpa_dpmi_mw"] = 1e3 * float(np.sum(np.real(F / V)[in_band] * np.abs(V[in_band]) ** 2 / 2.0))
     _vpa(result, log, run, sel, fl, A, f_p, g_grip, (f_lo, f_hi), centers, resolution_hz, model, warnings)
     return result
 

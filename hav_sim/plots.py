@@ -36,7 +36,7 @@ _MODEL = {"linestyle": "--", "linewidth": 1.6}
 _ISO = {"linestyle": ":", "linewidth": 2.0, "color": "k"}
 
 # Driving-point curves: result key -> legend name; fixed colours keep total/fingers/palm
-# recognisable across the DPMI, apparent-mass and coherence figures.
+# recognisable between the DPMI and apparent-mass figures.
 _DRIVING_POINT = {"dpmi": "total", "dpmi_fingers": "fingers", "dpmi_palm": "palm"}
 _DP_COLOURS = {"dpmi": "C0", "dpmi_fingers": "C1", "dpmi_palm": "C2", "apparent_mass": "C4"}
 
@@ -255,17 +255,21 @@ def _transmissibility_curve(ax: Axes, f: Any, curve: dict[str, Any], label: str,
         ax.plot(x, y, label=label, **style)
 
 
-def _coherence_curves(result: dict[str, Any]) -> dict[str, tuple[Any, str | None]]:
-    """Every estimated FRF that carries a coherence: legend name -> (values, colour)."""
+def _coherence_curves(result: dict[str, Any]) -> dict[str, tuple[Any, str]]:
+    """Every estimated FRF that carries a coherence: legend name -> (values, line style).
+
+    Driving-point FRFs are solid, transmissibilities dashed, so that colours (assigned
+    in order by the figure) need not carry the distinction alone.
+    """
     frf = result.get("frf") or {}
-    out: dict[str, tuple[Any, str | None]] = {}
+    out: dict[str, tuple[Any, str]] = {}
     for key in (*_DRIVING_POINT, "apparent_mass"):
         if _get(frf, key, "coherence") is not None:
-            out[key.replace("_", " ").replace("dpmi", "DPMI")] = (frf[key]["coherence"], _DP_COLOURS[key])
+            out[key.replace("_", " ").replace("dpmi", "DPMI")] = (frf[key]["coherence"], "-")
     for name, curve in (frf.get("transmissibility") or {}).items():
         if isinstance(curve, dict) and curve.get("coherence") is not None:
             site, axis = _site_axis(name)
-            out[f"transmissibility {site} {axis}"] = (curve["coherence"], None)
+            out[f"transmissibility {site} {axis}"] = (curve["coherence"], "--")
     return out
 
 
@@ -289,9 +293,9 @@ def coherence_figure(result: dict[str, Any]) -> Figure:
     fig, axes = _figure(result, "Coherence of the estimated FRFs")
     ax = axes[0]
     x = _array(f)
-    for name, (values, colour) in curves.items():
-        ax.semilogx(np.where(x > 0, x, np.nan), _array(values), label=name, linewidth=1.0,
-                    **({"color": colour} if colour else {}))
+    for i, (name, (values, style)) in enumerate(curves.items()):
+        ax.semilogx(np.where(x > 0, x, np.nan), _array(values), style, color=f"C{i % 10}", label=name,
+                    linewidth=1.2)
     ax.set_ylim(0.0, 1.05)
     _label(ax, FREQ_LABEL, f"Coherence γ² {DIMENSIONLESS}")
     _legend(ax, ncols=2, loc="lower left")
@@ -317,6 +321,16 @@ def _style_legend(ax: Axes, solid: str, dashed: str) -> None:
     ax.legend(handles, [solid, dashed], fontsize=8, loc="upper right")
     if colour_legend is not None:
         ax.add_artist(colour_legend)  # a second ax.legend() call replaces the first otherwise
+
+
+def _limit_decades(ax: Axes, decades: float) -> None:
+    """Show a log y axis from the largest value down ``decades``: far-off substructures
+    (the trunk at 1 kHz) would otherwise squeeze the ones that matter into a sliver."""
+    values = np.concatenate([np.asarray(line.get_ydata(), float) for line in ax.get_lines()] or [np.empty(0)])
+    values = values[np.isfinite(values) & (values > 0)]
+    if values.size:
+        top = 2.0 * values.max()  # half a decade of headroom for the legends
+        ax.set_ylim(max(values.min() / 2.0, top / 10**decades), top)
 
 
 def _vpa_lines(ax: Axes, x: Any, time: dict[str, Any], freq: dict[str, Any]) -> None:
@@ -357,6 +371,7 @@ def vpa_spectra_figure(result: dict[str, Any]) -> Figure:
         raise HavSimError("result has no 'vpa_spectra' densities: cannot draw this figure")
     fig, axes = _figure(result, "VPA spectral density per substructure")
     _vpa_lines(axes[0], f, time, freq)
+    _limit_decades(axes[0], 8)
     _label(axes[0], FREQ_LABEL, "VPA spectral density (W/Hz)")
     _style_legend(axes[0], "time domain (log)", "frequency domain (model)")
     return fig
@@ -383,6 +398,7 @@ def vpa_third_octave_figure(result: dict[str, Any]) -> Figure:
         raise HavSimError("result has no 'vpa_third_octave' values: cannot draw this figure")
     fig, axes = _figure(result, "VPA per one-third-octave band")
     _vpa_lines(axes[0], centres, time, freq)
+    _limit_decades(axes[0], 6)
     _label(axes[0], "One-third-octave band centre frequency (Hz)", "VPA in band (mW)")
     _style_legend(axes[0], "time domain (log)", "frequency domain (model)")
     return fig

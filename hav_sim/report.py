@@ -146,8 +146,10 @@ def _table(rows: list[tuple[str, str]]) -> list[str]:
 
 def _vpa_row(label: str, time_v: Any, sigma: Any, freq_v: Any) -> str:
     t = _fmt(time_v)
-    if t != _DASH and _finite(sigma) is not None:
-        t = f"{t} ± {_fmt(sigma)}"
+    s = _finite(sigma)
+    if t != _DASH and s is not None:
+        decimals = len(t.partition(".")[2])  # the uncertainty to the value's last digit
+        t = f"{t} ± {s:.{decimals}f}"
     return f"| {_cell(label)} | {t} | {_fmt(freq_v)} | {_fmt_pct(percent_difference(time_v, freq_v))} |"
 
 
