@@ -141,7 +141,9 @@ def analyze(path: str | Path, band_hz=(2.5, 1000.0), resolution_hz: float = 1.0,
         On a file that is not a hav-sim log, a log without the channels a metric needs,
         or a band outside the logged range.
     """
-    log = mcap_log.read_log(path)
+    # The per-damper power and the energy ledger are not needed here (the power follows
+    # from the relative velocities and the damping values in the metadata).
+    log = mcap_log.read_log(path, channels=lambda name: not name.endswith(("_power", "_j", "_w")))
     run = log.metadata.get("hav_sim.run")
     if not run or "drive_acc_z" not in log.channels:
         raise HavSimError(f"log {path}: not a hav-sim run log (no hav_sim.run metadata or drive channels)")
@@ -173,12 +175,14 @@ def analyze(path: str | Path, band_hz=(2.5, 1000.0), resolution_hz: float = 1.0,
     fl, A = metrics.line_spectrum(grip, fs)
     a_rms, a_hw = weighting.a_hw_of_lines(fl, A)
     ms = np.abs(A) ** 2 / 2.0
-    f_p, g_grip, _, _ = metrics.cross_spectra(grip, grip[:, None], fs, resolution_hz)
-    psd_band = (f_p >= f_lo) & (f_p <= f_hi)
+    wms = np.abs(weighting.w_h(fl)) ** 2 * ms
+    # Narrow-band spectra are the window's lines summed in bins of the FRF resolution.
+    f_p, g_grip = metrics.bin_lines(fl, ms, resolution_hz, f_lo, f_hi)
+    _, g_grip_w = metrics.bin_lines(fl, wms, resolution_hz, f_lo, f_hi)
     centers = metrics.third_octave_centers(max(f_lo, fl[0]), f_hi)
     lo, hi = metrics.third_octave_edges(centers)
-    band_ms = np.array([metrics.band_sum(fl, ms, a, b) for a, b in zip(lo, hi)])
-    band_wms = np.array([metrics.band_sum(fl, np.abs(weighting.w_h(fl)) ** 2 * ms, a, b) for a, b in zip(lo, hi)])
+    band_ms = metrics.band_sums(fl, ms, lo, hi)
+    band_wms = metrics.band_sums(fl, wms, lo, hi)
 
     result = {
         "log": str(path), "scenario": run.get("scenario_name", ""), "complete": log.complete, "warnings": warnings,
@@ -186,8 +190,7 @@ def analyze(path: str | Path, band_hz=(2.5, 1000.0), resolution_hz: float = 1.0,
                                 for role, v in json.loads(run.get("parameters", "{}")).items()),
         "band_hz": [f_lo, f_hi], "window_s": [float(t[0]), float(t[-1] + 1 / fs)], "resolution_hz": resolution_hz,
         "location": location if fixture else "handle", "a_rms": a_rms, "a_hw": a_hw, "frf": frf,
-        "excitation_psd": {"frequency_hz": f_p[psd_band].tolist(), "psd": g_grip[psd_band].tolist(),
-                           "psd_weighted": (np.abs(weighting.w_h(f_p[psd_band])) ** 2 * g_grip[psd_band]).tolist()},
+        "excitation_psd": {"frequency_hz": f_p.tolist(), "psd": g_grip.tolist(), "psd_weighted": g_grip_w.tolist()},
         "third_octave_acceleration": {"center_hz": centers.tolist(), "rms": np.sqrt(band_ms).tolist(),
                                       "weighted_rms": np.sqrt(band_wms).tolist()},
     }
@@ -208,11 +211,11 @@ def analyze(path: str | Path, band_hz=(2.5, 1000.0), resolution_hz: float = 1.0,
         V = A / (2j * np.pi * fl)
         in_band = (fl >= f_lo) & (fl <= f_hi)
         result["vpa_dpmi_mw"] = 1e3 * float(np.sum(np.real(F / V)[in_band] * np.abs(V[in_band]) ** 2 / 2.0))
-    _vpa(result, log, run, sel, fl, A, f_p, g_grip, (f_lo, f_hi), centers, resolution_hz, model, warnings)
+    _vpa(result, log, run, sel, fl, A, (f_lo, f_hi), centers, resolution_hz, model, warnings)
     return result
 
 
-def _vpa(result, log, run, sel, fl, A, f_p, g_grip, band, centers, resolution_hz, model, warnings) -> None:
+def _vpa(result, log, run, sel, fl, A, band, centers, resolution_hz, model, warnings) -> None:
     dampers = json.loads(run.get("dampers", "{}"))
     subs = _substructures(run)
     if not subs or not dampers:
@@ -224,9 +227,9 @@ def _vpa(result, log, run, sel, fl, A, f_p, g_grip, band, centers, resolution_hz
     in_band = (fl >= band[0]) & (fl <= band[1])
     lo, hi = metrics.third_octave_edges(centers)
 
-    rel = np.column_stack([log.channels[f"{t}_rel_vel"][sel] for t in names])
+    rel = np.vstack([log.channels[f"{t}_rel_vel"][sel] for t in names])  # channels as rows
     _, V = metrics.line_spectrum(rel, fs)
-    line_power = {t: dampers[t] * np.abs(V[:, i]) ** 2 / 2.0 for i, t in enumerate(names)}
+    line_power = {t: dampers[t] * np.abs(V[i]) ** 2 / 2.0 for i, t in enumerate(names)}
     per_sub = _by_substructure(line_power, subs)
     result["vpa_time_mw"] = _mw({k: v[in_band].sum() for k, v in per_sub.items()})
     random = json.loads(run.get("excitation", "{}")).get("kind") in RANDOM_KINDS
@@ -241,13 +244,15 @@ def _vpa(result, log, run, sel, fl, A, f_p, g_grip, band, centers, resolution_hz
         mean, err = metrics.mean_power(p)
         result["vpa_driving_point_mw"] = {"mean": 1e3 * mean, "stderr": 1e3 * err}
 
-    _, _, _, g_rel = metrics.cross_spectra(rel[:, 0], rel, fs, resolution_hz)
-    keep = (f_p >= band[0]) & (f_p <= band[1])
-    dens_time = _by_substructure({t: dampers[t] * g_rel[:, i] for i, t in enumerate(names)}, subs)
-    spectra = {"frequency_hz": f_p[keep].tolist(),
-               "time_w_per_hz": {k: v[keep].tolist() for k, v in dens_time.items() if k != "total"}}
+    def binned(per_line: dict) -> tuple[np.ndarray, dict]:
+        out = {k: metrics.bin_lines(fl, v, resolution_hz, *band) for k, v in per_line.items() if k != "total"}
+        centres = next(iter(out.values()))[0]
+        return centres, {k: v[1].tolist() for k, v in out.items()}
+
+    f_bins, dens_time = binned(per_sub)
+    spectra = {"frequency_hz": f_bins.tolist(), "time_w_per_hz": dens_time}
     octave = {"center_hz": centers.tolist(),
-              "time_mw": {k: [1e3 * float(metrics.band_sum(fl, v, a, b)) for a, b in zip(lo, hi)]
+              "time_mw": {k: (1e3 * metrics.band_sums(fl, v, lo, hi)).tolist()
                           for k, v in per_sub.items() if k != "total"}}
 
     asm = _model(run, warnings) if model else None
@@ -259,10 +264,11 @@ def _vpa(result, log, run, sel, fl, A, f_p, g_grip, band, centers, resolution_hz
         result["vpa_frequency_mw"] = _mw({k: v.sum() for k, v in fd.items()})
         result["difference_pct"] = {k: 100.0 * (result["vpa_time_mw"][k] / v - 1.0) if v else 0.0
                                     for k, v in result["vpa_frequency_mw"].items()}
-        dens = _model_line_power(asm, names, f_p[keep])
-        spectra["frequency_w_per_hz"] = {k: v.tolist() for k, v in _by_substructure(
-            {t: dens[t] * g_grip[keep] for t in names}, subs).items() if k != "total"}
-        octave["frequency_mw"] = {k: [1e3 * float(metrics.band_sum(lines, v, a, b)) for a, b in zip(lo, hi)]
+        fd_lines = {k: np.zeros(fl.size) for k in fd}
+        for k, v in fd.items():
+            fd_lines[k][in_band] = v
+        spectra["frequency_w_per_hz"] = binned(fd_lines)[1]
+        octave["frequency_mw"] = {k: (1e3 * metrics.band_sums(lines, v, lo, hi)).tolist()
                                   for k, v in fd.items() if k != "total"}
         result["frf_model"] = _model_frf(asm, np.asarray(result["frf"]["frequency_hz"]), run)
     result["vpa_spectra"] = spectra

@@ -23,6 +23,7 @@ up to its last complete chunk, with a warning.
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import re
@@ -38,8 +39,9 @@ from google.protobuf import descriptor_pb2
 from google.protobuf.message import DecodeError
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
-from mcap.records import Attachment, Channel as McapChannel, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader
+from mcap.data_stream import ReadDataStream
+from mcap.records import Attachment, Channel as McapChannel, Chunk, Message, MessageIndex, Metadata, Schema
+from mcap.stream_reader import StreamReader, get_chunk_data_stream
 from mcap.writer import CompressionType, IndexType, Writer
 
 from hav_sim import __version__
@@ -56,6 +58,10 @@ PACKAGE = "hav_sim"
 # About 1 MB per chunk (the mcap default): big enough for zstd to work well, small
 # enough that a killed run loses at most about a second of a 20-channel 10 kHz log.
 CHUNK_SIZE = 1024 * 1024
+
+# Chunk compression. lz4 decompresses about 3x faster than zstd; simulated float data
+# barely compresses with either (zstd saves ~20 %), so lz4 is the default for speed.
+COMPRESSIONS = {"lz4": CompressionType.LZ4, "zstd": CompressionType.ZSTD, "none": CompressionType.NONE}
 
 _FieldType = descriptor_pb2.FieldDescriptorProto
 PRECISIONS = {"float32": ("<f4", _FieldType.TYPE_FLOAT), "float64": ("<f8", _FieldType.TYPE_DOUBLE)}
@@ -486,8 +492,11 @@ class LogWriter:
 
     def __init__(self, path, groups, *, sample_rate_hz: float, precision: str = "float32",
                  metadata: dict[str, str], attachments=(), preview=(), preview_decimation: int = 10,
-                 frames=(), force: bool = False):
+                 frames=(), force: bool = False, compression: str = "lz4"):
         self.path = Path(path)
+        if compression not in COMPRESSIONS:
+            raise HavSimError(f"compression: must be one of {', '.join(COMPRESSIONS)}, got {compression!r}")
+        self.compression = COMPRESSIONS[compression]
         self.groups = _check_groups(groups)
         self.sample_rate_hz = _check_positive("sample_rate_hz", sample_rate_hz)
         if precision not in PRECISIONS:
@@ -549,7 +558,7 @@ class LogWriter:
         # empty, which doctor reports as SUMMARY_OFFSET_WITHOUT_GROUP: index attachments
         # only when there are some. The metadata group always exists (run and status).
         index = IndexType.ALL if files else IndexType.CHUNK | IndexType.MESSAGE | IndexType.METADATA
-        writer = Writer(self._file, chunk_size=CHUNK_SIZE, compression=CompressionType.ZSTD, index_types=index)
+        writer = Writer(self._file, chunk_size=CHUNK_SIZE, compression=self.compression, index_types=index)
         writer.start(profile="", library=f"hav-sim/{__version__}")
         writer.add_metadata(RUN_METADATA, run)
         for name, media_type, data in files:
@@ -869,8 +878,8 @@ class _BlockTopic:
         self.t0.append(t0)
         self.parts.append(arrays)
 
-    def assemble(self) -> tuple[dict[str, np.ndarray], np.ndarray]:
-        """Channels in time order (float64) and their sample times."""
+    def assemble(self, keep=None) -> tuple[dict[str, np.ndarray], np.ndarray]:
+        """Channels in time order (float64) and their sample times (``keep``: name filter)."""
         order = np.argsort(np.asarray(self.t0), kind="stable")
         names = [name for name, _ in self.fields.values()]
         if order.size == 0:
@@ -878,8 +887,8 @@ class _BlockTopic:
         parts = [self.parts[j] for j in order]
         times = np.concatenate([self.t0[j] + np.arange(p[0].size) / self.sample_rate_hz
                                 for j, p in zip(order, parts)])
-        channels = {name: np.concatenate([p[k] for p in parts]).astype(np.float64, copy=False)
-                    for k, name in enumerate(names)}
+        channels = {name: np.concatenate([p[k] for p in parts], dtype=np.float64)
+                    for k, name in enumerate(names) if keep is None or keep(name)}
         return channels, times
 
 
@@ -933,12 +942,51 @@ def _read_indexed(f: BinaryIO) -> _Contents | None:
             contents.metadata[meta.name] = dict(meta.metadata)
         for att in reader.iter_attachments():
             contents.attachments[att.name] = bytes(att.data)
-        if topics:
+        if topics and all(ci.message_index_offsets for ci in summary.chunk_indexes):
+            _read_block_messages(f, summary, contents)
+        elif topics:
             for schema, channel, message in reader.iter_messages(topics=topics, log_time_order=False):
                 contents.message(schema, channel, message)
     except _CORRUPT:
         return None  # the sequential reader will find where the damage is
     return contents
+
+
+def _read_block_messages(f: BinaryIO, summary, contents: _Contents) -> None:
+    """Decode the block messages through the chunks' message indexes.
+
+    The preview and pose topics hold most of the records (one message per sample);
+    the mcap reader would parse every one of them. The message indexes give the offset
+    of each block message in its decompressed chunk, so only those are touched.
+    """
+    wanted = {cid: c for cid, c in summary.channels.items() if _is_block_channel(summary.schemas.get(c.schema_id), c)}
+    for cid, channel in wanted.items():
+        contents.blocks.setdefault(cid, _BlockTopic(channel, summary.schemas.get(channel.schema_id)))
+    for ci in summary.chunk_indexes:
+        offsets = [(cid, off) for cid, off in ci.message_index_offsets.items() if cid in wanted]
+        if not offsets:
+            continue
+        chunk = Chunk.read(ReadDataStream(io.BytesIO(_record_body(f, ci.chunk_start_offset))))
+        data, _ = get_chunk_data_stream(chunk, validate_crc=True)
+        raw = data.read(chunk.uncompressed_size)
+        for cid, off in offsets:
+            index = MessageIndex.read(ReadDataStream(io.BytesIO(_record_body(f, off))))
+            topic = contents.blocks[cid]
+            for _, moff in index.records:
+                # Message record: opcode (1), length (8), channel (2), sequence (4),
+                # log time (8), publish time (8), then the payload.
+                length = struct.unpack_from("<Q", raw, moff + 1)[0]
+                topic.add(raw[moff + 31:moff + 9 + length])
+
+
+def _record_body(f: BinaryIO, offset: int) -> bytes:
+    """The body of the record at ``offset`` (after its opcode and length)."""
+    f.seek(offset + 1)
+    (length,) = struct.unpack("<Q", f.read(8))
+    body = f.read(length)
+    if len(body) != length:
+        raise EOFError("record runs past the end of the file")
+    return body
 
 
 def _read_stream(f: BinaryIO, path: Path) -> _Contents:
@@ -969,12 +1017,14 @@ def _read_stream(f: BinaryIO, path: Path) -> _Contents:
     return contents
 
 
-def read_log(path) -> Log:
+def read_log(path, channels=None) -> Log:
     """Read a sensor log written by :class:`LogWriter`.
 
     Parameters
     ----------
     path : str or Path
+    channels : callable, optional
+        ``channels(name) -> bool``: only these channels are assembled (faster).
 
     Returns
     -------
@@ -996,10 +1046,10 @@ def read_log(path) -> Log:
         contents = _read_indexed(f) if _ends_with_magic(f) else None
         if contents is None:
             contents = _read_stream(f, path)
-    return _assemble(path, contents)
+    return _assemble(path, contents, channels)
 
 
-def _assemble(path: Path, contents: _Contents) -> Log:
+def _assemble(path: Path, contents: _Contents, keep=None) -> Log:
     """Turn the collected messages into a :class:`Log`."""
     if not contents.blocks:
         why = f" (it is {contents.damage})" if contents.damage else ""
@@ -1008,7 +1058,7 @@ def _assemble(path: Path, contents: _Contents) -> Log:
               attachments=contents.attachments, complete=False, warnings=[])
     rates = set()
     for topic in sorted(contents.blocks.values(), key=lambda b: b.topic):
-        channels, times = topic.assemble()
+        channels, times = topic.assemble(keep)
         for name, values in channels.items():
             log.channels[name] = values
             log.time_s[name] = times

@@ -48,14 +48,29 @@ def cross_spectra(reference: np.ndarray, outputs: np.ndarray, fs: float, resolut
     step = max(1, int(round(nperseg * (1.0 - overlap))))
     win = get_window("hann", nperseg)
     scale = 1.0 / (fs * np.sum(win**2))
-    data = np.column_stack([reference, outputs])
-    segs = sliding_window_view(data, nperseg, axis=0)[::step]  # (nseg, nch, nperseg)
-    segs = segs - segs.mean(axis=2, keepdims=True)
-    spec = np.fft.rfft(segs * win, axis=2)  # (nseg, nch, nf)
-    x, y = spec[:, 0, :], spec[:, 1:, :]
-    gxx = np.mean(np.abs(x) ** 2, axis=0) * scale
-    gxy = np.mean(np.conj(x)[:, None, :] * y, axis=0).T * scale
-    gyy = np.mean(np.abs(y) ** 2, axis=0).T * scale
+    # Channel-major, so that every segment is contiguous for the FFT.
+    data = np.vstack([reference[None, :], np.asarray(outputs).T])
+    segs = sliding_window_view(data, nperseg, axis=1)[:, ::step]  # (nch, nseg, nperseg), a view
+    nseg = segs.shape[1]
+    win_fft = np.fft.rfft(win)
+    nf = win_fft.size
+    gxx = np.zeros(nf)
+    gxy = np.zeros((data.shape[0] - 1, nf), dtype=complex)
+    gyy = np.zeros((data.shape[0] - 1, nf))
+    # A few segments at a time: small temporaries are reused by the allocator instead of
+    # being mapped afresh (page faults cost more than the FFTs on these machines).
+    for s0 in range(0, nseg, 8):
+        part = segs[:, s0:s0 + 8]
+        spec = np.fft.rfft(part * win, axis=2)
+        # Removing each segment's mean after the FFT (FFT is linear) saves a pass.
+        spec -= part.mean(axis=2)[..., None] * win_fft
+        x = spec[0]
+        gxx += np.sum(np.abs(x) ** 2, axis=0)
+        gxy += np.sum(np.conj(x)[None] * spec[1:], axis=1)
+        gyy += np.sum(np.abs(spec[1:]) ** 2, axis=1)
+    gxx *= scale / nseg
+    gxy = gxy.T * (scale / nseg)
+    gyy = gyy.T * (scale / nseg)
     one_sided = np.full(gxx.size, 2.0)
     one_sided[0] = 1.0
     if nperseg % 2 == 0:
@@ -79,22 +94,29 @@ def line_spectrum(x: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray]:
     -------
     f : ndarray
         Line frequencies k fs / n (DC excluded).
-    X : ndarray, complex, shape (nf, ...)
-        Phasors; |X_k|^2 / 2 is the mean square of line k. Exact for a window that
-        holds whole periods of a periodic signal.
+    X : ndarray, complex, shape (..., nf)
+        Phasors (lines along the last axis; pass channels as rows); |X_k|^2 / 2 is the
+        mean square of line k. Exact for a window that holds whole periods of a
+        periodic signal.
     """
-    n = x.shape[0]
-    X = np.fft.rfft(x, axis=0) * (2.0 / n)
+    n = x.shape[-1]
+    X = np.fft.rfft(x, axis=-1) * (2.0 / n)
     f = np.fft.rfftfreq(n, 1.0 / fs)
     if n % 2 == 0:
-        X[-1] *= 0.5  # the Nyquist line is not doubled
-    return f[1:], X[1:]
+        X[..., -1] *= 0.5  # the Nyquist line is not doubled
+    return f[1:], X[..., 1:]
 
 
 def band_sum(f: np.ndarray, per_line: np.ndarray, f_lo: float, f_hi: float) -> np.ndarray:
     """Sum of per-line values (e.g. mean squares) with f_lo <= f <= f_hi."""
     sel = (f >= f_lo) & (f <= f_hi)
     return per_line[sel].sum(axis=0)
+
+
+def band_sums(f: np.ndarray, per_line: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """:func:`band_sum` for many bands [lo_i, hi_i) at once (f ascending), one pass."""
+    csum = np.concatenate([[0.0], np.cumsum(per_line)])
+    return csum[np.searchsorted(f, hi, side="left")] - csum[np.searchsorted(f, lo, side="left")]
 
 
 def band_integral(f: np.ndarray, density: np.ndarray, f_lo: float, f_hi: float) -> np.ndarray:
@@ -128,3 +150,19 @@ def mean_power(x: np.ndarray, n_batches: int = 10) -> tuple[float, float]:
         raise HavSimError("analysis window is too short to estimate a mean")
     batches = x[:n].reshape(n_batches, -1).mean(axis=1)
     return float(x.mean()), float(batches.std(ddof=1) / np.sqrt(n_batches))
+
+
+def bin_lines(f: np.ndarray, per_line: np.ndarray, width_hz: float, f_lo: float, f_hi: float
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """Narrow-band density from a line spectrum: per-line values summed in bins of ``width_hz``.
+
+    Returns bin centres and density (value per Hz); the bins tile [f_lo, f_hi], so the
+    density integrates back to the band sum exactly.
+    """
+    edges = np.arange(f_lo, f_hi + width_hz, width_hz)
+    edges[-1] = min(edges[-1], f_hi) if edges.size > 1 else f_hi
+    idx = np.searchsorted(edges, f, side="right") - 1
+    keep = (f >= f_lo) & (f <= f_hi) & (idx >= 0) & (idx < edges.size - 1)
+    sums = np.zeros((edges.size - 1,) + per_line.shape[1:])
+    np.add.at(sums, idx[keep], per_line[keep])
+    return 0.5 * (edges[1:] + edges[:-1]), sums / np.diff(edges).reshape((-1,) + (1,) * (per_line.ndim - 1))

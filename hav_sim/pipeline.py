@@ -247,7 +247,7 @@ def run_scenario(scn: Scenario, out: Path, force: bool = False, progress=None) -
     writer = LogWriter(out, mgroups, sample_rate_hz=sim.output_rate_hz, precision=lc.precision,
                        metadata=_metadata(prep), attachments=_attachments(prep), preview=preview,
                        preview_decimation=int(round(sim.output_rate_hz / lc.preview_rate_hz)),
-                       frames=[b["name"] for b in dm.bodies], force=force)
+                       frames=[b["name"] for b in dm.bodies], force=force, compression=lc.compression)
     energy = None
     with writer:
         writer.set_scene(_scene(dm))

@@ -22,6 +22,7 @@ from hav_sim.errors import HavSimError
 INTEGRATORS = ("RK4", "Euler", "implicitfast", "implicit")
 DRIVES = ("handle", "fixture")
 PRECISIONS = ("float32", "float64")
+COMPRESSIONS = ("lz4", "zstd", "none")
 
 
 @dataclass(frozen=True)
@@ -50,8 +51,9 @@ class SimulationConfig:
 
 @dataclass(frozen=True)
 class LogConfig:
-    block_s: float = 0.1
+    block_s: float = 0.5
     precision: str = "float32"
+    compression: str = "lz4"
     preview_rate_hz: float = 1000.0
     pose_rate_hz: float = 50.0
     pose_amplification: float = 1000.0
@@ -177,6 +179,7 @@ def _log(t: dict, sim: SimulationConfig) -> LogConfig:
     log = LogConfig(
         block_s=_get(t, "block_s", float, w, d.block_s, positive=True),
         precision=_get(t, "precision", str, w, d.precision, choices=PRECISIONS),
+        compression=_get(t, "compression", str, w, d.compression, choices=COMPRESSIONS),
         preview_rate_hz=_get(t, "preview_rate_hz", float, w, d.preview_rate_hz, positive=True),
         pose_rate_hz=_get(t, "pose_rate_hz", float, w, d.pose_rate_hz, positive=True),
         pose_amplification=_get(t, "pose_amplification", float, w, d.pose_amplification, positive=True),

@@ -108,7 +108,9 @@ def test_interrupted_run_leaves_valid_incomplete_log(tmp_path):
     log = mcap_log.read_log(out)
     assert not log.complete
     assert log.metadata["hav_sim.status"]["complete"] == "false"
-    assert log.channels["drive_acc_z"].size == 3000  # the 0.3 s written before the interrupt
+    # Interrupted after the first block that reached 0.3 s: that block is in the file.
+    written = int(np.ceil(0.3 / scn.log.block_s) * scn.log.block_s * scn.simulation.output_rate_hz)
+    assert log.channels["drive_acc_z"].size == written
     _doctor(out)
 
 
