@@ -51,6 +51,8 @@ class RunSummary:
 
 def _hand_params(scn: Scenario) -> params.ParameterSet | None:
     mc = scn.model
+    if mc.hand_arm is None:
+        return None
     if mc.params:
         return params.load(mc.params)
     path = models.model_file(mc.hand_arm)

@@ -27,7 +27,7 @@ COMPRESSIONS = ("lz4", "zstd", "none")
 
 @dataclass(frozen=True)
 class ModelConfig:
-    hand_arm: str = "bent_arm"
+    hand_arm: str | None = "bent_arm"  # None: the bare handle (fixture drive only)
     fit: str | None = None
     grip_n: float | None = None
     push_n: float | None = None
@@ -117,11 +117,17 @@ def _model(t: dict, base: Path | None) -> ModelConfig:
     w = "model"
     _check_keys(t, set(ModelConfig.__dataclass_fields__), w)
     hand = _get(t, "hand_arm", str, w, "bent_arm")
-    if hand not in models.HAND_ARM_MODELS:
+    if hand == "none":
+        if t.get("drive") != "fixture":
+            raise HavSimError('model.hand_arm: "none" (the bare handle) needs model.drive = "fixture"')
+        hand = None
+        if any(k in t for k in ("fit", "grip_n", "push_n", "stage", "params")):
+            raise HavSimError('model.hand_arm: "none" takes no hand-arm parameters (fit, grip_n, push_n, stage, params)')
+    elif hand not in models.HAND_ARM_MODELS:
         candidate = (base / hand) if base is not None and not Path(hand).is_absolute() else Path(hand)
         if not (candidate.suffix == ".xml" and candidate.is_file()):
             raise HavSimError(f"model.hand_arm: unknown model {hand!r}; choose one of "
-                              f"{', '.join(models.HAND_ARM_MODELS)} or the path of an MJCF .xml file")
+                              f"{', '.join(models.HAND_ARM_MODELS)}, none (bare handle) or the path of an MJCF .xml file")
         hand = str(candidate.resolve())
     par = _get(t, "params", str, w)
     if par is not None:

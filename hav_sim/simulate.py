@@ -79,6 +79,8 @@ class DrivenModel:
     sensor_model : mujoco.MjModel
         The same with sensors (frame accelerations, tendon lengths and velocities).
     integrator : str
+    grip_site : str or None
+        Site of the gripped surface: the first driving point, else a site on ``grip``.
     coupling_z, coupling_v, coupling_a : ndarray, shape (nv,)
         Generalized force per unit driven displacement, velocity and acceleration
         (K e + K_fb, C e + C_fb, M e) in the stepped model's coordinate order.
@@ -90,6 +92,7 @@ class DrivenModel:
     model: mujoco.MjModel
     sensor_model: mujoco.MjModel
     integrator: str
+    grip_site: str | None
     coupling_z: np.ndarray
     coupling_v: np.ndarray
     coupling_a: np.ndarray
@@ -161,7 +164,9 @@ def prepare(asm: Assembly, integrator: str = "RK4", timestep: float = 1e-5) -> D
 
     ann = asm.annotations
     spec = spec.copy()
-    site_names = sorted({s for s, _ in ann.outputs.values()} | {s for s, _ in ann.contacts.values()})
+    grip_site = next(iter(ann.contacts.values()))[0] if ann.contacts else _site_on_grip(full)
+    site_names = sorted({s for s, _ in ann.outputs.values()} | {s for s, _ in ann.contacts.values()}
+                        | ({grip_site} if grip_site else set()))
     for s in site_names:
         spec.add_sensor(name=f"acc:{s}", type=mujoco.mjtSensor.mjSENS_FRAMELINACC,
                         objtype=mujoco.mjtObj.mjOBJ_SITE, objname=s)
@@ -189,7 +194,7 @@ def prepare(asm: Assembly, integrator: str = "RK4", timestep: float = 1e-5) -> D
     e_full = _frame_vector(full, ann, asm.driven)
     e = e_full[order]
     ix = np.ix_(order, order)
-    dm = DrivenModel(asm, model, sensor_model, integrator,
+    dm = DrivenModel(asm, model, sensor_model, integrator, grip_site,
                      coupling_z=lin.K[ix] @ e + lin.K[order, b], coupling_v=lin.C[ix] @ e + lin.C[order, b],
                      coupling_a=lin.M[ix] @ e, frame=e, lin=lin, mass=mass)
     for t in tendon_names:
@@ -246,6 +251,15 @@ def _frame_vector(model: mujoco.MjModel, ann: conventions.Annotations, driven: s
             raise HavSimError(f"model: hav:moving_frame joint {name!r} must slide along z_h")
         e[model.jnt_dofadr[j]] = float(data.xaxis[j] @ ann.axes["z"])
     return e
+
+
+def _site_on_grip(model: mujoco.MjModel) -> str | None:
+    """A site on the gripped body (e.g. the bare handle's cap accelerometer), if any."""
+    bid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, conventions.GRIP_BODY)
+    for sid in range(model.nsite):
+        if model.site_bodyid[sid] == bid:
+            return mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_SITE, sid)
+    return None
 
 
 def _compile(spec: mujoco.MjSpec, name: str) -> mujoco.MjModel:
@@ -404,7 +418,7 @@ def _channels(dm, groups, sens, q, qd, z_b, v_b, a_b, ledger: Ledger, dt_out) ->
         tension[t["name"]] = t["k"] * stretch[t["name"]] + t["c"] * rate[t["name"]]
     axis_z = ann.axes["z"]
     contacts = list(ann.contacts.items())
-    grip_site = contacts[0][1][0] if contacts else None
+    grip_site = dm.grip_site
     if grip_site:
         info = dm.sites[grip_site]
         grip_vel = (sens[:, info["vel"]:info["vel"] + 3] + np.outer(v_b, info["frame"])) @ axis_z

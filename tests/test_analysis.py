@@ -210,3 +210,17 @@ def test_log_without_needed_channels(short_log, tmp_path):
         w.write_block(0.0, {"/hav/drive": np.column_stack([log.channels[g.name] for g in groups[0].channels])})
     res = run_cli("analyze", str(out))
     assert res.returncode == 2 and "missing" in res.stderr and len(res.stderr.strip().splitlines()) == 1
+
+
+def test_bare_handle_run_cancels_handle_inertia(tmp_path):
+    """A bare-handle run (hand_arm = "none") cancels the handle frequency by frequency."""
+    bare = tmp_path / "bare.toml"
+    bare.write_text((ROOT / "scenarios" / "shaker_bare_handle.toml").read_text())
+    pipeline.run_scenario(scenario.load(bare).with_overrides(duration_s=3.0, settle_s=1.0), tmp_path / "bare.mcap")
+    loaded = scenario.load(ROOT / "scenarios" / "shaker_iso10068_handle.toml").with_overrides(duration_s=3.0, settle_s=1.0)
+    pipeline.run_scenario(loaded, tmp_path / "hand.mcap")
+    r = analysis.analyze(tmp_path / "hand.mcap", location="h", bare_path=tmp_path / "bare.mcap", resolution_hz=2.0)
+    f = np.asarray(r["frf"]["frequency_hz"])
+    ratio = np.asarray(r["frf"]["dpmi"]["magnitude"]) / np.asarray(r["frf_model"]["dpmi"]["magnitude"])
+    assert np.all(np.abs(ratio[(f > 30) & (f < 200)] - 1) < 0.03)
+    assert np.abs(ratio[f > 500] - 1).max() > 0.1  # fails near and above the resonance (Ch. 2)

@@ -149,6 +149,7 @@ duration_s = 5.0
     (lambda s: s.replace("band_hz = [2.5, 2500.0]", "band_hz = [2.5, 8000.0]"), ["excitation.band_hz", "Nyquist"]),
     (lambda s: s.replace('hand_arm = "bent_arm"', 'hand_arm = "gorilla"'), ["model.hand_arm", "bent_arm"]),
     (lambda s: s.replace('drive = "handle"', 'drive = "magic"'), ["model.drive", "fixture"]),
+    (lambda s: s.replace('hand_arm = "bent_arm"', 'hand_arm = "none"'), ["model.hand_arm", "fixture"]),
     (lambda s: s.replace("integrator = \"RK4\"", "integrator = \"RK45\""), ["simulation.integrator", "RK4"]),
     (lambda s: s.replace("output_rate_hz = 10000.0", "output_rate_hz = 3000.0"), ["output_rate_hz", "whole number"]),
     (lambda s: s.replace("a_hw = 5.25", "a_hw = -5.25"), ["a_hw"]),
