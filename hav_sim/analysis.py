@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hav_sim import biodynamics, conventions, linear, mcap_log, metrics, weighting
+from hav_sim import biodynamics, mcap_log, metrics, vpa, weighting
 from hav_sim.errors import HavSimError
 
 SUBSTRUCTURE_ORDER = ("fingers", "palm", "hand_back", "wrist", "elbow", "shoulder", "trunk")
@@ -106,7 +106,7 @@ def frf_estimates(log: mcap_log.Log, sel: np.ndarray, band, resolution_hz: float
     f, gxx, gxy, gyy = metrics.cross_spectra(log.channels[ref][sel],
                                              np.column_stack([log.channels[n][sel] for n in cols]),
                                              log.sample_rate_hz, resolution_hz)
-    H, coh = h = metrics.h1(gxx, gxy, gyy)
+    H, coh = metrics.h1(gxx, gxy, gyy)
     keep = (f >= band[0]) & (f <= band[1])
     f, H, coh = f[keep], H[keep], coh[keep]
     jw = 2j * np.pi * f
@@ -258,7 +258,7 @@ def _vpa(result, log, run, sel, fl, A, band, centers, resolution_hz, model, warn
     asm = _model(run, warnings) if model else None
     if asm is not None:
         lines = fl[in_band]
-        model_lines = _model_line_power(asm, names, lines)
+        model_lines = vpa.power_density(asm, lines, 1.0)
         grip_ms = np.abs(A[in_band]) ** 2 / 2.0
         fd = _by_substructure({t: model_lines[t] * grip_ms for t in names}, subs)
         result["vpa_frequency_mw"] = _mw({k: v.sum() for k, v in fd.items()})
@@ -273,19 +273,6 @@ def _vpa(result, log, run, sel, fl, A, band, centers, resolution_hz, model, warn
         result["frf_model"] = _model_frf(asm, np.asarray(result["frf"]["frequency_hz"]), run)
     result["vpa_spectra"] = spectra
     result["vpa_third_octave"] = octave
-
-
-def _model_line_power(asm, names: list[str], freqs: np.ndarray) -> dict[str, np.ndarray]:
-    """Power per damper per unit mean-square handle acceleration: c |s / z_grip|^2 / w^2."""
-    if freqs.size == 0:
-        return {t: np.zeros(0) for t in names}
-    r = biodynamics.respond(asm, freqs)
-    per_grip = 1.0 / biodynamics.grip_motion(asm, r)
-    out = {}
-    for t in names:
-        s = (r.q @ linear.tendon_coefficients(asm.model, t)) * per_grip
-        out[t] = linear.tendon_stiffness_damping(asm.model, t)[1] * np.abs(s) ** 2 / r.omega**2
-    return out
 
 
 def _model_frf(asm, f: np.ndarray, run: dict) -> dict:

@@ -168,9 +168,6 @@ def couple_xml(holder: ET.Element, hand: ET.Element, holder_name: str, hand_name
                     continue
                 raise HavSimError(f"model {hand_name}: {el.tag} {el.get('name')!r} also exists in {holder_name}")
             dst.append(el)
-    for el in list(out.find("custom") or []):
-        if el.get("name", "").startswith("hav:param:") and el in list(holder.find("custom") or []):
-            pass
     return out
 
 

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hav_sim import __version__, assembly, biodynamics, handle, linear, modal, models, params
+from hav_sim import __version__, assembly, biodynamics, linear, modal, models, params
 from hav_sim.errors import HavSimError
 
 

@@ -31,24 +31,38 @@ def damper_names(asm: Assembly) -> list[str]:
     return names
 
 
-def power_density(asm: Assembly, freqs_hz: np.ndarray, psd: np.ndarray) -> dict[str, np.ndarray]:
+def _dampers(asm: Assembly) -> tuple[list[str], np.ndarray, np.ndarray]:
+    """Damper names, their stretch coefficients (rows) and damping values."""
+    names = damper_names(asm)
+    coefs = np.array([linear.tendon_coefficients(asm.model, t) for t in names])
+    cs = np.array([linear.tendon_stiffness_damping(asm.model, t)[1] for t in names])
+    return names, coefs, cs
+
+
+def _density(q: np.ndarray, grip: int, coefs: np.ndarray, cs: np.ndarray, freqs_hz: np.ndarray) -> np.ndarray:
+    """c |s / z_grip|^2 / w^2 per damper (rows) and frequency: power per unit mean-square
+    handle acceleration, from coordinate responses q (nf, nv)."""
+    s = (q @ coefs.T) / q[:, grip, None]
+    return (cs * np.abs(s) ** 2).T / (2 * np.pi * freqs_hz) ** 2
+
+
+def power_density(asm: Assembly, freqs_hz: np.ndarray, psd) -> dict[str, np.ndarray]:
     """VPA spectral density (W/Hz) of each damper for a handle-acceleration PSD.
 
     Parameters
     ----------
     freqs_hz : ndarray
-    psd : ndarray
-        One-sided handle acceleration PSD at ``freqs_hz``, (m/s^2)^2/Hz.
+    psd : ndarray or float
+        One-sided handle acceleration PSD at ``freqs_hz``, (m/s^2)^2/Hz. With ``psd = 1``
+        the result is the power per unit mean-square handle acceleration (per line).
     """
+    freqs_hz = np.asarray(freqs_hz, dtype=float)
+    names, coefs, cs = _dampers(asm)
+    if freqs_hz.size == 0:
+        return {t: np.zeros(0) for t in names}
     r = biodynamics.respond(asm, freqs_hz)
-    per_grip = 1.0 / biodynamics.grip_motion(asm, r)
-    out = {}
-    for t in damper_names(asm):
-        coef = linear.tendon_coefficients(asm.model, t)
-        _, c = linear.tendon_stiffness_damping(asm.model, t)
-        s = (r.q @ coef) * per_grip
-        out[t] = c * np.abs(s) ** 2 * psd / r.omega**2
-    return out
+    dens = _density(r.q, r.lin.dof_names.index(conventions.GRIP_JOINT), coefs, cs, freqs_hz) * psd
+    return dict(zip(names, dens))
 
 
 def by_substructure(asm: Assembly, per_damper: dict[str, float]) -> dict[str, float]:
@@ -71,16 +85,13 @@ def absorbed_power(asm: Assembly, psd: Callable[[np.ndarray], np.ndarray], f_lo:
     """
     if not 0 < f_lo < f_hi:
         raise HavSimError(f"band: need 0 < f_lo < f_hi, got {f_lo:g}-{f_hi:g} Hz")
-    names = damper_names(asm)
+    names, coefs, cs = _dampers(asm)
     lin = linear.linearize(asm.model, asm.driven)
-    coefs = np.array([linear.tendon_coefficients(asm.model, t) for t in names])
-    cs = np.array([linear.tendon_stiffness_damping(asm.model, t)[1] for t in names])
     g = lin.dof_names.index(conventions.GRIP_JOINT)
 
     def density(f: float) -> np.ndarray:
-        q = linear.base_motion_response(lin, np.array([f]))[0]
-        s = coefs @ q / q[g]
-        return cs * np.abs(s) ** 2 * psd(np.array([f]))[0] / (2 * np.pi * f) ** 2
+        fa = np.array([f])
+        return _density(linear.base_motion_response(lin, fa), g, coefs, cs, fa)[:, 0] * psd(fa)[0]
 
     # Split the band at the natural frequencies so quadrature sees each peak.
     edges = [f_lo] + sorted(m.natural_hz for m in modal.modes(lin) if f_lo < m.natural_hz < f_hi) + [f_hi]

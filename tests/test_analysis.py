@@ -3,15 +3,12 @@
 from __future__ import annotations
 
 import json
-import shutil
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from conftest import ROOT, run_cli
-from hav_sim import analysis, biodynamics, pipeline, scenario, weighting
-from hav_sim.errors import HavSimError
+from hav_sim import analysis, pipeline, scenario, weighting
 
 DEFAULT = ROOT / "scenarios" / "shaker_bent_arm.toml"
 

@@ -11,7 +11,6 @@ import pytest
 
 from conftest import ROOT, run_cli
 from hav_sim import mcap_log, pipeline, scenario, simulate
-from hav_sim.errors import HavSimError
 
 DEFAULT = ROOT / "scenarios" / "shaker_bent_arm.toml"
 DOCTOR = Path(sys.executable).with_name("pymcap-cli")

@@ -10,9 +10,6 @@ spectral lines, so there is no estimator bias to allow for.
 
 from __future__ import annotations
 
-import subprocess
-import sys
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import reference_equations as ref
-from hav_sim import assembly, biodynamics, linear, modal, params
+from hav_sim import assembly, linear, modal
 from hav_sim.cli import handle_document
 
 
