@@ -37,7 +37,9 @@ import numpy as np
 from hav_sim.errors import HavSimError
 from hav_sim.weighting import w_h
 
-KINDS = ("random", "multisine", "sine", "sweep", "psd_table", "record")
+KINDS = ("random", "multisine", "sine", "sweep", "psd_table", "record", "chipping_hammer", "tool")
+#: Kinds built by :mod:`hav_sim.percussion` (impact trajectories and tool spectra).
+PERCUSSION_KINDS = ("chipping_hammer", "tool")
 PHASES = ("schroeder", "random")
 RECORD_SUFFIXES = (".csv", ".wav", ".tdms")
 
@@ -951,8 +953,12 @@ def from_config(cfg: dict, duration_s: float, seed: int) -> Excitation:
     duration = _positive("duration_s", duration_s, "s")
     seed = _seed(seed)
     kind = cfg.get("type")
+    if kind in PERCUSSION_KINDS:
+        from hav_sim import percussion  # it builds on this module
+
+        return percussion.from_config(cfg, duration_s, seed)
     if not isinstance(kind, str) or kind not in CONFIG_KEYS:
-        raise HavSimError(f"excitation.type: got {_show(kind)} (allowed: {', '.join(CONFIG_KEYS)})")
+        raise HavSimError(f"excitation.type: got {_show(kind)} (allowed: {', '.join(KINDS)})")
     allowed = CONFIG_KEYS[kind]
     for key in cfg:
         if key != "type" and key not in allowed:

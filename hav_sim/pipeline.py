@@ -103,9 +103,9 @@ def build(scn: Scenario) -> Prepared:
     cfg = dict(scn.excitation)
     if "path" in cfg and scn.path is not None and not Path(cfg["path"]).is_absolute():
         cfg["path"] = str(scn.path.parent / cfg["path"])
-    if cfg.get("type") == "sweep":
-        # Synthesize the sweep at the output rate so that none of its components
-        # lies above the output grid's Nyquist frequency.
+    if cfg.get("type") in ("sweep", "chipping_hammer"):
+        # Synthesize these at the output rate so that none of their components lies
+        # above the output grid's Nyquist frequency.
         cfg.setdefault("sample_rate_hz", sim.output_rate_hz)
     # The excitation's period (random, sweep, record) is the analysis window after the
     # settle time; the settle time plays the end of that period first, so the window

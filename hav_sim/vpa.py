@@ -109,3 +109,17 @@ def flat_psd(level: float, f_lo: float, f_hi: float) -> Callable[[np.ndarray], n
         return np.where((f >= f_lo) & (f <= f_hi), level, 0.0)
 
     return psd
+
+
+def line_power(asm: Assembly, freqs_hz: np.ndarray, phasors: np.ndarray, f_lo: float, f_hi: float) -> dict[str, float]:
+    """Mean absorbed power (W) per damper for a handle acceleration given as lines.
+
+    For a periodic handle acceleration sum_k Re(A_k e^{j w_k t}) each line contributes
+    its own steady-state power, c |s_k|^2 |A_k|^2 / (2 w_k^2); lines within [f_lo, f_hi]
+    are summed (Eq. 5.1 line by line).
+    """
+    freqs_hz = np.asarray(freqs_hz, dtype=float)
+    sel = (freqs_hz >= f_lo) & (freqs_hz <= f_hi)
+    per_line = power_density(asm, freqs_hz[sel], 1.0)
+    ms = np.abs(np.asarray(phasors)[sel]) ** 2 / 2.0
+    return {t: float(p @ ms) for t, p in per_line.items()}
