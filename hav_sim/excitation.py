@@ -924,6 +924,27 @@ CONFIG_KEYS = {
 _REQUIRED = {"sine": ("frequency_hz",), "sweep": ("band_hz",), "psd_table": ("table",), "record": ("path",)}
 
 
+def config_kind(cfg: Any, config_keys: dict[str, tuple[str, ...]]) -> tuple[str, tuple[str, ...]]:
+    """Check an ``[excitation]`` table's type and keys; return the type and its keys.
+
+    Raises
+    ------
+    HavSimError
+        For a non-table, an unknown type or a key the type does not take.
+    """
+    if not isinstance(cfg, dict):
+        raise HavSimError(f"excitation: got {_show(cfg)} (allowed: a table with a 'type' key)")
+    kind = cfg.get("type")
+    if not isinstance(kind, str) or kind not in config_keys:
+        raise HavSimError(f"excitation.type: got {_show(kind)} (allowed: {', '.join(KINDS)})")
+    allowed = config_keys[kind]
+    for key in cfg:
+        if key != "type" and key not in allowed:
+            raise HavSimError(
+                f"excitation.{key}: unknown key for type {kind!r} (allowed: type, {', '.join(allowed)})")
+    return kind, allowed
+
+
 def from_config(cfg: dict, duration_s: float, seed: int) -> Excitation:
     """Excitation from a scenario's ``[excitation]`` table.
 
@@ -948,22 +969,13 @@ def from_config(cfg: dict, duration_s: float, seed: int) -> Excitation:
         ``"excitation.<key>: ... (allowed: ...)"`` for an unknown key, a wrong type or
         an out-of-range value.
     """
-    if not isinstance(cfg, dict):
-        raise HavSimError(f"excitation: got {_show(cfg)} (allowed: a table with a 'type' key)")
     duration = _positive("duration_s", duration_s, "s")
     seed = _seed(seed)
-    kind = cfg.get("type")
-    if kind in PERCUSSION_KINDS:
+    if isinstance(cfg, dict) and cfg.get("type") in PERCUSSION_KINDS:
         from hav_sim import percussion  # it builds on this module
 
         return percussion.from_config(cfg, duration_s, seed)
-    if not isinstance(kind, str) or kind not in CONFIG_KEYS:
-        raise HavSimError(f"excitation.type: got {_show(kind)} (allowed: {', '.join(KINDS)})")
-    allowed = CONFIG_KEYS[kind]
-    for key in cfg:
-        if key != "type" and key not in allowed:
-            raise HavSimError(
-                f"excitation.{key}: unknown key for type {kind!r} (allowed: type, {', '.join(allowed)})")
+    kind, allowed = config_kind(cfg, CONFIG_KEYS)
     for key in _REQUIRED.get(kind, ()):
         if key not in cfg:
             raise HavSimError(

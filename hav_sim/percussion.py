@@ -41,6 +41,7 @@ import numpy as np
 from hav_sim.errors import HavSimError
 from hav_sim.excitation import (
     Excitation,
+    config_kind,
     _count,
     _finite,
     _is_real,
@@ -742,16 +743,7 @@ def from_config(cfg: dict, duration_s: float, seed: int) -> Excitation:
         with explicit levels, a missing level, an unknown preset (the message lists the
         presets) or a bad value.
     """
-    if not isinstance(cfg, dict):
-        raise HavSimError(f"excitation: got {_show(cfg)} (allowed: a table with a 'type' key)")
-    kind = cfg.get("type")
-    if not isinstance(kind, str) or kind not in CONFIG_KEYS:
-        raise HavSimError(f"excitation.type: got {_show(kind)} (allowed: {', '.join(CONFIG_KEYS)})")
-    allowed = CONFIG_KEYS[kind]
-    for key in cfg:
-        if key != "type" and key not in allowed:
-            raise HavSimError(
-                f"excitation.{key}: unknown key for type {kind!r} (allowed: type, {', '.join(allowed)})")
+    kind, allowed = config_kind(cfg, CONFIG_KEYS)
     explicit = _EXPLICIT[kind]
     if "preset" in cfg:
         for key in explicit:
