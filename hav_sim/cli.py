@@ -101,6 +101,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fn", type=float, metavar="HZ", help="handle natural frequency, Hz (default: the preset's)")
     p.add_argument("--preset", default=None,
                    help="Table 2.3 handle: instrumented_40mm (default), instrumented_50mm, tubular_40mm, solid_40mm")
+    p.add_argument("--design", action="store_true",
+                   help="required handle natural frequency for a measurement up to --fmax within --error")
+    p.add_argument("--fmax", type=float, metavar="HZ", help="with --design: highest frequency to be measured, Hz")
+    p.add_argument("--error", type=float, default=0.05, help="with --design: allowed APMS error (default 0.05)")
     p.add_argument("--json", action="store_true", help="print JSON")
     return parser
 
@@ -226,7 +230,51 @@ def handle_document(fn_hz: float | None = None, preset: str | None = None) -> di
     }
 
 
+def handle_design(f_max: float, error: float = 0.05, preset: str | None = None) -> dict:
+    """Handle natural frequency whose limiting frequency f_L (APMS error ``error``) is ``f_max``.
+
+    Solved on the model itself, for base ('b', fixture accelerometer) and handle ('h',
+    cap accelerometer) measurement: f_L grows in proportion to f_n, so a root search on
+    f_n brackets it quickly. Table 2.4's measured guideline (f_n = 5.4 f_max and
+    2.6 f_max at 5 %) is reported beside it.
+    """
+    from scipy.optimize import brentq
+
+    if not f_max > 0:
+        raise HavSimError(f"--fmax: must be a positive frequency in Hz, got {f_max:g}")
+    if not 0 < error < 1:
+        raise HavSimError(f"--error: must lie between 0 and 1, got {error:g}")
+    folder = models.params_dir(models.model_file("shaker_fixture"))
+    base_ps = params.select(folder, "shaker_fixture") if preset is None else params.load(folder / f"{preset}.toml")
+
+    def f_l(fn: float, ref: str) -> float:
+        ps = params.load(base_ps.path)
+        ps.values["f_n"] = params.Quantity(fn, "frequency", f"{fn:g} Hz")
+        asm = assembly.fixture_driven(None, fixture_parameters=ps)
+        return biodynamics.limiting_frequency(asm, ref, tolerance=error, f_max=40.0 * f_max)
+
+    out = {"fmax_hz": f_max, "error": error, "preset": base_ps.path.stem}
+    for ref, key in (("b", "base"), ("h", "handle")):
+        fn = brentq(lambda x: f_l(x, ref) - f_max, 1.05 * f_max, 20.0 * f_max, xtol=1e-3)
+        out[f"fn_{key}_hz"] = fn
+        out[f"ratio_{key}"] = fn / f_max
+    out["table_2_4_measured_ratio"] = {"base": 5.4, "handle": 2.6}
+    return out
+
+
 def cmd_handle(args) -> int:
+    if args.design:
+        if args.fmax is None:
+            raise HavSimError("--design: needs --fmax HZ")
+        doc = handle_design(args.fmax, args.error, args.preset)
+        if args.json:
+            print(json.dumps(doc, indent=2))
+        else:
+            print(f"to measure up to {doc['fmax_hz']:g} Hz within {100 * doc['error']:g} %: handle f_n >= "
+                  f"{doc['fn_base_hz']:.0f} Hz with base acceleration ({doc['ratio_base']:.2f} f_max), "
+                  f"{doc['fn_handle_hz']:.0f} Hz with handle acceleration ({doc['ratio_handle']:.2f} f_max); "
+                  "Table 2.4 (measured): 5.4 and 2.6 f_max")
+        return 0
     doc = handle_document(args.fn, args.preset)
     if args.json:
         print(json.dumps(doc, indent=2))

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
+
 import pytest
 
 import reference_equations as ref
@@ -64,7 +66,7 @@ def test_handle_json():
     assert doc["k_h"] == pytest.approx(h["k_h"], rel=5e-3)
     assert doc["c_h"] == pytest.approx(h["c_h"], rel=5e-3)
     assert doc["second_mode_hz"] == pytest.approx(h["f2_hz"], rel=5e-3)
-    import numpy as np
+
     f = np.arange(10.0, 1500.0, 0.25)
     assert doc["fl_base_hz"] == pytest.approx(ref.limiting_frequency(f, h["apms_b"](f)), abs=0.3)
     assert doc["fl_handle_hz"] == pytest.approx(ref.limiting_frequency(f, h["apms_h"](f)), abs=0.3)
@@ -75,3 +77,20 @@ def test_human_readable_output():
     assert res.returncode == 0 and "natural (Hz)" in res.stdout and "Table 4.4" in res.stdout
     res = run_cli("handle")
     assert res.returncode == 0 and "f_L" in res.stdout
+
+
+def test_handle_design():
+    """#7 item 3: the required f_n is consistent with the model's own f_L relation (Table 2.6)."""
+    res = run_cli("handle", "--design", "--fmax", "1000", "--json")
+    assert res.returncode == 0, res.stderr
+    doc = json.loads(res.stdout)
+    # Table 2.6 (model): f_n / f_L = 1305/290, 2000/445, 4000/875 (base); 1305/685, 2000/1045, 4000/2100 (handle).
+    base = np.mean([1305 / 290, 2000 / 445, 4000 / 875])
+    handle = np.mean([1305 / 685, 2000 / 1045, 4000 / 2100])
+    assert doc["ratio_base"] == pytest.approx(base, rel=0.02)
+    assert doc["ratio_handle"] == pytest.approx(handle, rel=0.02)
+    from hav_sim.cli import handle_document
+    check = handle_document(doc["fn_base_hz"])
+    assert check["fl_base_hz"] == pytest.approx(1000.0, rel=1e-3)
+    res = run_cli("handle", "--design")
+    assert res.returncode == 2 and "--fmax" in res.stderr
