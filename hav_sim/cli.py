@@ -97,6 +97,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("tasks", nargs="+", metavar="AHV:HOURS", help="per task: vibration total value (m/s^2) and hours, e.g. 4.6:2")
     p.add_argument("--json", action="store_true", help="print JSON")
 
+    p = sub.add_parser("sensitivity", help="logarithmic sensitivity of the responses to each parameter (Eq. 4.25)")
+    _model_options(p)
+    p.add_argument("--step", type=float, default=0.2, help="relative parameter change (default 0.2, as the thesis)")
+    p.add_argument("--threshold", type=float, default=0.11, help="|S| below which a parameter is insensitive (default 0.11)")
+    p.add_argument("--fmin", type=float, default=2.5)
+    p.add_argument("--fmax", type=float, default=1000.0)
+    p.add_argument("--json", action="store_true", help="print JSON")
+
     p = sub.add_parser("handle", help="bare instrumented handle on the shaker fixture: k_h, c_h, modes, f_L")
     p.add_argument("--fn", type=float, metavar="HZ", help="handle natural frequency, Hz (default: the preset's)")
     p.add_argument("--preset", default=None,
@@ -415,7 +423,34 @@ def cmd_exposure(args) -> int:
     return 0
 
 
-COMMANDS = {"modes": cmd_modes, "frf": cmd_frf, "handle": cmd_handle, "run": cmd_run, "analyze": cmd_analyze,
+def cmd_sensitivity(args) -> int:
+    from hav_sim import sensitivity
+
+    if not 0 < args.step < 1:
+        raise HavSimError(f"--step: must lie between 0 and 1, got {args.step:g}")
+    ps = _parameter_set(args)
+    if ps is None:
+        raise HavSimError(f"model {args.model!r}: sensitivity needs a parameter file (--params)")
+    name = args.model if args.model in models.HAND_ARM_MODELS else models.model_file(args.model).stem
+    freqs = np.geomspace(args.fmin, args.fmax, 200)
+    sens = sensitivity.log_sensitivity(args.model, ps, freqs, args.step)
+    doc = sensitivity.summary(sens, freqs, args.threshold)
+    doc["eigen_sensitivity"] = sensitivity.eigen_sensitivity(args.model, ps, args.step)
+    doc["variation_effects"] = sensitivity.variation_effects(args.model, ps, freqs)
+    doc["model"], doc["parameters"] = name, ps.path.name
+    if args.json:
+        print(json.dumps(doc))
+        return 0
+    print(f"{name} ({ps.path.name}): max |S| over the masses' responses, {args.fmin:g}-{args.fmax:g} Hz, "
+          f"{100 * args.step:g} % change")
+    for symbol, value in doc["ranking"]:
+        flag = "  insensitive" if value <= args.threshold else ""
+        print(f"  {symbol:6s} {value:7.3f}{flag}")
+    print(f"insensitive (|S| <= {args.threshold:g}): {', '.join(doc['insensitive'])}")
+    return 0
+
+
+COMMANDS = {"sensitivity": cmd_sensitivity, "modes": cmd_modes, "frf": cmd_frf, "handle": cmd_handle, "run": cmd_run, "analyze": cmd_analyze,
             "vpa": cmd_vpa, "exposure": cmd_exposure}
 
 
