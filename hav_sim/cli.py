@@ -105,6 +105,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fmax", type=float, default=1000.0)
     p.add_argument("--json", action="store_true", help="print JSON")
 
+    p = sub.add_parser("fit", help="identify model parameters from measured DPMI and transmissibility (Eqs. 4.22-4.24)")
+    p.add_argument("targets", help="targets: CSV (hav-sim frf --csv layout) or UFF58 (.uff/.unv)")
+    p.add_argument("--model", default="bent_arm", help="bent_arm, extended_arm or the path of your own MJCF model")
+    p.add_argument("--start", metavar="PARAMS", help="start parameter file (default: the model's default set)")
+    p.add_argument("--variant", choices=("combined", "dpmi", "transmissibility", "all"), default="combined",
+                   help="error function: combined (default), DPMI only (alpha_1 = 0), transmissibility only "
+                        "(alpha_2 = 0), or all three compared in the report")
+    p.add_argument("--weights", metavar="K=W,...", help="weights per response, e.g. dpmi=1,wrist_z=2,dpmi:phase=0.3")
+    p.add_argument("--fixed", metavar="SYM,...", help="parameters held at their start values, e.g. m_tf,c_3,C_e")
+    p.add_argument("--characteristic", metavar="HZ,...", help="optional measured characteristic (damped) frequencies")
+    p.add_argument("--eta", type=float, default=0.2, help="anthropometric mass limit about Table 4.1 (Eq. 4.24; default 0.2)")
+    p.add_argument("--starts", type=int, default=3, help="number of starts (default 3)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the extra starts")
+    p.add_argument("-o", "--output", metavar="PARAMS.toml", help="write the fitted parameter file")
+    p.add_argument("--report", metavar="DIR", help="write a report (targets vs fit, modes)")
+    p.add_argument("--force", action="store_true", help="overwrite an existing output file")
+    p.add_argument("--json", action="store_true", help="print JSON")
+
     p = sub.add_parser("handle", help="bare instrumented handle on the shaker fixture: k_h, c_h, modes, f_L")
     p.add_argument("--fn", type=float, metavar="HZ", help="handle natural frequency, Hz (default: the preset's)")
     p.add_argument("--preset", default=None,
@@ -450,7 +468,95 @@ def cmd_sensitivity(args) -> int:
     return 0
 
 
-COMMANDS = {"sensitivity": cmd_sensitivity, "modes": cmd_modes, "frf": cmd_frf, "handle": cmd_handle, "run": cmd_run, "analyze": cmd_analyze,
+def _pairs(text: str | None, what: str) -> dict[str, float]:
+    out = {}
+    for item in (text or "").split(","):
+        if not item:
+            continue
+        key, _, value = item.partition("=")
+        try:
+            out[key.strip()] = float(value)
+        except ValueError:
+            raise HavSimError(f"{what}: {item!r} is not KEY=NUMBER") from None
+    return out
+
+
+def cmd_fit(args) -> int:
+    from hav_sim import identify
+
+    targets = identify.read_targets(args.targets)
+    path = models.model_file(args.model)
+    name = args.model if args.model in models.HAND_ARM_MODELS else path.stem
+    start = params.load(args.start) if args.start else params.select(models.params_dir(path), name)
+    if start is None:
+        raise HavSimError(f"--start: model {args.model!r} has no default parameter file; give one")
+    if args.starts < 1:
+        raise HavSimError("--starts: need at least 1")
+    fixed = tuple(s.strip() for s in (args.fixed or "").split(",") if s.strip())
+    try:
+        characteristic = tuple(float(x) for x in (args.characteristic or "").split(",") if x.strip())
+    except ValueError:
+        raise HavSimError(f"--characteristic: {args.characteristic!r} is not a list of frequencies in Hz") from None
+    variants = identify.VARIANTS if args.variant == "all" else (args.variant,)
+    results = {v: identify.fit(args.model, targets, start, v, args.eta, args.starts, args.seed,
+                               _pairs(args.weights, "--weights"), fixed, characteristic_hz=characteristic)
+               for v in variants}
+    result = results[variants[0]]
+    asm = assembly.handle_driven(args.model, start)
+    ev_modes = []
+    if args.output:
+        out = identify.write_parameter_file(result, args.model, Path(args.output), targets, args.force)
+        asm = assembly.handle_driven(args.model, params.load(out))
+        ev_modes = modal.modes(linear.linearize(asm.model, asm.driven))
+    doc = {"model": name, "variant": result.variant, "cost": result.cost, "success": result.success,
+           "rms_error": result.rms_error, "parameters": result.values,
+           "variants": {v: {"cost": r.cost, "rms_error": r.rms_error} for v, r in results.items()},
+           "modes": [{"natural_hz": m.natural_hz, "damped_hz": m.damped_hz, "damping_ratio": m.damping_ratio,
+                      "dominant_dof": m.dominant_dof} for m in ev_modes]}
+    if args.report:
+        from hav_sim import plots
+
+        rep = Path(args.report)
+        rep.mkdir(parents=True, exist_ok=True)
+        import mujoco
+
+        from hav_sim import conventions
+
+        ann = conventions.parse(mujoco.MjSpec.from_file(str(path)))
+        ev = identify._Evaluator(assembly.handle_driven(args.model, start), ann, list(ann.params), targets)
+        fitted = ev.responses(result.values)
+        keys = [k for k in targets.magnitude if k in fitted]
+        fig = plots.fit_figure(targets.frequency_hz, {k: targets.magnitude[k] for k in keys},
+                               {k: abs(fitted[k]) for k in keys}, f"{name}: fit ({result.variant}) of {Path(args.targets).name}")
+        fig.savefig(rep / "fit.png", dpi=120)
+        lines = [f"# hav-sim fit: {name}", "", f"targets: `{args.targets}`, variant {result.variant}, "
+                 f"{args.starts} starts, eta {args.eta:g}, cost {result.cost:.6g}", "",
+                 "| response | rms relative error |", "|---|---|"]
+        lines += [f"| {k} | {100 * v:.2f} % |" for k, v in result.rms_error.items()]
+        if len(results) > 1:
+            keys_all = list(result.rms_error)
+            lines += ["", "Comparison of the error functions (rms relative error of each response):", "",
+                      "| variant | " + " | ".join(keys_all) + " |", "|---|" + "---|" * len(keys_all)]
+            lines += [f"| {v} | " + " | ".join(f"{100 * r.rms_error[k]:.1f} %" for k in keys_all) + " |"
+                      for v, r in results.items()]
+        lines += ["", "| parameter | value (SI) |", "|---|---|"] + [f"| {k} | {v:.6g} |" for k, v in result.values.items()]
+        if ev_modes:
+            lines += ["", "| natural (Hz) | damped (Hz) | zeta | dominant |", "|---|---|---|---|"]
+            lines += [f"| {m.natural_hz:.2f} | {'over-damped' if m.damped_hz is None else f'{m.damped_hz:.2f}'} | "
+                      f"{m.damping_ratio:.3f} | {m.dominant_dof} |" for m in ev_modes]
+        lines += ["", "![targets vs fit](fit.png)", ""]
+        (rep / "report.md").write_text("\n".join(lines))
+    if args.json:
+        print(json.dumps(doc))
+        return 0
+    print(f"{name}: fit ({result.variant}) cost {result.cost:.6g}; rms relative errors: "
+          + ", ".join(f"{k} {100 * v:.2f} %" for k, v in result.rms_error.items()))
+    if args.output:
+        print(f"wrote {args.output}")
+    return 0
+
+
+COMMANDS = {"fit": cmd_fit, "sensitivity": cmd_sensitivity, "modes": cmd_modes, "frf": cmd_frf, "handle": cmd_handle, "run": cmd_run, "analyze": cmd_analyze,
             "vpa": cmd_vpa, "exposure": cmd_exposure}
 
 

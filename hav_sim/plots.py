@@ -624,3 +624,19 @@ def make_figures(result: dict[str, Any], outdir: Path, fmt: str = "png", dpi: in
         fig.clear()  # drop the artists now rather than at garbage collection (no pyplot to close)
         written[name] = path
     return written
+
+
+def fit_figure(frequency_hz, targets: dict, fitted: dict, title: str) -> Figure:
+    """Target vs fitted response magnitudes (hav-sim fit), one panel per response."""
+    keys = list(targets)
+    fig = Figure(figsize=(9, 2.4 * len(keys)), constrained_layout=True)
+    axes = fig.subplots(len(keys), 1, squeeze=False)[:, 0]
+    for ax, k in zip(axes, keys):
+        ax.loglog(frequency_hz, targets[k], "o", ms=3, label=f"{k}, target")
+        ax.loglog(frequency_hz, fitted[k], "-", label=f"{k}, fitted model")
+        ax.set_ylabel("DPMI (N s/m)" if k == "dpmi" else "transmissibility (-)")
+        ax.set_xlabel("Frequency (Hz)")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle(title)
+    return fig

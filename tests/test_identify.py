@@ -1,0 +1,133 @@
+"""Model identification (Sec. 4.4, Eqs. 4.22-4.24) on synthesized targets."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+
+from conftest import ROOT, run_cli
+from hav_sim import assembly, biodynamics, identify, params, sensitivity
+from hav_sim.errors import HavSimError
+
+TRUE = ROOT / "models_mjcf" / "bent_arm" / "params" / "table_4_4_combined_after.toml"
+FREQS = np.geomspace(2.5, 500.0, 56)  # the thesis: 56 frequencies, 2.5-500 Hz
+# Table 4.4's identified masses lie up to 27 % (m_ua, combined) below Table 4.1's
+# anthropometric values, so the mass limits need eta >= 0.3 to admit them.
+ETA = 0.5
+
+
+def _truth():
+    ps = params.load(TRUE)
+    asm = assembly.handle_driven("bent_arm", ps)
+    r = biodynamics.respond(asm, FREQS)
+    return ps, {"dpmi": biodynamics.dpmi(asm, r), **biodynamics.transmissibility(asm, r)}
+
+
+@pytest.fixture(scope="module")
+def problem():
+    """Targets with 2 % magnitude and 1 deg phase noise, and a start perturbed by up to +-40 %."""
+    ps, resp = _truth()
+    rng = np.random.default_rng(1)
+    targets = identify.Targets(
+        FREQS, {k: np.abs(v) * (1 + 0.02 * rng.standard_normal(FREQS.size)) for k, v in resp.items()},
+        {k: np.degrees(np.angle(v)) + rng.standard_normal(FREQS.size) for k, v in resp.items()}, "synthetic")
+    start = copy.deepcopy(ps)
+    for k, q in start.values.items():
+        start.values[k] = params.Quantity(q.value * float(np.exp(rng.uniform(np.log(0.6), np.log(1.4)))),
+                                          q.quantity, q.text)
+    return ps, resp, targets, start
+
+
+def _errors(values, resp, targets):
+    import mujoco
+    from hav_sim import conventions, models
+    ann = conventions.parse(mujoco.MjSpec.from_file(str(models.model_file("bent_arm"))))
+    ev = identify._Evaluator(assembly.handle_driven("bent_arm"), ann, list(ann.params), targets)
+    fitted = ev.responses(values)
+    return {k: float(np.sqrt(np.mean((np.abs(fitted[k]) / np.abs(v) - 1) ** 2))) for k, v in resp.items()}
+
+
+def test_recovery(problem):
+    """Responses within 2 % rms of the truth, sensitive parameters within 10 %."""
+    ps, resp, targets, start = problem
+    result = identify.fit("bent_arm", targets, start, "combined", eta=ETA, starts=1)
+    for k, err in _errors(result.values, resp, targets).items():
+        assert err < 0.02, (k, err)
+    sens = sensitivity.summary(sensitivity.log_sensitivity("bent_arm", ps, np.geomspace(2.5, 1000, 200)),
+                               np.geomspace(2.5, 1000, 200))
+    truth = ps.si()
+    for k in truth:
+        if k not in sens["insensitive"]:
+            assert result.values[k] == pytest.approx(truth[k], rel=0.10), k
+
+
+def test_variants_reproduce_the_thesis_finding(problem):
+    """DPMI-only fits the DPMI and not the transmissibility; transmissibility-only the reverse."""
+    _, resp, targets, start = problem
+    out = {}
+    for variant in ("dpmi", "transmissibility"):
+        r = identify.fit("bent_arm", targets, start, variant, eta=ETA, starts=1, max_nfev=150)
+        e = _errors(r.values, resp, targets)
+        out[variant] = (e["dpmi"], np.mean([v for k, v in e.items() if k != "dpmi"]))
+    assert out["dpmi"][0] < 0.03 and out["dpmi"][1] > 3 * out["dpmi"][0]
+    assert out["transmissibility"][1] < 0.03 and out["transmissibility"][0] > 3 * out["transmissibility"][1]
+
+
+def test_cli_fit_from_frf_csv(tmp_path):
+    """`hav-sim frf --csv` output is a valid target file; the fit writes a usable parameter file."""
+    csv_path = tmp_path / "targets.csv"
+    csv_path.write_text(run_cli("frf", "bent_arm", "--csv", "--fmax", "500", "--points", "40").stdout)
+    out = tmp_path / "fitted.toml"
+    res = run_cli("fit", str(csv_path), "--start", str(ROOT / "models_mjcf/bent_arm/params/table_4_4_combined_before.toml"),
+                  "--eta", "0.5", "--starts", "1", "-o", str(out), "--report", str(tmp_path / "rep"))
+    assert res.returncode == 0, res.stderr
+    assert (tmp_path / "rep" / "fit.png").is_file() and (tmp_path / "rep" / "report.md").is_file()
+    res = run_cli("modes", "bent_arm", "--params", str(out), "--json")
+    assert res.returncode == 0, res.stderr
+
+
+def test_uff58_targets(tmp_path):
+    import pyuff
+    _, resp = _truth()
+    path = tmp_path / "targets.uff"
+    uff = pyuff.UFF(str(path))
+    for name in ("dpmi", "wrist_z"):
+        # pyuff's writer needs every header field; these are the neutral values.
+        uff.write_sets({"type": 58, "binary": 0, "func_type": 4, "func_id": 1, "ver_num": 0, "load_case_id": 0,
+                        "id1": name, "id2": "", "id3": "", "id4": "", "id5": "",
+                        "rsp_ent_name": "hand", "rsp_node": 1, "rsp_dir": 3,
+                        "ref_ent_name": "handle", "ref_node": 1, "ref_dir": 3,
+                        "abscissa_spacing": 0, "z_axis_value": 0.0,
+                        **{f"{axis}_{field}": (0 if field != "axis_units_lab" else "")
+                           for axis in ("abscissa", "ordinate", "orddenom", "z_axis")
+                           for field in ("spec_data_type", "len_unit_exp", "force_unit_exp", "temp_unit_exp",
+                                         "axis_units_lab")},
+                        "data": resp[name], "x": FREQS}, mode="add")
+    t = identify.read_targets(path)
+    # ASCII UFF58 stores 6 significant digits (%13.5e).
+    np.testing.assert_allclose(t.frequency_hz, FREQS, rtol=1e-5)
+    np.testing.assert_allclose(t.magnitude["wrist_z"], np.abs(resp["wrist_z"]), rtol=1e-5)
+
+
+@pytest.mark.parametrize("text, words", [
+    ("frequency_hz,dpmi_magnitude\n1,2\n2,nan\n3,4\n", "NaN"),
+    ("frequency_hz,dpmi_magnitude\n1,2\n3,2\n2,4\n", "increasing"),
+    ("f,dpmi_magnitude\n1,2\n2,2\n3,4\n", "frequency_hz"),
+    ("frequency_hz,other\n1,2\n2,2\n3,4\n", "no target responses"),
+])
+def test_bad_targets(tmp_path, text, words):
+    path = tmp_path / "t.csv"
+    path.write_text(text)
+    with pytest.raises(HavSimError, match=words):
+        identify.read_targets(path)
+
+
+def test_uff_of_wrong_type(tmp_path):
+    import pyuff
+    path = tmp_path / "nodes.uff"
+    pyuff.UFF(str(path)).write_sets(pyuff.prepare_15(node_nums=[1], def_cs=[0], disp_cs=[0], color=[1],
+                                                     x=[0.0], y=[0.0], z=[0.0]), mode="add")
+    with pytest.raises(HavSimError, match="type-58"):
+        identify.read_targets(path)
