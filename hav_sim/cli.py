@@ -502,12 +502,9 @@ def cmd_fit(args) -> int:
                                _pairs(args.weights, "--weights"), fixed, characteristic_hz=characteristic)
                for v in variants}
     result = results[variants[0]]
-    asm = assembly.handle_driven(args.model, start)
-    ev_modes = []
     if args.output:
-        out = identify.write_parameter_file(result, args.model, Path(args.output), targets, args.force)
-        asm = assembly.handle_driven(args.model, params.load(out))
-        ev_modes = modal.modes(linear.linearize(asm.model, asm.driven))
+        identify.write_parameter_file(result, args.model, Path(args.output), targets, args.force)
+    ev_modes = identify.fitted_modes(args.model, start, result.values)
     doc = {"model": name, "variant": result.variant, "cost": result.cost, "success": result.success,
            "rms_error": result.rms_error, "parameters": result.values,
            "variants": {v: {"cost": r.cost, "rms_error": r.rms_error} for v, r in results.items()},

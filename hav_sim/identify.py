@@ -279,3 +279,11 @@ def write_parameter_file(result: FitResult, model: str, path: Path, targets: Tar
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+def fitted_modes(model: str, start: params.ParameterSet, values: dict[str, float]) -> list:
+    """Modes of the model with fitted values (handle clamped), for the report."""
+    asm = assembly.handle_driven(model, start)
+    ann = conventions.parse(mujoco.MjSpec.from_file(str(models.model_file(model))))
+    _Evaluator(asm, ann, list(ann.params), Targets(np.array([1.0]), {})).set(values)
+    return modal.modes(linear.linearize(asm.model, asm.driven))
