@@ -123,6 +123,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="overwrite an existing output file")
     p.add_argument("--json", action="store_true", help="print JSON")
 
+    p = sub.add_parser("sweep", help="run a grid or list of scenario variants and tabulate the results")
+    p.add_argument("sweep", help="sweep file (TOML): base scenario and [grid] or [[cases]]")
+    p.add_argument("-o", "--output", metavar="DIR", default=None, help="output folder (default logs/<sweep name>)")
+    p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+
     p = sub.add_parser("handle", help="bare instrumented handle on the shaker fixture: k_h, c_h, modes, f_L")
     p.add_argument("--fn", type=float, metavar="HZ", help="handle natural frequency, Hz (default: the preset's)")
     p.add_argument("--preset", default=None,
@@ -553,7 +558,27 @@ def cmd_fit(args) -> int:
     return 0
 
 
-COMMANDS = {"fit": cmd_fit, "sensitivity": cmd_sensitivity, "modes": cmd_modes, "frf": cmd_frf, "handle": cmd_handle, "run": cmd_run, "analyze": cmd_analyze,
+def cmd_sweep(args) -> int:
+    from tqdm import tqdm
+
+    from hav_sim import sweep
+
+    out = Path(args.output) if args.output else Path("logs") / Path(args.sweep).stem
+    bar = tqdm(desc="cases", unit="case", file=sys.stderr)
+
+    def progress(done, total):
+        bar.total = total
+        bar.update(done if done is not None else 1)
+
+    try:
+        table = sweep.run(args.sweep, out, args.workers, progress)
+    finally:
+        bar.close()
+    print(f"wrote {table}")
+    return 0
+
+
+COMMANDS = {"sweep": cmd_sweep, "fit": cmd_fit, "sensitivity": cmd_sensitivity, "modes": cmd_modes, "frf": cmd_frf, "handle": cmd_handle, "run": cmd_run, "analyze": cmd_analyze,
             "vpa": cmd_vpa, "exposure": cmd_exposure}
 
 

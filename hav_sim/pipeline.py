@@ -49,7 +49,7 @@ class RunSummary:
     reason: str = ""
 
 
-def _hand_params(scn: Scenario) -> params.ParameterSet | None:
+def hand_parameters(scn: Scenario) -> params.ParameterSet | None:
     mc = scn.model
     if mc.hand_arm is None:
         return None
@@ -90,7 +90,7 @@ def equalize(asm: assembly.Assembly, target: excitation.Excitation) -> excitatio
 def assemble(scn: Scenario) -> assembly.Assembly:
     """The assembled model a scenario describes."""
     mc = scn.model
-    hand_ps = _hand_params(scn)
+    hand_ps = hand_parameters(scn)
     if mc.drive == "handle":
         return assembly.handle_driven(mc.hand_arm, hand_ps)
     return assembly.fixture_driven(mc.hand_arm, hand_ps, _fixture_params(scn))
