@@ -520,13 +520,7 @@ def cmd_fit(args) -> int:
 
         rep = Path(args.report)
         rep.mkdir(parents=True, exist_ok=True)
-        import mujoco
-
-        from hav_sim import conventions
-
-        ann = conventions.parse(mujoco.MjSpec.from_file(str(path)))
-        ev = identify._Evaluator(assembly.handle_driven(args.model, start), ann, list(ann.params), targets)
-        fitted = ev.responses(result.values)
+        fitted = identify.fitted_responses(args.model, start, result.values, targets)
         keys = [k for k in targets.magnitude if k in fitted]
         fig = plots.fit_figure(targets.frequency_hz, {k: targets.magnitude[k] for k in keys},
                                {k: abs(fitted[k]) for k in keys}, f"{name}: fit ({result.variant}) of {Path(args.targets).name}")

@@ -120,13 +120,12 @@ def read_targets(path: str | Path) -> Targets:
 class _Evaluator:
     """Writes parameter vectors into a compiled assembly and returns its responses."""
 
-    def __init__(self, asm: assembly.Assembly, ann: conventions.Annotations, symbols: list[str],
-                 targets: Targets):
-        self.asm, self.symbols, self.targets = asm, symbols, targets
+    def __init__(self, asm: assembly.Assembly, ann: conventions.Annotations, targets: Targets):
+        self.asm, self.targets = asm, targets
         m = asm.model
         self._data = mujoco.MjData(m)
         self.writes = []
-        for s in symbols:
+        for s in ann.params:
             for t in ann.params[s]:
                 obj = mujoco.mjtObj.mjOBJ_BODY if t.kind == "body" else mujoco.mjtObj.mjOBJ_TENDON
                 i = mujoco.mj_name2id(m, obj, t.name)
@@ -196,7 +195,7 @@ def fit(model: str, targets: Targets, start: params.ParameterSet, variant: str =
     ann = conventions.parse(mujoco.MjSpec.from_file(str(models.model_file(model))))
     values0 = params.resolve(start, ann)
     symbols = [s for s in ann.params if s not in fixed]
-    ev = _Evaluator(asm, ann, list(ann.params), targets)
+    ev = _Evaluator(asm, ann, targets)
     model_keys = set(ev.responses({k: q.value for k, q in values0.items()}))
     keys = [k for k in targets.magnitude if k in model_keys]
     use = {k for k in keys if (k == "dpmi" and variant != "transmissibility")
@@ -281,9 +280,20 @@ def write_parameter_file(result: FitResult, model: str, path: Path, targets: Tar
     return path
 
 
+def _with_values(model: str, start: params.ParameterSet, values: dict[str, float], targets: Targets) -> _Evaluator:
+    ann = conventions.parse(mujoco.MjSpec.from_file(str(models.model_file(model))))
+    ev = _Evaluator(assembly.handle_driven(model, start), ann, targets)
+    ev.set(values)
+    return ev
+
+
+def fitted_responses(model: str, start: params.ParameterSet, values: dict[str, float],
+                     targets: Targets) -> dict[str, np.ndarray]:
+    """The model's DPMI and transmissibilities at the targets' frequencies for given values."""
+    return _with_values(model, start, values, targets).responses(values)
+
+
 def fitted_modes(model: str, start: params.ParameterSet, values: dict[str, float]) -> list:
     """Modes of the model with fitted values (handle clamped), for the report."""
-    asm = assembly.handle_driven(model, start)
-    ann = conventions.parse(mujoco.MjSpec.from_file(str(models.model_file(model))))
-    _Evaluator(asm, ann, list(ann.params), Targets(np.array([1.0]), {})).set(values)
+    asm = _with_values(model, start, values, Targets(np.array([1.0]), {})).asm
     return modal.modes(linear.linearize(asm.model, asm.driven))

@@ -119,19 +119,6 @@ def band_sums(f: np.ndarray, per_line: np.ndarray, lo: np.ndarray, hi: np.ndarra
     return csum[np.searchsorted(f, hi, side="left")] - csum[np.searchsorted(f, lo, side="left")]
 
 
-def band_integral(f: np.ndarray, density: np.ndarray, f_lo: float, f_hi: float) -> np.ndarray:
-    """Integral of a density given at uniformly spaced bin centres over [f_lo, f_hi].
-
-    Each bin [f - df/2, f + df/2] contributes the fraction that lies in the band, so
-    band values add up exactly to the total.
-    """
-    df = f[1] - f[0]
-    lo = np.clip(f - df / 2, f_lo, f_hi)
-    hi = np.clip(f + df / 2, f_lo, f_hi)
-    weight = np.clip(hi - lo, 0.0, None)
-    return np.tensordot(weight, density, axes=(0, 0))
-
-
 def third_octave_centers(f_lo: float, f_hi: float) -> np.ndarray:
     """Exact base-10 one-third-octave centre frequencies 10^(n/10) within [f_lo, f_hi]."""
     n = np.arange(np.ceil(10 * np.log10(f_lo) - 1e-9), np.floor(10 * np.log10(f_hi) + 1e-9) + 1)

@@ -22,7 +22,6 @@ Every value carries its unit; values are converted to SI here and nowhere else.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -31,6 +30,7 @@ import mujoco
 from hav_sim import handle
 from hav_sim.conventions import Annotations, Target
 from hav_sim.errors import HavSimError
+from hav_sim.files import read_toml
 
 #: Accepted unit strings: unit -> (quantity, factor to SI).
 UNITS: dict[str, tuple[str, float]] = {
@@ -132,13 +132,7 @@ def load(path: str | Path, _chain: tuple[Path, ...] = ()) -> ParameterSet:
     path = Path(path).resolve()
     if path in _chain:
         raise HavSimError(f"{path.name}: selection.inherits forms a loop")
-    try:
-        with open(path, "rb") as f:
-            doc = tomllib.load(f)
-    except FileNotFoundError:
-        raise HavSimError(f"parameter file {str(path)!r} does not exist") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise HavSimError(f"{path.name}: invalid TOML: {exc}") from None
+    doc, _ = read_toml(path, "parameter file")
     unknown = set(doc) - {"source", "selection", "parameters"}
     if unknown:
         raise HavSimError(f"{path.name}: unknown section(s) {sorted(unknown)}; allowed: source, selection, parameters")

@@ -11,13 +11,13 @@ Checks that need the assembled model (the timestep's stability limit) are made b
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 from hav_sim import models, params
 from hav_sim.errors import HavSimError
+from hav_sim.files import parse_toml, read_toml
 
 INTEGRATORS = ("RK4", "Euler", "implicitfast", "implicit")
 DRIVES = ("handle", "fixture")
@@ -227,10 +227,7 @@ def parse(text: str, path: Path | None = None) -> Scenario:
         On invalid TOML or any invalid key (the message names it).
     """
     where = path.name if path else "scenario"
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise HavSimError(f"{where}: invalid TOML: {exc}") from None
+    doc = parse_toml(text, where)
     _check_keys(doc, {"name", "description", "model", "excitation", "simulation", "log"}, "scenario")
     if "excitation" not in doc:
         raise HavSimError("scenario.excitation: missing table [excitation]")
@@ -252,10 +249,5 @@ def parse(text: str, path: Path | None = None) -> Scenario:
 def load(path: str | Path) -> Scenario:
     """Read and validate a scenario file."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise HavSimError(f"scenario: file {str(path)!r} does not exist") from None
-    except OSError as exc:
-        raise HavSimError(f"scenario: cannot read {str(path)!r}: {exc.strerror}") from None
+    _, text = read_toml(path, "scenario")
     return parse(text, path.resolve())

@@ -114,13 +114,6 @@ class DrivenModel:
         return -(np.outer(z, self.coupling_z) + np.outer(v, self.coupling_v) + np.outer(a, self.coupling_a))
 
 
-def _tendon_wraps(model: mujoco.MjModel, tid: int) -> list[tuple[str, float]]:
-    out = []
-    for w in range(model.tendon_adr[tid], model.tendon_adr[tid] + model.tendon_num[tid]):
-        out.append((mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, model.wrap_objid[w]), float(model.wrap_prm[w])))
-    return out
-
-
 def _name(model, obj, i) -> str:
     return mujoco.mj_id2name(model, obj, i)
 
@@ -144,10 +137,11 @@ def prepare(asm: Assembly, integrator: str = "RK4", timestep: float = 1e-5) -> D
 
     spec = asm.spec.copy()
     for tid in range(full.ntendon):
-        wraps = _tendon_wraps(full, tid)
-        if not any(j == asm.driven for j, _ in wraps):
-            continue
         name = _name(full, mujoco.mjtObj.mjOBJ_TENDON, tid)
+        coef = linear.tendon_coefficients(full, name)
+        if coef[b] == 0.0:
+            continue
+        wraps = [(lin.dof_names[i], float(coef[i])) for i in np.nonzero(coef)[0]]
         old = spec.tendon(name)
         stiffness, damping, springlength = old.stiffness.copy(), old.damping.copy(), old.springlength.copy()
         spec.delete(old)

@@ -21,7 +21,6 @@ import csv
 import itertools
 import json
 import os
-import tomllib
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
@@ -30,6 +29,7 @@ import tomli_w
 
 from hav_sim import scenario as scenario_mod
 from hav_sim.errors import HavSimError
+from hav_sim.files import read_toml
 
 _SECTIONS = ("model", "excitation", "simulation", "log")
 
@@ -43,22 +43,14 @@ def load(path: str | Path) -> tuple[Path, dict, list[dict[str, object]]]:
         On a missing or invalid file, an empty grid, or a key outside the scenario schema.
     """
     path = Path(path)
-    try:
-        doc = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise HavSimError(f"sweep: file {str(path)!r} does not exist") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise HavSimError(f"{path.name}: invalid TOML: {exc}") from None
+    doc, _ = read_toml(path, "sweep")
     unknown = set(doc) - {"scenario", "grid", "cases"}
     if unknown:
         raise HavSimError(f"sweep.{sorted(unknown)[0]}: unknown key; allowed: scenario, grid, cases")
     if "scenario" not in doc:
         raise HavSimError("sweep.scenario: missing; name the base scenario file")
     base = (path.parent / doc["scenario"]).resolve()
-    try:
-        base_doc = tomllib.loads(base.read_text())
-    except FileNotFoundError:
-        raise HavSimError(f"sweep.scenario: file {str(base)!r} does not exist") from None
+    base_doc, _ = read_toml(base, "sweep.scenario")
     if "grid" in doc and "cases" in doc:
         raise HavSimError("sweep: give either [grid] or [[cases]], not both")
     if "grid" in doc:

@@ -41,11 +41,7 @@ def problem():
 
 
 def _errors(values, resp, targets):
-    import mujoco
-    from hav_sim import conventions, models
-    ann = conventions.parse(mujoco.MjSpec.from_file(str(models.model_file("bent_arm"))))
-    ev = identify._Evaluator(assembly.handle_driven("bent_arm"), ann, list(ann.params), targets)
-    fitted = ev.responses(values)
+    fitted = identify.fitted_responses("bent_arm", params.load(TRUE), values, targets)
     return {k: float(np.sqrt(np.mean((np.abs(fitted[k]) / np.abs(v) - 1) ** 2))) for k, v in resp.items()}
 
 

@@ -1,0 +1,39 @@
+"""Reading the project's TOML files (parameter sets, scenarios, sweeps) with one-line errors."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+from hav_sim.errors import HavSimError
+
+
+def read_toml(path: str | Path, what: str) -> tuple[dict, str]:
+    """The parsed table and the text of a TOML file.
+
+    Parameters
+    ----------
+    what : str
+        What the file is, for the error message (e.g. "scenario", "parameter file").
+
+    Raises
+    ------
+    HavSimError
+        If the file is missing or unreadable, or is not valid TOML.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise HavSimError(f"{what}: file {str(path)!r} does not exist") from None
+    except OSError as exc:
+        raise HavSimError(f"{what}: cannot read {str(path)!r}: {exc.strerror}") from None
+    return parse_toml(text, path.name), text
+
+
+def parse_toml(text: str, where: str) -> dict:
+    """Parse TOML text; ``where`` names it in the one-line error."""
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise HavSimError(f"{where}: invalid TOML: {exc}") from None
