@@ -66,7 +66,7 @@ def _model(run: dict, warnings: list[str]):
     path = Path(run["scenario_path"]) if run.get("scenario_path") else None
     try:
         scn = scenario.parse(run["scenario_toml"], path if path and path.exists() else None)
-        return pipeline.assemble(scn)
+        return pipeline.analysis_assembly(scn)
     except (HavSimError, KeyError) as exc:
         warnings.append(f"the model could not be rebuilt from the log ({exc}); model results are left out")
         return None
@@ -164,6 +164,7 @@ def analyze(path: str | Path, band_hz=(2.5, 1000.0), resolution_hz: float = 1.0,
         warnings.append("the log is incomplete (interrupted or truncated); analysed up to its last complete chunk")
     settle = float(run.get("settle_s", "0"))
     sel = _window(log, settle)
+    tool = log.metadata.get("hav_sim.tool")
     t = log.time_s["drive_acc_z"][sel]
     bare = mcap_log.read_log(bare_path) if bare_path else None
 
@@ -194,6 +195,11 @@ def analyze(path: str | Path, band_hz=(2.5, 1000.0), resolution_hz: float = 1.0,
         "third_octave_acceleration": {"center_hz": centers.tolist(), "rms": np.sqrt(band_ms).tolist(),
                                       "weighted_rms": np.sqrt(band_wms).tolist()},
     }
+    if tool is not None:
+        # A free-running tool: what the run found out about its own operation.
+        result["tool"] = {"blow_statistics": json.loads(tool.get("blow_statistics", "{}")),
+                          "energy_ledger_j": json.loads(tool.get("energy_ledger_j", "{}"))}
+        warnings.extend(json.loads(tool.get("warnings", "[]")))
     if exposure_hours is not None:
         if not exposure_hours > 0:
             raise HavSimError("--exposure-hours: must be a positive number of hours")

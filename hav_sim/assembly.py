@@ -1,12 +1,14 @@
 """Assembly of MJCF models: a hand-arm model on a prescribed handle or on the shaker fixture.
 
-Two ways to hold a handle (README, "Assemblies"):
+Three ways to hold a handle (README, "Assemblies"):
 
 * :func:`handle_driven` — the hand-arm model alone; its ``grip_z`` joint is the handle
   displacement and is the driven coordinate (the thesis's Ch. 4-5 analyses).
 * :func:`fixture_driven` — the hand-arm model coupled to the split instrumented handle
   on the shaker fixture; ``fixture_z`` is driven and the handle's own dynamics are in
   the loop (Ch. 2). Without a hand-arm model it is the bare handle.
+* :func:`tool_held` — a free-running tool (``chipping_hammer``) whose handle the hand-arm
+  model holds; nothing is driven (:mod:`hav_sim.coupled` steps it).
 
 Coupling merges the hand-arm's ``grip`` placeholder into the holder's ``grip`` body:
 the contact-tissue bodies and sites move onto the holder's grip, every other body of the
@@ -49,8 +51,8 @@ class Assembly:
         The specification it was compiled from.
     annotations : conventions.Annotations
         Contacts, outputs, forces and substructures of the assembly.
-    driven : str
-        Name of the driven (prescribed-motion) slide joint.
+    driven : str or None
+        Name of the driven (prescribed-motion) slide joint; None for a free-running tool.
     parameter_sets : dict
         Role (``"hand_arm"``, ``"fixture"``) -> the :class:`params.ParameterSet` applied.
     values : dict
@@ -61,7 +63,7 @@ class Assembly:
     model: mujoco.MjModel
     spec: mujoco.MjSpec
     annotations: conventions.Annotations
-    driven: str
+    driven: str | None
     parameter_sets: dict = field(default_factory=dict)
     values: dict = field(default_factory=dict)
 
@@ -256,25 +258,50 @@ def fixture_driven(
     fixture_parameters : params.ParameterSet, optional
         Handle preset (default: the instrumented 40 mm handle, 1305 Hz).
     """
-    fpath = models.model_file("shaker_fixture")
-    holder = _read_xml(fpath)
-    ann_fixture = _annotations(fpath)
-    fps = _default_params(fpath, "shaker_fixture", fixture_parameters)
+    return _held("shaker_fixture", "fixture", fixture_parameters, hand_arm, parameters, "fixture_z")
+
+
+def tool_held(
+    tool: str | Path = "chipping_hammer",
+    hand_arm: str | Path | None = "bent_arm",
+    parameters: params.ParameterSet | None = None,
+    tool_parameters: params.ParameterSet | None = None,
+) -> Assembly:
+    """A free-running tool whose handle ``grip`` a hand-arm model holds (nothing is driven).
+
+    Parameters
+    ----------
+    tool : str or Path
+        Tool model (``chipping_hammer``) or an MJCF path following its conventions.
+    hand_arm : str or Path, optional
+        Hand-arm model; its finger and palm contacts attach to the tool's handle.
+    parameters, tool_parameters : params.ParameterSet, optional
+        Hand-arm and tool parameters (defaults: each model's default file).
+    """
+    return _held(tool, "tool", tool_parameters, hand_arm, parameters, None)
+
+
+def _held(holder: str | Path, role: str, holder_parameters, hand_arm, parameters, driven) -> Assembly:
+    """A holder model (fixture or tool), optionally coupled to a hand-arm model at ``grip``."""
+    fpath = models.model_file(holder)
+    holder_root = _read_xml(fpath)
+    ann_holder = _annotations(fpath)
+    fps = _default_params(fpath, holder_root.get("model", fpath.stem), holder_parameters)
     sets, values = {}, {}
     if hand_arm is None:
-        root, name, ann_hand, hps = holder, "shaker_fixture", None, None
+        root, ann_hand, hps = holder_root, None, None
     else:
         hpath = models.model_file(hand_arm)
         hand = _read_xml(hpath)
         ann_hand = _annotations(hpath)
         hps = _default_params(hpath, hand.get("model", hpath.stem), parameters)
-        root = couple_xml(holder, hand, fpath.name, hpath.name)
-        name = root.get("model")
+        root = couple_xml(holder_root, hand, fpath.name, hpath.name)
+    name = root.get("model", fpath.stem)
     root = copy.deepcopy(root)
     _strip_params(root)
     spec = _spec_from_tree(root, name)
-    _apply(spec, fps, ann_fixture, "fixture", sets, values)
+    _apply(spec, fps, ann_holder, role, sets, values)
     if ann_hand is not None:
         _apply(spec, hps, ann_hand, "hand_arm", sets, values)
     model = _compile(spec, name)
-    return Assembly(name, model, spec, conventions.parse(spec), "fixture_z", sets, values)
+    return Assembly(name, model, spec, conventions.parse(spec), driven, sets, values)

@@ -126,7 +126,16 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("sweep", help="run a grid or list of scenario variants and tabulate the results")
     p.add_argument("sweep", help="sweep file (TOML): base scenario and [grid] or [[cases]]")
     p.add_argument("-o", "--output", metavar="DIR", default=None, help="output folder (default logs/<sweep name>)")
-    p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    p.add_argument("--workers", type=int, default=1,
+                   help="worker processes: the local pool's, or the Dask LocalCluster's (default 1)")
+    p.add_argument("--executor", choices=("processes", "dask"), default="processes",
+                   help="processes: a local process pool (default); dask: Dask distributed, a LocalCluster "
+                        "unless --scheduler names a running scheduler")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="address of a running Dask scheduler, e.g. tcp://host:8786 (implies --executor dask; "
+                        "its workers must see the output folder)")
+    p.add_argument("--scheduler-timeout", type=float, default=10.0, metavar="S",
+                   help="how long to try to reach --scheduler, s (default 10)")
 
     p = sub.add_parser("handle", help="bare instrumented handle on the shaker fixture: k_h, c_h, modes, f_L")
     p.add_argument("--fn", type=float, metavar="HZ", help="handle natural frequency, Hz (default: the preset's)")
@@ -347,15 +356,18 @@ def cmd_run(args) -> int:
         if bar:
             bar.close()
     print(f"wrote {summary.path}")
-    print(f"applied a_rms = {summary.a_rms:.4g} m/s^2, a_hw = {summary.a_hw:.4g} m/s^2 "
+    how = "handle (after the settle time)" if scn.tool is not None else "applied"
+    print(f"{how} a_rms = {summary.a_rms:.4g} m/s^2, a_hw = {summary.a_hw:.4g} m/s^2 "
           f"({scn.simulation.duration_s:g} s simulated in {summary.wall_s:.1f} s)")
+    for line in summary.lines:
+        print(line)
     if summary.energy_closure is not None:
         print(f"energy ledger residual: {100 * summary.energy_closure:+.3f} % of the input energy")
     return 0
 
 
 def _summary(result: dict) -> dict:
-    keys = ("a_rms", "a_hw", "band_hz", "vpa_time_mw", "vpa_frequency_mw", "vpa_dpmi_mw", "frf")
+    keys = ("a_rms", "a_hw", "band_hz", "vpa_time_mw", "vpa_frequency_mw", "vpa_dpmi_mw", "frf", "tool")
     return {k: result[k] for k in keys if k in result} | {"complete": result["complete"], "warnings": result["warnings"]}
 
 
@@ -565,10 +577,11 @@ def cmd_sweep(args) -> int:
         bar.update(done if done is not None else 1)
 
     try:
-        table = sweep.run(args.sweep, out, args.workers, progress)
+        table = sweep.run(args.sweep, out, args.workers, progress, executor=args.executor, scheduler=args.scheduler,
+                          scheduler_timeout_s=args.scheduler_timeout)
     finally:
         bar.close()
-    print(f"wrote {table}")
+    print(f"wrote {table}, {table.parent / 'summary.json'}")
     return 0
 
 

@@ -16,6 +16,8 @@ your own model"):
 ``<text name="hav:substructure:NAME" data="TENDON ..."/>``
     The dampers whose dissipated power is that substructure's VPA (Eq. 5.1).
 ``<text name="hav:param:SYMBOL" data="body NAME mass; tendon NAME stiffness|damping"/>``
+    Also ``numeric NAME INDEX QUANTITY``: one value of a custom numeric (the tool
+    elements of :mod:`hav_sim.tool`), with the quantity its unit must have.
     Where a parameter-file symbol goes in the model.
 ``<text name="hav:moving_frame" data="JOINT ..."/>``
     Slide joints that the time-domain simulation steps relative to the drive (the
@@ -37,15 +39,22 @@ from hav_sim.errors import HavSimError
 GRIP_BODY = "grip"
 GRIP_JOINT = "grip_z"
 AXES = ("z", "y")
+#: Tool annotations, read by :mod:`hav_sim.coupled` (the impact contact and striker joint,
+#: the workpiece contact).
+TOOL_TEXTS = ("hav:blow", "hav:workpiece")  # and hav:vent:TENDON (hav_sim.tool)
 
 
 @dataclass(frozen=True)
 class Target:
-    """One model element a parameter sets: ``kind`` is 'body' or 'tendon'."""
+    """One model element a parameter sets: ``kind`` is 'body', 'tendon' or 'numeric'.
+
+    For a numeric, ``attribute`` is the value's index and ``quantity`` its kind of unit.
+    """
 
     kind: str
     name: str
     attribute: str
+    quantity: str = ""
 
 
 @dataclass
@@ -90,6 +99,8 @@ def parse(spec: mujoco.MjSpec) -> Annotations:
         if text.name == "hav:moving_frame":
             ann.moving_frame += tuple(text.data.split())
             continue
+        if text.name in TOOL_TEXTS or text.name.startswith("hav:vent:"):
+            continue
         parts = text.name.split(":", 2)
         if len(parts) != 3:
             raise HavSimError(f"model custom text {text.name!r}: expected 'hav:KIND:NAME'")
@@ -110,11 +121,14 @@ def parse(spec: mujoco.MjSpec) -> Annotations:
         elif kind == "param":
             targets = []
             for clause in data.split(";"):
-                words = _words(text.name, clause, 3, 3)
-                if words[0] not in ("body", "tendon") or words[2] not in ("mass", "stiffness", "damping"):
+                words = _words(text.name, clause, 3, 4)
+                if words[0] == "numeric" and len(words) == 4 and words[2].isdigit():
+                    targets.append(Target(words[0], words[1], words[2], words[3]))
+                    continue
+                if len(words) != 3 or words[0] not in ("body", "tendon") or words[2] not in ("mass", "stiffness", "damping"):
                     raise HavSimError(
-                        f"model custom text {text.name!r}: each clause must be "
-                        "'body NAME mass' or 'tendon NAME stiffness|damping'"
+                        f"model custom text {text.name!r}: each clause must be 'body NAME mass', "
+                        "'tendon NAME stiffness|damping' or 'numeric NAME INDEX QUANTITY'"
                     )
                 targets.append(Target(*words))
             ann.params[key] = tuple(targets)

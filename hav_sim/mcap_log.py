@@ -710,6 +710,32 @@ class LogWriter:
                           for frame, p, q in zip(self.frames, p_row, q_row)]
             self._add(TF_TOPIC, t_ns, _json_bytes({"transforms": transforms}))
 
+    def write_event(self, topic: str, schema: dict, t_s: float, record: dict) -> None:
+        """One JSON message on an event topic (e.g. ``/hav/blows``), registered on first use.
+
+        Parameters
+        ----------
+        topic : str
+        schema : dict
+            JSON schema of the records (with a ``title``), used when the topic is new.
+        t_s : float
+            Log time of the event.
+        record : dict
+            JSON-serializable values; units belong in the schema's descriptions.
+        """
+        self._check_open()
+        t_ns = _ns(_check_time("write_event: t_s", t_s))
+        if topic not in self._channel_ids:
+            _check_topic(topic, set(self._channel_ids))
+            self._channel_ids[topic] = self._json_channel(topic, schema)
+            self._sequence[self._channel_ids[topic]] = 0
+        self._add(topic, t_ns, _json_bytes(record))
+
+    def add_metadata(self, name: str, data: dict[str, str]) -> None:
+        """A further metadata record (results known only at the end of a run)."""
+        self._check_open()
+        self._writer.add_metadata(name, _check_str_dict(f"metadata {name}", data))
+
     def set_scene(self, primitives: list[dict]) -> None:
         """Write the static scene once, at t = 0, as a ``foxglove.SceneUpdate`` on ``/scene``.
 

@@ -153,3 +153,44 @@ def bin_lines(f: np.ndarray, per_line: np.ndarray, width_hz: float, f_lo: float,
     sums = np.zeros((edges.size - 1,) + per_line.shape[1:])
     np.add.at(sums, idx[keep], per_line[keep])
     return 0.5 * (edges[1:] + edges[:-1]), sums / np.diff(edges).reshape((-1,) + (1,) * (per_line.ndim - 1))
+
+
+def power_law_fit(x, y) -> tuple[float, float, float]:
+    """Least-squares power law y = a x^b, fitted in log space.
+
+    As Adewusi (2009) Fig. 5.17 fits total VPA against a_hw: a straight line through
+    (ln x, ln y), so every point weighs by its relative, not absolute, deviation.
+
+    Parameters
+    ----------
+    x, y : array_like, shape (n,)
+        Positive values, at least two distinct x.
+
+    Returns
+    -------
+    a, b : float
+        Coefficient and exponent.
+    r2 : float
+        Coefficient of determination of the fit in log space.
+
+    Raises
+    ------
+    HavSimError
+        If x and y differ in length, a value is not positive and finite, or fewer
+        than two distinct x are given.
+    """
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    if x.shape != y.shape or x.ndim != 1:
+        raise HavSimError(f"power law fit: x and y need the same 1-D shape, got {x.shape} and {y.shape}")
+    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y)) and np.all(x > 0) and np.all(y > 0)):
+        raise HavSimError("power law fit: every x and y must be finite and > 0")
+    lx, ly = np.log(x), np.log(y)
+    # x equal to within rounding (e.g. one a_hw read back from float32 logs) fixes no exponent.
+    if x.size < 2 or np.ptp(lx) <= 1e-6:
+        raise HavSimError("power law fit: needs at least two distinct x values (differing by more than 1e-6 relative)")
+    design = np.column_stack([np.ones_like(lx), lx])
+    (ln_a, b), *_ = np.linalg.lstsq(design, ly, rcond=None)
+    residual = ly - (ln_a + b * lx)
+    total = np.sum((ly - ly.mean()) ** 2)
+    r2 = 1.0 - float(np.sum(residual**2) / total) if total > 0 else 1.0
+    return float(np.exp(ln_a)), float(b), r2

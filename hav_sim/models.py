@@ -17,6 +17,8 @@ from hav_sim.errors import HavSimError
 HAND_ARM_MODELS = ("iso10068", "bent_arm", "extended_arm")
 #: Holders a hand-arm model can be coupled to.
 HOLDER_MODELS = ("shaker_fixture",)
+#: Tool models (free-running, held by a hand-arm model at their handle).
+TOOL_MODELS = ("chipping_hammer",)
 
 
 def models_dir() -> Path:
@@ -36,7 +38,7 @@ def model_file(name_or_path: str | os.PathLike) -> Path:
         If the name is neither a shipped model nor an existing ``.xml`` file.
     """
     text = str(name_or_path)
-    shipped = HAND_ARM_MODELS + HOLDER_MODELS
+    shipped = HAND_ARM_MODELS + HOLDER_MODELS + TOOL_MODELS
     if text in shipped:
         return models_dir() / text / f"{text}.xml"
     path = Path(text)

@@ -48,6 +48,12 @@ UNITS: dict[str, tuple[str, float]] = {
     "cm": ("length", 1e-2),
     "mm": ("length", 1e-3),
     "Hz": ("frequency", 1.0),
+    "Pa": ("pressure", 1.0),
+    "kPa": ("pressure", 1e3),
+    "bar": ("pressure", 1e5),
+    "m^2": ("area", 1.0),
+    "cm^2": ("area", 1e-4),
+    "mm^2": ("area", 1e-6),
     "1": ("dimensionless", 1.0),
 }
 
@@ -258,6 +264,12 @@ def target_quantities(spec: mujoco.MjSpec, ann: Annotations) -> dict[Target, str
     out: dict[Target, str] = {}
     for targets in ann.params.values():
         for t in targets:
+            if t.kind == "numeric":
+                nid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, t.name)
+                if nid < 0 or int(t.attribute) >= model.numeric_size[nid]:
+                    raise HavSimError(f"model: hav:param target numeric {t.name!r} [{t.attribute}] does not exist")
+                out[t] = t.quantity
+                continue
             obj = mujoco.mjtObj.mjOBJ_BODY if t.kind == "body" else mujoco.mjtObj.mjOBJ_TENDON
             tid = mujoco.mj_name2id(model, obj, t.name)
             if tid < 0:
@@ -332,7 +344,12 @@ def apply(spec: mujoco.MjSpec, ps: ParameterSet, ann: Annotations) -> dict[str, 
                     f"{target.kind} {target.name} {target.attribute} needs a {want} "
                     f"(e.g. {', '.join(u for u, (k, _) in UNITS.items() if k == want)})"
                 )
-            if target.kind == "body":
+            if target.kind == "numeric":
+                numeric = next(n for n in spec.numerics if n.name == target.name)
+                data = list(numeric.data)
+                data[int(target.attribute)] = q.value
+                numeric.data = data
+            elif target.kind == "body":
                 body = spec.body(target.name)
                 if body.mass <= 0:
                     raise HavSimError(f"model: body {target.name!r} needs a positive default mass to scale its inertia")

@@ -13,7 +13,7 @@ import json
 import platform
 import sys
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import mcap
@@ -21,7 +21,7 @@ import mujoco
 import numpy as np
 import scipy
 
-from hav_sim import __version__, assembly, biodynamics, excitation, models, params, simulate
+from hav_sim import __version__, assembly, biodynamics, excitation, metrics, models, params, simulate
 from hav_sim.errors import HavSimError
 from hav_sim.mcap_log import Channel, Group, LogWriter
 from hav_sim.scenario import Scenario
@@ -35,6 +35,7 @@ class Prepared:
     assembly: assembly.Assembly
     driven: simulate.DrivenModel
     excitation: excitation.Excitation
+    timestep_rule: str = ""  # how the timestep was chosen (simulation.timestep_s = "auto")
 
 
 @dataclass
@@ -47,6 +48,7 @@ class RunSummary:
     wall_s: float
     energy_closure: float | None
     reason: str = ""
+    lines: list = field(default_factory=list)  # further lines for the command line (tool runs)
 
 
 def hand_parameters(scn: Scenario) -> params.ParameterSet | None:
@@ -93,7 +95,22 @@ def assemble(scn: Scenario) -> assembly.Assembly:
     hand_ps = hand_parameters(scn)
     if mc.drive == "handle":
         return assembly.handle_driven(mc.hand_arm, hand_ps)
+    if mc.drive == "tool":
+        tool_ps = params.load(scn.tool.params) if scn.tool.params else None
+        return assembly.tool_held(scn.tool.model, mc.hand_arm, hand_ps, tool_ps)
     return assembly.fixture_driven(mc.hand_arm, hand_ps, _fixture_params(scn))
+
+
+def analysis_assembly(scn: Scenario) -> assembly.Assembly:
+    """The model whose frequency-domain response explains a log of this scenario.
+
+    For a free-running tool that is the hand-arm alone on the handle motion the log
+    holds (the thesis's Ch. 5 method): the hand-arm is linear, so the logged handle
+    acceleration determines its response, whatever the tool did to produce it.
+    """
+    if scn.model.drive == "tool":
+        return assembly.handle_driven(scn.model.hand_arm, hand_parameters(scn))
+    return assemble(scn)
 
 
 def build(scn: Scenario) -> Prepared:
@@ -113,8 +130,14 @@ def build(scn: Scenario) -> Prepared:
     exc = excitation.from_config(cfg, sim.duration_s - sim.settle_s, sim.seed)
     if mc.equalize:
         exc = equalize(asm, exc)
-    dm = simulate.prepare(asm, sim.integrator, sim.timestep_s)
-    return Prepared(scn, asm, dm, exc)
+    if sim.timestep_s == "auto":
+        dm = simulate.prepare(asm, sim.integrator, None)
+        h, reason = simulate.auto_timestep(dm, float(exc.frequencies_hz.max()), sim.output_rate_hz)
+        simulate.set_timestep(dm, h)
+    else:
+        dm = simulate.prepare(asm, sim.integrator, sim.timestep_s)
+        reason = "given as simulation.timestep_s"
+    return Prepared(scn, asm, dm, exc, reason)
 
 
 def versions() -> dict[str, str]:
@@ -138,7 +161,8 @@ def _metadata(prep: Prepared) -> dict[str, str]:
         "excitation": json.dumps(prep.excitation.summary()),
         "seed": str(scn.simulation.seed),
         "integrator": scn.simulation.integrator,
-        "timestep_s": repr(scn.simulation.timestep_s),
+        "timestep_s": repr(prep.driven.timestep),
+        "timestep_rule": prep.timestep_rule,
         "output_rate_hz": repr(scn.simulation.output_rate_hz),
         "duration_s": repr(scn.simulation.duration_s),
         "settle_s": repr(scn.simulation.settle_s),
@@ -155,6 +179,8 @@ def _attachments(prep: Prepared) -> list[tuple[str, str, bytes]]:
     asm = prep.assembly
     out = [("model.xml", "application/xml", asm.xml().encode())]
     sources = {models.model_file("shaker_fixture")} if asm.driven == "fixture_z" else set()
+    if prep.scenario.tool is not None:
+        sources.add(models.model_file(prep.scenario.tool.model))
     if prep.scenario.model.hand_arm:
         sources.add(models.model_file(prep.scenario.model.hand_arm))
     for path in sorted(sources):
@@ -238,6 +264,8 @@ def run_scenario(scn: Scenario, out: Path, force: bool = False, progress=None) -
         On bad input, an existing output without ``force``, or a diverging simulation
         (the partial log is then closed and marked incomplete; the message says so).
     """
+    if scn.model.drive == "tool":
+        return run_tool(scn, out, force, progress)
     prep = build(scn)
     dm, sim, lc = prep.driven, scn.simulation, scn.log
     groups = simulate.channel_groups(dm)
@@ -269,3 +297,172 @@ def run_scenario(scn: Scenario, out: Path, force: bool = False, progress=None) -
     closure = float(energy[4] / energy[3]) if energy is not None and energy[3] != 0 else None
     return RunSummary(Path(out), True, prep.excitation.a_rms, prep.excitation.a_hw, sim.duration_s,
                       time.perf_counter() - t_wall, closure)
+
+
+# ---------------------------------------------------------------- free-running tools
+
+#: JSON schema of the per-blow messages on ``/hav/blows`` (Foxglove-readable).
+BLOW_SCHEMA = {
+    "title": "hav_sim.Blow", "type": "object",
+    "properties": {
+        "time_s": {"type": "number", "description": "contact onset, s"},
+        "impact_velocity_m_s": {"type": "number", "description": "striker velocity at impact, m/s"},
+        "energy_j": {"type": "number", "description": "blow energy (striker kinetic energy at impact), J"},
+        "peak_force_n": {"type": "number", "description": "peak striker-chisel contact force, N"},
+        "duration_s": {"type": "number", "description": "contact duration, s"},
+        "interval_s": {"type": "number", "description": "time since the previous blow, s"},
+    },
+}
+
+
+@dataclass
+class PreparedTool:
+    """A free-running tool scenario, resolved."""
+
+    scenario: Scenario
+    assembly: assembly.Assembly
+    tool: "coupled.ToolModel"
+
+    @property
+    def driven(self):  # the scene and the metadata read the assembly through this name
+        return self.tool
+
+
+def build_tool(scn: Scenario) -> PreparedTool:
+    """Resolve a ``model.drive = "tool"`` scenario into the prepared tool model."""
+    from hav_sim import coupled
+
+    sim = scn.simulation
+    asm = assemble(scn)
+    h = coupled.DEFAULT_TIMESTEP if sim.timestep_s == "auto" else float(sim.timestep_s)
+    if sim.integrator != "RK4":
+        raise HavSimError("simulation.integrator: a free-running tool is stepped with RK4 only "
+                          "(its contact and cushion forces are evaluated at each RK4 stage)")
+    tm = coupled.prepare(asm, scn.model.hand_arm, scn.tool.blows_per_min, scn.tool.push_n, h)
+    return PreparedTool(scn, asm, tm)
+
+
+def blow_statistics(blows: list, t_from: float, crank_hz: float) -> dict:
+    """Blow rate, energy, impact velocity and peak force over the blows after ``t_from``."""
+    sel = [b for b in blows if b.time_s >= t_from]
+    if len(sel) < 2:
+        return {"blows": len(sel), "crank_hz": crank_hz}
+    times = np.array([b.time_s for b in sel])
+    energy = np.array([b.energy_j for b in sel])
+    vel = np.array([b.impact_velocity_m_s for b in sel])
+    peak = np.array([b.peak_force_n for b in sel])
+    rate = (len(sel) - 1) / (times[-1] - times[0])
+    return {"blows": len(sel), "crank_hz": crank_hz, "blow_rate_hz": float(rate),
+            "blows_per_revolution": float(rate / crank_hz),
+            "energy_j_mean": float(energy.mean()), "energy_j_std": float(energy.std()),
+            "impact_velocity_m_s_mean": float(vel.mean()), "peak_force_n_mean": float(peak.mean()),
+            "interval_s_cv": float(np.std(np.diff(times)) / np.mean(np.diff(times))),
+            "on_workpiece_fraction": float(np.mean([b.on_workpiece for b in sel]))}
+
+
+def _tool_warnings(stats: dict, state, tm) -> list[str]:
+    """Operating problems worth a line in the log and on the command line."""
+    out = []
+    if state.vent_open_fraction > 0.05:
+        out.append(f"the idle port was open {100 * state.vent_open_fraction:.0f} % of the time: the push force "
+                   f"{tm.push_n:g} N is too small to keep the tool on the workpiece (it lifts off and idles)")
+    if state.retainer_fraction > 0.0:
+        out.append(f"the chisel hung on its retainer {100 * state.retainer_fraction:.1f} % of the time: "
+                   f"the tool jumps off the workpiece at {tm.push_n:g} N push")
+    bpr = stats.get("blows_per_revolution")
+    if bpr is None or abs(bpr - 1.0) > 0.01:
+        out.append(f"irregular operation: {stats['blows']} blows, "
+                   f"{bpr if bpr is not None else 0:.3g} blows per crank revolution (a working hammer strikes once)")
+    return out
+
+
+def run_tool(scn: Scenario, out: Path, force: bool = False, progress=None) -> RunSummary:
+    """Run a free-running tool scenario and log it (see :func:`run_scenario`)."""
+    from hav_sim import coupled, weighting
+
+    prep = build_tool(scn)
+    tm, sim, lc = prep.tool, scn.simulation, scn.log
+    groups = coupled.channel_groups(tm)
+    mgroups = [Group(topic, tuple(Channel(c.name, c.unit, c.description) for c in chans))
+               for topic, chans in groups.items()]
+    preview = [(topic, c.name) for topic in PREVIEW_TOPICS + ("/hav/tool",) for c in groups[topic]]
+    meta = _tool_metadata(prep)
+    pose_every = int(round(sim.output_rate_hz / lc.pose_rate_hz))
+    model = tm.model
+    frames = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) for b in range(1, model.nbody)]
+    kin = mujoco.MjData(model)
+    state = coupled.RunState()
+    t_wall = time.perf_counter()
+    writer = LogWriter(out, mgroups, sample_rate_hz=sim.output_rate_hz, precision=lc.precision,
+                       metadata=meta, attachments=_attachments(prep), preview=preview,
+                       preview_decimation=int(round(sim.output_rate_hz / lc.preview_rate_hz)),
+                       frames=frames, force=force, compression=lc.compression)
+    handle = []
+    written = 0
+    with writer:
+        writer.set_scene(_scene(prep))
+        try:
+            for block in coupled.run(tm, sim.duration_s, sim.output_rate_hz, lc.block_s, progress, state):
+                writer.write_block(block.t0, block.data)
+                handle.append(block.data["/hav/drive"][:, 2])
+                idx = np.arange(0, block.q.shape[0], pose_every)
+                pos = np.empty((idx.size, len(frames), 3))
+                quat = np.empty((idx.size, len(frames), 4))
+                for j, i in enumerate(idx):
+                    kin.qpos[:] = lc.pose_amplification * block.q[i]
+                    mujoco.mj_kinematics(model, kin)
+                    pos[j], quat[j] = kin.xpos[1:], kin.xquat[1:]
+                writer.write_poses(block.t0 + idx / sim.output_rate_hz, pos, quat)
+                for i, b in enumerate(state.blows[written:], start=written):
+                    interval = b.time_s - state.blows[i - 1].time_s if i > 0 else 0.0
+                    writer.write_event("/hav/blows", BLOW_SCHEMA, b.time_s, {**b.__dict__, "interval_s": interval})
+                written = len(state.blows)
+        except HavSimError as exc:
+            writer.close(complete=False, reason=str(exc))
+            raise HavSimError(f"{exc}; the log up to there is in {out}, marked incomplete") from None
+        stats = blow_statistics(state.blows, sim.settle_s, tm.crank_hz)
+        warnings = _tool_warnings(stats, state, tm)
+        writer.add_metadata("hav_sim.tool", {
+            "blow_statistics": json.dumps(stats), "warnings": json.dumps(warnings),
+            "energy_ledger_j": json.dumps({"motor_work": state.energy_in_j, "stored_change": state.stored_change_j,
+                                           "dissipated": state.dissipated_j, "residual": state.residual_j}),
+            "vent_open_fraction": repr(state.vent_open_fraction),
+            "retainer_fraction": repr(state.retainer_fraction),
+            "buffer_open_fraction": repr(state.buffer_open_fraction)})
+        writer.close(complete=True)
+    acc = np.concatenate(handle)[int(round(sim.settle_s * sim.output_rate_hz)):]
+    a_rms, a_hw = weighting.a_hw_of_lines(*metrics.line_spectrum(acc, sim.output_rate_hz))
+    closure = state.residual_j / state.energy_in_j if state.energy_in_j else None
+    lines = [f"blows: {stats['blows']} after the settle time, "
+             f"{stats.get('blow_rate_hz', 0):.3f} Hz at a crank frequency of {tm.crank_hz:.3f} Hz; "
+             f"blow energy {stats.get('energy_j_mean', 0):.2f} J, impact velocity "
+             f"{stats.get('impact_velocity_m_s_mean', 0):.2f} m/s, peak force {stats.get('peak_force_n_mean', 0) / 1e3:.1f} kN"]
+    lines += [f"warning: {w}" for w in warnings]
+    return RunSummary(Path(out), True, a_rms, a_hw, sim.duration_s, time.perf_counter() - t_wall, closure,
+                      lines=lines)
+
+
+def _tool_metadata(prep: PreparedTool) -> dict[str, str]:
+    scn, asm, tm = prep.scenario, prep.assembly, prep.tool
+    hand_dampers = {t["name"]: t["c"] for t in tm.tendons if t["name"] in tm.hand_tendons and t["c"] > 0}
+    param_info = {role: {"file": str(ps.path), "source": ps.source, "values_si": asm.values[role]}
+                  for role, ps in asm.parameter_sets.items()}
+    return {
+        "scenario_name": scn.name, "scenario_path": str(scn.path or ""), "scenario_toml": scn.source_text,
+        "overrides": json.dumps(scn.overrides), "assembly": asm.name, "drive": "tool",
+        "parameters": json.dumps(param_info),
+        "excitation": json.dumps({"kind": "tool", "tool": Path(scn.tool.model).stem,
+                                  "blows_per_min": tm.blows_per_min, "crank_hz": tm.crank_hz,
+                                  "push_n": tm.push_n}),
+        "seed": str(scn.simulation.seed), "integrator": "RK4", "timestep_s": repr(tm.timestep),
+        "timestep_rule": "free-running tool: 1e-5 s, a fifth of the impact contact's stability limit",
+        "output_rate_hz": repr(scn.simulation.output_rate_hz), "duration_s": repr(scn.simulation.duration_s),
+        "settle_s": repr(scn.simulation.settle_s),
+        "substructures": json.dumps({k: v for k, v in asm.annotations.substructures.items()}),
+        "contacts": json.dumps({k: list(v[1]) for k, v in asm.annotations.contacts.items()}),
+        "dampers": json.dumps(hand_dampers),
+        "push_preload": "hand-arm tendon rest lengths shifted so the arm presses the handle with push_n at qpos = 0",
+        "versions": json.dumps(versions()),
+        "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "command": " ".join(sys.argv),
+    }

@@ -640,3 +640,36 @@ def fit_figure(frequency_hz, targets: dict, fitted: dict, title: str) -> Figure:
         ax.legend(fontsize=8)
     fig.suptitle(title)
     return fig
+
+
+# Adewusi (2009) Sec. 5.4, Fig. 5.17: total VPA (mW) against a_hw (m/s^2).
+THESIS_VPA_LAWS = {"chipping hammer (thesis)": (0.0144, 2.12), "across tools (thesis)": (0.057, 1.50)}
+
+
+def vpa_vs_ahw_figure(a_hw, vpa_mw, fit: tuple[float, float, float] | None, title: str = "") -> Figure:
+    """Total VPA against a_hw on log-log axes with the fitted power law (cf. Fig. 5.17).
+
+    Parameters
+    ----------
+    a_hw, vpa_mw : array_like
+        One point per sweep case: frequency-weighted acceleration (m/s^2) and total VPA (mW).
+    fit : (a, b, r2) or None
+        The power law VPA = a a_hw^b (:func:`hav_sim.metrics.power_law_fit`); None when
+        the sweep does not vary a_hw enough to fit one (points only).
+    title : str, optional
+    """
+    x, y = _array(a_hw), _array(vpa_mw)
+    fig = Figure(figsize=(6.0, 4.5), layout="constrained")
+    ax = fig.add_subplot()
+    ax.loglog(x, y, "o", color="C0", label="sweep cases")
+    lo, hi = float(x.min()) / 1.5, float(x.max()) * 1.5
+    grid = np.geomspace(lo, hi, 50)
+    if fit is not None:
+        a, b, r2 = fit
+        ax.loglog(grid, a * grid**b, "-", color="C0", label=f"fit: VPA = {a:.4g} $a_{{hw}}^{{{b:.3g}}}$, $R^2$ = {r2:.3f}")
+    for (name, (a, b)), colour in zip(THESIS_VPA_LAWS.items(), ("C1", "C2")):
+        ax.loglog(grid, a * grid**b, "--", color=colour, label=f"{name}: {a:g} $a_{{hw}}^{{{b:g}}}$")
+    _label(ax, "$a_{hw}$ (m/s²)", "total VPA (mW)")
+    ax.set_title(title or "VPA vs frequency-weighted acceleration")
+    _legend(ax)
+    return fig

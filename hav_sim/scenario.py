@@ -3,7 +3,9 @@
 A scenario has four tables (README, "Scenario format"): ``[model]`` (hand-arm model,
 parameter set, how it is driven), ``[excitation]`` (passed to
 :func:`hav_sim.excitation.from_config`), ``[simulation]`` (duration, seed, integrator,
-timestep, output rate) and ``[log]`` (MCAP layout). Unknown keys, wrong types and
+timestep, output rate) and ``[log]`` (MCAP layout); a free-running tool
+(``model.drive = "tool"``) has ``[tool]`` (which tool, crank speed, push force) instead of
+``[excitation]``. Unknown keys, wrong types and
 out-of-range values raise :class:`HavSimError` naming the key and what is allowed.
 Checks that need the assembled model (the timestep's stability limit) are made by
 :mod:`hav_sim.simulate`.
@@ -20,7 +22,7 @@ from hav_sim.errors import HavSimError
 from hav_sim.files import parse_toml, read_toml
 
 INTEGRATORS = ("RK4", "Euler", "implicitfast", "implicit")
-DRIVES = ("handle", "fixture")
+DRIVES = ("handle", "fixture", "tool")
 PRECISIONS = ("float32", "float64")
 COMPRESSIONS = ("lz4", "zstd", "none")
 
@@ -40,12 +42,22 @@ class ModelConfig:
 
 
 @dataclass(frozen=True)
+class ToolConfig:
+    """A free-running tool (``model.drive = "tool"``): which, how fast, how hard pushed."""
+
+    model: str = "chipping_hammer"
+    params: str | None = None
+    blows_per_min: float = 2600.0
+    push_n: float = 78.0
+
+
+@dataclass(frozen=True)
 class SimulationConfig:
     duration_s: float = 10.0
     settle_s: float = 0.0
     seed: int = 0
     integrator: str = "RK4"
-    timestep_s: float = 1e-5
+    timestep_s: float | str = "auto"  # "auto": chosen per model and excitation (simulate.auto_timestep)
     output_rate_hz: float = 10_000.0
 
 
@@ -71,6 +83,7 @@ class Scenario:
     simulation: SimulationConfig
     log: LogConfig
     source_text: str = ""
+    tool: ToolConfig | None = None
     overrides: dict = field(default_factory=dict)
 
     def with_overrides(self, **changes: Any) -> "Scenario":
@@ -113,6 +126,14 @@ def _check_keys(table: Any, allowed: set[str], where: str) -> dict:
     return table
 
 
+def _existing_file(base: Path | None, value: str, where: str) -> str:
+    """A file named in a scenario (relative to the scenario's folder), resolved."""
+    candidate = (base / value) if base is not None and not Path(value).is_absolute() else Path(value)
+    if not candidate.is_file():
+        raise HavSimError(f"{where}: file {value!r} does not exist")
+    return str(candidate.resolve())
+
+
 def _model(t: dict, base: Path | None) -> ModelConfig:
     w = "model"
     _check_keys(t, set(ModelConfig.__dataclass_fields__), w)
@@ -131,18 +152,17 @@ def _model(t: dict, base: Path | None) -> ModelConfig:
         hand = str(candidate.resolve())
     par = _get(t, "params", str, w)
     if par is not None:
-        candidate = (base / par) if base is not None and not Path(par).is_absolute() else Path(par)
-        if not candidate.is_file():
-            raise HavSimError(f"model.params: file {par!r} does not exist")
-        par = str(candidate.resolve())
+        par = _existing_file(base, par, "model.params")
         if any(k in t for k in ("fit", "grip_n", "push_n", "stage")):
             raise HavSimError("model.params: give either a parameter file or fit/grip_n/push_n/stage, not both")
     drive = _get(t, "drive", str, w, "handle", choices=DRIVES)
     handle = _get(t, "handle", str, w)
     fn = _get(t, "handle_fn_hz", float, w, positive=True)
     equalize = _get(t, "equalize", bool, w, False)
-    if drive == "handle" and (handle is not None or fn is not None or equalize):
+    if drive != "fixture" and (handle is not None or fn is not None or equalize):
         raise HavSimError("model.handle, model.handle_fn_hz and model.equalize need model.drive = \"fixture\"")
+    if drive == "tool" and hand is None:
+        raise HavSimError('model.hand_arm: a free-running tool (model.drive = "tool") needs a hand-arm model')
     return ModelConfig(
         hand_arm=hand,
         fit=_get(t, "fit", str, w, choices=params.BASES),
@@ -157,6 +177,15 @@ def _model(t: dict, base: Path | None) -> ModelConfig:
     )
 
 
+def _timestep(t: dict, where: str, default: float | str) -> float | str:
+    """``timestep_s``: "auto" or a positive number of seconds."""
+    if t.get("timestep_s") == "auto":
+        return "auto"
+    if isinstance(t.get("timestep_s"), str):
+        raise HavSimError(f"{where}.timestep_s: {t['timestep_s']!r} is not allowed; give \"auto\" or a time in s")
+    return _get(t, "timestep_s", float, where, default, positive=True)
+
+
 def _simulation(t: dict, where: str = "simulation") -> SimulationConfig:
     _check_keys(t, set(SimulationConfig.__dataclass_fields__), where)
     d = SimulationConfig()
@@ -165,13 +194,13 @@ def _simulation(t: dict, where: str = "simulation") -> SimulationConfig:
         settle_s=_get(t, "settle_s", float, where, d.settle_s, minimum=0.0),
         seed=_get(t, "seed", int, where, d.seed, minimum=0),
         integrator=_get(t, "integrator", str, where, d.integrator, choices=INTEGRATORS),
-        timestep_s=_get(t, "timestep_s", float, where, d.timestep_s, positive=True),
+        timestep_s=_timestep(t, where, d.timestep_s),
         output_rate_hz=_get(t, "output_rate_hz", float, where, d.output_rate_hz, positive=True),
     )
     if sim.settle_s >= sim.duration_s:
         raise HavSimError(f"{where}.settle_s: must be shorter than duration_s = {sim.duration_s:g} s, "
                           f"got {sim.settle_s:g} s")
-    ratio = 1.0 / (sim.timestep_s * sim.output_rate_hz)
+    ratio = 1.0 if sim.timestep_s == "auto" else 1.0 / (sim.timestep_s * sim.output_rate_hz)
     if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
         raise HavSimError(f"{where}.output_rate_hz: must divide the step rate 1/timestep_s = "
                           f"{1 / sim.timestep_s:g} Hz by a whole number, got {sim.output_rate_hz:g} Hz")
@@ -203,6 +232,25 @@ def _log(t: dict, sim: SimulationConfig) -> LogConfig:
     return log
 
 
+def _tool(t: Any, base: Path | None) -> ToolConfig:
+    w = "tool"
+    _check_keys(t, set(ToolConfig.__dataclass_fields__), w)
+    d = ToolConfig()
+    name = _get(t, "model", str, w, d.model)
+    if name not in models.TOOL_MODELS:
+        candidate = (base / name) if base is not None and not Path(name).is_absolute() else Path(name)
+        if not (candidate.suffix == ".xml" and candidate.is_file()):
+            raise HavSimError(f"tool.model: unknown tool {name!r}; choose one of {', '.join(models.TOOL_MODELS)} "
+                              "or the path of an MJCF .xml file")
+        name = str(candidate.resolve())
+    par = _get(t, "params", str, w)
+    if par is not None:
+        par = _existing_file(base, par, "tool.params")
+    return ToolConfig(model=name, params=par,
+                      blows_per_min=_get(t, "blows_per_min", float, w, d.blows_per_min, positive=True),
+                      push_n=_get(t, "push_n", float, w, d.push_n, positive=True))
+
+
 def _excitation(t: Any, sim: SimulationConfig) -> dict:
     if not isinstance(t, dict) or "type" not in t:
         raise HavSimError("excitation.type: missing; choose one of random, multisine, sine, sweep, psd_table, record")
@@ -228,21 +276,31 @@ def parse(text: str, path: Path | None = None) -> Scenario:
     """
     where = path.name if path else "scenario"
     doc = parse_toml(text, where)
-    _check_keys(doc, {"name", "description", "model", "excitation", "simulation", "log"}, "scenario")
-    if "excitation" not in doc:
-        raise HavSimError("scenario.excitation: missing table [excitation]")
+    _check_keys(doc, {"name", "description", "model", "excitation", "simulation", "log", "tool"}, "scenario")
     base = path.parent if path else None
+    model = _model(doc.get("model", {}), base)
+    tool = None
+    if model.drive == "tool":
+        if "excitation" in doc:
+            raise HavSimError('scenario.excitation: a free-running tool (model.drive = "tool") is its own '
+                              "excitation; remove [excitation]")
+        tool = _tool(doc.get("tool", {}), base)
+    elif "tool" in doc:
+        raise HavSimError('scenario.tool: [tool] needs model.drive = "tool"')
+    elif "excitation" not in doc:
+        raise HavSimError("scenario.excitation: missing table [excitation]")
     sim = _simulation(doc.get("simulation", {}))
     name = _get(doc, "name", str, "scenario", path.stem if path else "scenario")
     return Scenario(
         name=name,
         path=path,
         description=_get(doc, "description", str, "scenario", ""),
-        model=_model(doc.get("model", {}), base),
-        excitation=_excitation(doc["excitation"], sim),
+        model=model,
+        excitation=_excitation(doc["excitation"], sim) if tool is None else {"type": "tool"},
         simulation=sim,
         log=_log(doc.get("log", {}), sim),
         source_text=text,
+        tool=tool,
     )
 
 

@@ -12,7 +12,12 @@ Each case is the base scenario with those keys replaced, validated like any scen
 run to ``DIR/<case>.mcap`` and analysed; its row (the swept keys, a_rms, a_hw, VPA per
 substructure in both domains, key DPMI features) is written to ``DIR/<case>.json`` when
 the case finishes, so an interrupted sweep resumes without redoing finished cases.
-``DIR/results.csv`` collects the rows. Cases run in worker processes.
+``DIR/results.csv`` collects the rows; ``DIR/summary.json`` and ``DIR/vpa_vs_ahw.png``
+hold the power law VPA = a a_hw^b fitted to them (Adewusi 2009, Fig. 5.17).
+
+Executors: ``processes`` (a local process pool of ``workers``) or ``dask`` (Dask
+distributed: a ``LocalCluster`` of ``workers`` processes, or the running scheduler at
+``scheduler``, whose workers must see the same file system as ``DIR``).
 """
 
 from __future__ import annotations
@@ -32,6 +37,8 @@ from hav_sim.errors import HavSimError
 from hav_sim.files import read_toml
 
 _SECTIONS = ("model", "excitation", "simulation", "log")
+EXECUTORS = ("processes", "dask")
+SCHEDULER_TIMEOUT_S = 10.0
 
 
 def load(path: str | Path) -> tuple[Path, dict, list[dict[str, object]]]:
@@ -124,29 +131,129 @@ def run_case(base: Path, base_doc: dict, case: dict, index: int, out_dir: Path) 
     return row
 
 
-def run(sweep_path: str | Path, out_dir: str | Path, workers: int = 1, progress=None) -> Path:
-    """Run every unfinished case of a sweep; return the results table (CSV) path."""
+def run(sweep_path: str | Path, out_dir: str | Path, workers: int = 1, progress=None,
+        executor: str = "processes", scheduler: str | None = None,
+        scheduler_timeout_s: float = SCHEDULER_TIMEOUT_S) -> Path:
+    """Run every unfinished case of a sweep; write the table and the summary.
+
+    Parameters
+    ----------
+    sweep_path, out_dir : path
+    workers : int
+        Local worker processes (``processes``, or the ``dask`` LocalCluster's size).
+    progress : callable, optional
+        ``progress(done, total)``: once with the cases already finished, then
+        ``progress(None, total)`` after each case.
+    executor : {"processes", "dask"}
+    scheduler : str, optional
+        Address of a running Dask scheduler (``tcp://host:port``); implies ``dask``.
+    scheduler_timeout_s : float
+        How long to try to reach that scheduler.
+
+    Returns
+    -------
+    Path
+        The results table, ``out_dir/results.csv``.
+
+    Raises
+    ------
+    HavSimError
+        On an invalid sweep file, bad options, or an unreachable scheduler.
+    """
     base, base_doc, cases = load(sweep_path)
     if workers < 1:
         raise HavSimError("--workers: need at least 1")
+    if executor not in EXECUTORS:
+        raise HavSimError(f"--executor: {executor!r} is not allowed; choose one of {', '.join(EXECUTORS)}")
+    if scheduler is not None:
+        executor = "dask"
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     todo = [i for i in range(len(cases)) if not (out / f"{_case_name(i)}.json").exists()]
     if progress:
         progress(len(cases) - len(todo), len(cases))
-    if workers == 1:
-        for i in todo:
-            run_case(base, base_doc, cases[i], i, out)
+    tasks = [(base, base_doc, cases[i], i, out) for i in todo]
+    if executor == "dask":
+        _run_dask(tasks, workers, scheduler, scheduler_timeout_s, progress, len(cases))
+    elif workers == 1:
+        for task in tasks:
+            run_case(*task)
             if progress:
                 progress(None, len(cases))
     else:
         with ProcessPoolExecutor(max_workers=workers) as pool:
-            futures = [pool.submit(run_case, base, base_doc, cases[i], i, out) for i in todo]
-            for fut in as_completed(futures):
+            for fut in as_completed([pool.submit(run_case, *task) for task in tasks]):
                 fut.result()
                 if progress:
                     progress(None, len(cases))
-    return write_table(out, len(cases))
+    table = write_table(out, len(cases))
+    write_summary(out, table)
+    return table
+
+
+def _run_dask(tasks: list[tuple], workers: int, scheduler: str | None, timeout_s: float, progress, total: int) -> None:
+    """Run the cases on Dask distributed: a LocalCluster, or the scheduler at ``scheduler``."""
+    from distributed import Client, LocalCluster
+    from distributed import as_completed as dask_completed
+
+    cluster = None
+    try:
+        if scheduler is None:
+            # One single-threaded worker process per core asked for: a case is one
+            # MuJoCo rollout, which would not share a process's GIL-free time any better.
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   host="127.0.0.1", dashboard_address=None)
+            client = Client(cluster)
+        else:
+            try:
+                client = Client(scheduler, timeout=timeout_s)
+            except (OSError, TimeoutError, ValueError) as exc:
+                reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+                raise HavSimError(f"--scheduler: cannot reach the Dask scheduler at {scheduler} within "
+                                  f"{timeout_s:g} s ({reason}); give the address of a running scheduler, "
+                                  "e.g. tcp://host:8786, or leave --scheduler out for a local cluster") from None
+        with client:
+            # pure=False: a case writes files, so Dask must not deduplicate or cache it.
+            futures = [client.submit(run_case, *task, pure=False) for task in tasks]
+            for fut in dask_completed(futures):
+                fut.result()
+                if progress:
+                    progress(None, total)
+    finally:
+        if cluster is not None:
+            cluster.close()
+
+
+def write_summary(out: Path, table: Path) -> Path:
+    """Fit VPA = a a_hw^b to the finished cases; write ``summary.json`` and ``vpa_vs_ahw.png``.
+
+    The fit (:func:`hav_sim.metrics.power_law_fit`) uses the time-domain total VPA; it
+    is ``null`` in the summary, with the reason, when the cases do not span at least
+    two distinct a_hw values.
+    """
+    from hav_sim import metrics, plots
+
+    with open(table, newline="") as f:
+        rows = list(csv.DictReader(f))
+    pts = [(float(r["a_hw"]), float(r["vpa_time_total_mw"])) for r in rows
+           if r.get("a_hw") and r.get("vpa_time_total_mw")]
+    x, y = np.array([p[0] for p in pts]), np.array([p[1] for p in pts])
+    summary = {"cases": len(rows), "vpa_vs_ahw": None, "vpa_vs_ahw_reason": ""}
+    fit = None
+    try:
+        fit = metrics.power_law_fit(x, y)
+        summary["vpa_vs_ahw"] = {"a": fit[0], "b": fit[1], "r2": fit[2], "n": len(pts),
+                                 "law": "vpa_time_total_mw = a * a_hw ** b (least squares in log space)"}
+    except HavSimError as exc:
+        summary["vpa_vs_ahw_reason"] = str(exc)
+    summary["thesis"] = {k: {"a": a, "b": b} for k, (a, b) in plots.THESIS_VPA_LAWS.items()}
+    if pts:
+        fig = plots.vpa_vs_ahw_figure(x, y, fit, title=f"{out.name}: total VPA vs a_hw ({len(pts)} cases)")
+        fig.savefig(out / "vpa_vs_ahw.png", dpi=120)
+        fig.clear()
+    path = out / "summary.json"
+    path.write_text(json.dumps(summary, indent=2))
+    return path
 
 
 def write_table(out: Path, n_cases: int) -> Path:

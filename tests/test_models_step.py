@@ -20,6 +20,10 @@ ASSEMBLIES = {
     "iso10068+shaker_fixture": lambda: assembly.fixture_driven("iso10068"),
     "bent_arm+shaker_fixture": lambda: assembly.fixture_driven("bent_arm"),
     "extended_arm+shaker_fixture": lambda: assembly.fixture_driven("extended_arm"),
+    # The tool's MJCF alone (its crank, cushion and contact damping are added by
+    # hav_sim.tool while it runs; tests/test_coupled_hammer.py steps it that way).
+    "chipping_hammer": lambda: assembly.tool_held("chipping_hammer", None),
+    "bent_arm+chipping_hammer": lambda: assembly.tool_held("chipping_hammer", "bent_arm"),
 }
 
 

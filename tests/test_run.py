@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -62,7 +63,9 @@ def test_log_carries_run_configuration(default_run):
     for key in ("scenario_toml", "parameters", "versions", "seed", "integrator", "timestep_s", "excitation"):
         assert key in run, key
     assert "table_4_4_combined_after.toml" in run["parameters"]
-    assert run["integrator"] == "RK4" and float(run["timestep_s"]) == 1e-5
+    # timestep_s = "auto": the handle-driven bent arm steps at the output period, set by RK4's forcing error
+    assert run["integrator"] == "RK4" and float(run["timestep_s"]) == pytest.approx(1e-4, rel=1e-12)
+    assert "forcing limit" in run["timestep_rule"]
     assert "model.xml" in log.attachments and b"<mujoco" in log.attachments["model.xml"]
     assert log.metadata["hav_sim.status"]["complete"] == "true"
 
@@ -138,11 +141,16 @@ duration_s = 5.0
     assert not log.complete and "diverged" in log.metadata["hav_sim.status"]["reason"]
 
 
+def _timestep(text: str, value: str) -> str:
+    """The scenario text with its timestep_s line replaced."""
+    return re.sub(r"^timestep_s = .*$", f"timestep_s = {value}", text, flags=re.M)
+
+
 @pytest.mark.parametrize("edit, words", [
     (lambda s: s.replace("[simulation]", "[simulation]\nspeed = 2"), ["simulation.speed", "unknown key"]),
     (lambda s: s.replace("duration_s = 10.0", "duration_s = -1.0"), ["simulation.duration_s", "> 0"]),
     (lambda s: s.replace("duration_s = 10.0", 'duration_s = "long"'), ["simulation.duration_s", "expected float"]),
-    (lambda s: s.replace("timestep_s = 1e-5", "timestep_s = 5e-3").replace("output_rate_hz = 10000.0", "output_rate_hz = 200.0")
+    (lambda s: _timestep(s, "5e-3").replace("output_rate_hz = 10000.0", "output_rate_hz = 200.0")
      .replace("band_hz = [2.5, 2500.0]", "band_hz = [2.5, 50.0]")
      .replace("preview_rate_hz = 1000.0", "preview_rate_hz = 100.0"), ["timestep_s", "stability limit"]),
     (lambda s: s.replace("band_hz = [2.5, 2500.0]", "band_hz = [2.5, 8000.0]"), ["excitation.band_hz", "Nyquist"]),
@@ -150,7 +158,9 @@ duration_s = 5.0
     (lambda s: s.replace('drive = "handle"', 'drive = "magic"'), ["model.drive", "fixture"]),
     (lambda s: s.replace('hand_arm = "bent_arm"', 'hand_arm = "none"'), ["model.hand_arm", "fixture"]),
     (lambda s: s.replace("integrator = \"RK4\"", "integrator = \"RK45\""), ["simulation.integrator", "RK4"]),
-    (lambda s: s.replace("output_rate_hz = 10000.0", "output_rate_hz = 3000.0"), ["output_rate_hz", "whole number"]),
+    (lambda s: _timestep(s, "1e-5").replace("output_rate_hz = 10000.0", "output_rate_hz = 3000.0"),
+     ["output_rate_hz", "whole number"]),
+    (lambda s: _timestep(s, '"fast"'), ["simulation.timestep_s", "auto"]),
     (lambda s: s.replace("a_hw = 5.25", "a_hw = -5.25"), ["a_hw"]),
     (lambda s: s.replace('type = "random"', 'type = "noise"'), ["excitation.type"]),
     (lambda s: s.replace("grip_n = 30.0", "grip_n = 20.0"), ["no parameter set", "grip 30 N"]),

@@ -2,9 +2,9 @@
 
 The logged time series of a multisine run, read back from the MCAP file, give FRFs that
 must equal the linearized compiled model's (the same physics, solved two ways):
-DPMI and transmissibilities within 0.1 % / 0.1 deg up to 500 Hz and 0.5 % at 1 kHz
-(RK4 at 1e-5 s with the force sampled at step midpoints is second-order: its error at
-1 kHz is ~0.02 %). A leakage-free multisine with the transient left to decay gives exact
+DPMI and transmissibilities within 0.1 % / 0.1 deg up to 500 Hz and 0.1 % at 1 kHz,
+at the "auto" timestep (1e-4 s for the handle-driven bent arm: RK4 with the compensated
+first-order force hold errs by ~6.7 (f h)^4, 6.7e-4 at 1 kHz). A leakage-free multisine with the transient left to decay gives exact
 spectral lines, so there is no estimator bias to allow for.
 """
 
@@ -85,7 +85,25 @@ def test_handle_driven_frf_matches_frequency_domain(bent_multisine):
         phase = np.abs(np.degrees(np.angle(ratio)))
         assert mag[low].max() < 1e-3, f"{key}: magnitude error {mag[low].max():.2e} below 500 Hz"
         assert phase[low].max() < 0.1, f"{key}: phase error {phase[low].max():.3f} deg below 500 Hz"
-        assert mag[high].max() < 5e-3, f"{key}: magnitude error {mag[high].max():.2e} up to 1 kHz"
+        # the "auto" timestep's target (simulate.ACCURACY_TOL up to ACCURACY_HZ) holds to 1 kHz too
+        assert mag[high].max() < simulate.ACCURACY_TOL, f"{key}: magnitude error {mag[high].max():.2e} up to 1 kHz"
+
+
+def test_auto_timestep_per_drive(bent_multisine, tmp_path):
+    """"auto" picks the step per drive: the handle-driven bent arm (fastest mode 153 Hz) steps
+    at the output period, set by RK4's forcing error at 1 kHz, and the accuracy test above
+    ran at it; on the fixture the 3 kHz handle mode sets a step of 1/8 of it."""
+    scn, log, prep = bent_multisine
+    period = 1.0 / scn.simulation.output_rate_hz
+    assert scn.simulation.timestep_s == "auto"
+    assert prep.driven.timestep == pytest.approx(period, rel=1e-12)
+    assert float(log.metadata["hav_sim.run"]["timestep_s"]) == prep.driven.timestep
+    assert "forcing limit" in log.metadata["hav_sim.run"]["timestep_rule"]
+    fixture = pipeline.build(_multisine_scenario(tmp_path, 'hand_arm = "iso10068"\ndrive = "fixture"', (5.0, 1500.0),
+                                                 5.0, 0.8))
+    h = fixture.driven.timestep
+    assert h == pytest.approx(period / 8, rel=1e-12) and "modes limit" in fixture.timestep_rule
+    assert h < 0.25 * simulate.stability_limit(fixture.driven)
 
 
 def test_driven_point_follows_prescription(bent_multisine):

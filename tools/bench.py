@@ -1,41 +1,56 @@
 #!/usr/bin/env python3
-"""Benchmark: the whole virtual-shaker pipeline vs the bare simulation vs scipy ZOH.
+"""Benchmark harness: the speed and accuracy figures of the README's "Performance" section.
 
-Usage: ``.venv/bin/python tools/bench.py [--duration 60] [--repeat 1]``
+Usage: ``.venv/bin/python tools/bench.py [--quick] [--json logs/bench.json] [--duration 60]``
 
-Measured side by side in one run (these machines are too noisy for absolute times):
+Every figure that is a comparison is measured side by side in one run (these machines
+are too noisy for absolute times; the ratios are what to compare):
 
-1. **pipeline** — ``pipeline.run_scenario``: a fixture-driven bent-arm run at the
-   default accuracy (RK4, 1e-5 s, 10 kHz output), with sensors, derived channels and
-   MCAP logging.
-2. **bare** — the same stepped model, forcing, timestep and duration through
-   ``mujoco.rollout`` in the same blocks, with sensors, channels and logging off.
-3. **zoh** — an exact zero-order-hold state-space simulation (``scipy.signal.dlsim``)
-   of the same linearized model at the output rate.
+a. **overhead** — ``pipeline.run_scenario`` (stepping, sensors, derived channels, MCAP)
+   of a fixture-driven bent-arm run vs the bare simulation: the same stepped model,
+   forcing, timestep and duration through ``simulate.Stepper`` with MuJoCo's sensor
+   stage off and nothing else. Target pipeline / bare <= 1.3.
+b. **exact** — the handle-driven bent-arm pipeline at the default ("auto") timestep vs an
+   exact zero-order-hold state-space simulation (``scipy.signal.dlsim``) of the same
+   linearized model at the 10 kHz output rate. Target pipeline / ZOH <= 3.0.
+c. **accuracy** — per integrator (RK4, Euler, implicitfast) and timestep: the largest
+   relative FRF error (DPMI and the four transmissibilities, complex) of a multisine
+   run against the frequency-domain core, at 100 Hz and 1 kHz, and the worst up to 500 Hz.
+d. **mcap** — ``LogWriter`` write and ``read_log`` read throughput, MB/s of sample data,
+   20 channels at 10 kHz.
+e. **analyze** — ``analysis.analyze`` of a 60 s, 10 kHz log of the default scenario vs a
+   numpy/scipy baseline (``tools/bench_analyze.py``).
+f. **sweep** — 8 cases with 1 and 2 workers. Target 2-worker / 1-worker <= 0.6.
 
-Prints the times and the ratios; the target is pipeline / bare <= 1.3.
+``--quick`` shortens every case (for the smoke test); its figures are not the README's.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import platform
+import sys
 import tempfile
 import time
 from pathlib import Path
 
 import mujoco
 import numpy as np
-from mujoco import rollout
 from scipy import signal
 
-from hav_sim import pipeline, scenario
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import bench_analyze  # noqa: E402  (a sibling tool)
 
-SCENARIO = """
-name = "bench_fixture_bent_arm"
+from hav_sim import biodynamics, mcap_log, pipeline, scenario, simulate, sweep  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+
+RUN = """
+name = "bench_{drive}_bent_arm"
 [model]
 hand_arm = "bent_arm"
-drive = "fixture"
+drive = "{drive}"
 [excitation]
 type = "random"
 band_hz = [2.5, 2500.0]
@@ -45,28 +60,54 @@ duration_s = {duration}
 seed = 1
 """
 
+MULTISINE = """
+[model]
+hand_arm = "bent_arm"
+[excitation]
+type = "multisine"
+band_hz = [10.0, 1000.0]
+resolution_hz = 10.0
+a_rms = 20.0
+[simulation]
+duration_s = {duration}
+settle_s = {settle}
+integrator = "{integrator}"
+timestep_s = {timestep}
+seed = 3
+"""
 
-def bare(prep: pipeline.Prepared) -> float:
+SWEEP = """
+scenario = "{scenario}"
+[grid]
+"simulation.seed" = [1, 2, 3, 4, 5, 6, 7, 8]
+"simulation.duration_s" = [{duration}]
+"simulation.settle_s" = [1.0]
+"""
+
+
+def _best(fn, repeat: int) -> float:
+    """Minimum wall time of ``repeat`` calls of fn()."""
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
+def bare(prep: pipeline.Prepared) -> None:
+    """The same stepping as the pipeline, with MuJoCo's sensors and everything after them off."""
     dm, sim, lc = prep.driven, prep.scenario.simulation, prep.scenario.log
-    t0 = time.perf_counter()
-    h = dm.timestep
-    n_steps = int(round(sim.duration_s / h))
-    per_block = int(round(lc.block_s / h))
-    z, v, a = prep.excitation.motion_on_grid(h, n_steps, offset=h / 2)
-    data = mujoco.MjData(dm.model)
-    state = np.zeros(mujoco.mj_stateSize(dm.model, mujoco.mjtState.mjSTATE_FULLPHYSICS))
-    spec = int(mujoco.mjtState.mjSTATE_QFRC_APPLIED)
+    n_steps = int(round(sim.duration_s / dm.timestep))
+    per_block = int(round(lc.block_s / dm.timestep))
+    stepper = simulate.Stepper(dm, prep.excitation, n_steps, sensors=False)
     for s0 in range(0, n_steps, per_block):
-        s1 = min(n_steps, s0 + per_block)
-        states, _ = rollout.rollout(dm.model, data, state[None], dm.forcing(z[s0:s1], v[s0:s1], a[s0:s1])[None],
-                                    control_spec=spec, nstep=s1 - s0)
-        state = states[0, -1].copy()
-    return time.perf_counter() - t0
+        stepper.advance(s0, min(n_steps, s0 + per_block))
 
 
-def zoh(prep: pipeline.Prepared) -> float:
+def zoh(prep: pipeline.Prepared) -> None:
+    """Exact ZOH discretization of the linearized stepped model, simulated at the output rate."""
     dm, sim = prep.driven, prep.scenario.simulation
-    t0 = time.perf_counter()
     free = dm.lin.free
     ix = np.ix_(free, free)
     M, C, K = dm.lin.M[ix], dm.lin.C[ix], dm.lin.K[ix]
@@ -79,35 +120,150 @@ def zoh(prep: pipeline.Prepared) -> float:
     n_out = int(round(sim.duration_s / dt))
     u = np.column_stack(prep.excitation.motion_on_grid(dt, n_out))
     signal.dlsim((Ad, Bd, np.eye(2 * n), np.zeros((2 * n, 3)), dt), u)
-    return time.perf_counter() - t0
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--duration", type=float, default=60.0, help="simulated seconds (default 60)")
-    ap.add_argument("--repeat", type=int, default=1, help="repetitions; the minimum time is kept")
-    args = ap.parse_args()
-    scn = scenario.parse(SCENARIO.format(duration=args.duration))
+def pipeline_vs(drive: str, duration: float, repeat: int, tmp: Path, baselines: dict) -> dict:
+    """Wall seconds of the pipeline and of each baseline on one scenario, side by side."""
+    scn = scenario.parse(RUN.format(drive=drive, duration=duration))
     prep = pipeline.build(scn)
-    times = {"pipeline": [], "bare": [], "zoh": []}
-    with tempfile.TemporaryDirectory() as tmp:
-        for _ in range(args.repeat):
-            t0 = time.perf_counter()
-            pipeline.run_scenario(scn, Path(tmp) / "bench.mcap", force=True)
-            times["pipeline"].append(time.perf_counter() - t0)
-            times["bare"].append(bare(prep))
-            times["zoh"].append(zoh(prep))
-        size = (Path(tmp) / "bench.mcap").stat().st_size
-    best = {k: min(v) for k, v in times.items()}
-    print(f"machine: {platform.machine()}, {platform.processor() or 'cpu'}, "
-          f"python {platform.python_version()}, mujoco {mujoco.__version__}")
-    print(f"case: fixture-driven bent arm, {args.duration:g} s simulated, RK4 1e-5 s, 10 kHz output, "
-          f"MCAP {size / 1e6:.1f} MB")
-    for k, v in best.items():
-        print(f"  {k:9s} {v:8.2f} s wall  ({v / args.duration:.3f} s per simulated s)")
-    print(f"ratio pipeline / bare = {best['pipeline'] / best['bare']:.3f}  (target <= 1.3)")
-    print(f"ratio bare / zoh      = {best['bare'] / best['zoh']:.3f}")
-    print(f"ratio pipeline / zoh  = {best['pipeline'] / best['zoh']:.3f}")
+    out = tmp / f"{drive}.mcap"
+    times = {"pipeline_s": _best(lambda: pipeline.run_scenario(scn, out, force=True), repeat)}
+    for name, fn in baselines.items():
+        times[f"{name}_s"] = _best(lambda: fn(prep), repeat)
+    return {"drive": drive, "duration_s": duration, "timestep_s": prep.driven.timestep,
+            "timestep_rule": prep.timestep_rule, "mcap_mb": out.stat().st_size / 1e6, **times,
+            **{f"pipeline_per_{k[:-2]}": times["pipeline_s"] / v for k, v in times.items() if k != "pipeline_s"}}
+
+
+def _lines(x: np.ndarray, n_period: int, bins: np.ndarray) -> np.ndarray:
+    """Complex amplitude of the last full period of x at the given FFT bins."""
+    return np.fft.rfft(x[-n_period:])[bins]
+
+
+def frf_errors(integrator: str, timestep: float, settle: float) -> dict:
+    """Largest relative FRF error of a multisine run vs the frequency-domain core."""
+    scn = scenario.parse(MULTISINE.format(duration=settle + 0.1, settle=settle, integrator=integrator,
+                                          timestep=timestep))
+    prep = pipeline.build(scn)
+    fs, f = scn.simulation.output_rate_hz, prep.excitation.frequencies_hz
+    groups = simulate.channel_groups(prep.driven)
+    blocks = list(simulate.run(prep.driven, prep.excitation, scn.simulation.duration_s, fs, 0.5))
+    ch = {c.name: np.concatenate([b.data[t][:, j] for b in blocks])
+          for t, chans in groups.items() for j, c in enumerate(chans)}
+    n_period, bins = int(round(0.1 * fs)), np.rint(f * 0.1).astype(int)
+    acc = _lines(ch["drive_acc_z"], n_period, bins)
+    got = {"dpmi": _lines(ch["driving_point_force_z"], n_period, bins) / (acc / (2j * np.pi * f))}
+    for site in ("wrist", "elbow1", "elbow2", "shoulder"):
+        got[f"{site}_z"] = _lines(ch[f"{site}_acc_z"], n_period, bins) / acc
+    r = biodynamics.respond(prep.assembly, f)
+    want = {"dpmi": biodynamics.dpmi(prep.assembly, r), **biodynamics.transmissibility(prep.assembly, r)}
+    err = np.max([np.abs(got[k] / want[k] - 1.0) for k in want], axis=0)
+    return {"integrator": integrator, "timestep_s": timestep,
+            "error_100hz": float(err[np.argmin(np.abs(f - 100.0))]),
+            "error_1khz": float(err[np.argmin(np.abs(f - 1000.0))]),
+            "error_max_500hz": float(err[f <= 500.0].max())}
+
+
+def mcap_throughput(duration: float, tmp: Path) -> dict:
+    """Write and read MB/s of 20 float32 channels at 10 kHz through LogWriter / read_log."""
+    fs, nch, block = 10_000.0, 20, 5000
+    names = [f"ch{i:02d}_acc_z" for i in range(nch)]
+    group = mcap_log.Group("/hav/acceleration", tuple(mcap_log.Channel(n, "m/s^2") for n in names))
+    n = int(round(duration * fs))
+    data = np.random.default_rng(0).normal(size=(n, nch))
+    path = tmp / "throughput.mcap"
+
+    def write() -> None:
+        with mcap_log.LogWriter(path, [group], sample_rate_hz=fs, metadata={}, force=True) as w:
+            for i0 in range(0, n, block):
+                w.write_block(i0 / fs, {"/hav/acceleration": data[i0:i0 + block]})
+            w.close(complete=True)
+
+    t_write = _best(write, 2)
+    t_read = _best(lambda: mcap_log.read_log(path), 2)
+    mb = n * nch * 4 / 1e6  # float32 sample data
+    return {"channels": nch, "samples": n, "sample_mb": mb, "file_mb": path.stat().st_size / 1e6,
+            "write_s": t_write, "read_s": t_read, "write_mb_s": mb / t_write, "read_mb_s": mb / t_read}
+
+
+def sweep_scaling(duration: float, tmp: Path) -> dict:
+    """Wall time of an 8-case sweep with 1 and with 2 workers."""
+    path = tmp / "sweep.toml"
+    path.write_text(SWEEP.format(scenario=ROOT / "scenarios" / "shaker_bent_arm.toml", duration=duration))
+    times = {}
+    for workers in (1, 2):
+        t0 = time.perf_counter()
+        sweep.run(path, tmp / f"sweep{workers}", workers=workers)
+        times[workers] = time.perf_counter() - t0
+    return {"cases": 8, "case_duration_s": duration, "workers_1_s": times[1], "workers_2_s": times[2],
+            "ratio_2_to_1": times[2] / times[1]}
+
+
+def machine() -> dict:
+    cpu = platform.processor() or "cpu"
+    try:
+        cpu = next(line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo") if line.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    import os
+
+    return {"cpu": cpu, "cores": os.cpu_count(), "arch": platform.machine(),
+            "python": platform.python_version(), "mujoco": mujoco.__version__}
+
+
+def main(argv: list[str] | None = None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="short cases, for the smoke test (figures not for the README)")
+    ap.add_argument("--json", default="logs/bench.json", metavar="PATH", help="write the figures here (default logs/bench.json)")
+    ap.add_argument("--duration", type=float, default=None, help="simulated seconds of the pipeline runs (default 60; quick 1)")
+    ap.add_argument("--repeat", type=int, default=1, help="repetitions of the pipeline timings; the minimum is kept")
+    args = ap.parse_args(argv)
+    q = args.quick
+    duration = args.duration or (1.0 if q else 60.0)
+    doc: dict = {"machine": machine(), "quick": q, "command": "tools/bench.py " + " ".join(argv or sys.argv[1:])}
+    with tempfile.TemporaryDirectory() as tmp_name:
+        tmp = Path(tmp_name)
+        doc["overhead"] = pipeline_vs("fixture", duration, args.repeat, tmp, {"bare": bare})
+        doc["exact"] = pipeline_vs("handle", duration, args.repeat, tmp, {"zoh": zoh})
+        doc["accuracy"] = [frf_errors(integ, h, 1.0 if q else 2.0) for integ in ("RK4", "Euler", "implicitfast")
+                           for h in ((1e-4, 2e-5) if q else (1e-4, 5e-5, 2e-5, 1e-5))]
+        doc["mcap"] = mcap_throughput(2.0 if q else 60.0, tmp)
+        log = bench_analyze.default_log(tmp / "analyze.mcap", 3.0 if q else 60.0)
+        doc["analyze"] = bench_analyze.measure(log, tmp, 1 if q else 3)
+        doc["sweep"] = sweep_scaling(2.0 if q else 20.0, tmp)
+    report(doc)
+    out = Path(args.json)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(doc, indent=2))
+    print(f"wrote {out}")
+    return doc
+
+
+def report(doc: dict) -> None:
+    m = doc["machine"]
+    print(f"machine: {m['cpu']}, {m['cores']} cores, {m['arch']}, python {m['python']}, mujoco {m['mujoco']}")
+    o, e = doc["overhead"], doc["exact"]
+    for r in (o, e):
+        print(f"{r['drive']}-driven bent arm, {r['duration_s']:g} s simulated, RK4 h = {r['timestep_s']:.4g} s "
+              f"(auto: {r['timestep_rule'].split('; ')[1]}), MCAP {r['mcap_mb']:.1f} MB")
+        for k in (k for k in r if k.endswith("_s") and k not in ("duration_s", "timestep_s")):
+            print(f"  {k[:-2]:9s} {r[k]:8.2f} s wall  ({r[k] / r['duration_s']:.4f} s per simulated s)")
+    print(f"(a) ratio pipeline / bare = {o['pipeline_per_bare']:.3f}  (target <= 1.3)")
+    print(f"(b) ratio pipeline / ZOH  = {e['pipeline_per_zoh']:.3f}  (target <= 3.0)")
+    print("(c) FRF error vs the frequency-domain core (max over DPMI and 4 transmissibilities)")
+    print(f"    {'integrator':12s} {'dt (s)':>8s} {'100 Hz':>9s} {'1 kHz':>9s} {'<=500 Hz':>9s}")
+    for r in doc["accuracy"]:
+        print(f"    {r['integrator']:12s} {r['timestep_s']:8.0e} {r['error_100hz']:9.2e} {r['error_1khz']:9.2e} "
+              f"{r['error_max_500hz']:9.2e}")
+    mc = doc["mcap"]
+    print(f"(d) MCAP {mc['channels']} ch x {mc['samples']} samples ({mc['sample_mb']:.0f} MB float32, "
+          f"file {mc['file_mb']:.0f} MB): write {mc['write_mb_s']:.0f} MB/s, read {mc['read_mb_s']:.0f} MB/s")
+    a = doc["analyze"]
+    print(f"(e) analyze {a['channels']} ch x {a['samples']} samples at {a['sample_rate_hz']:g} Hz ({a['mb']:.0f} MB): "
+          f"{a['analyze_s']:.2f} s; baseline {a['baseline_s']:.2f} s; ratio {a['ratio']:.2f} (target <= 3)")
+    s = doc["sweep"]
+    print(f"(f) sweep {s['cases']} cases x {s['case_duration_s']:g} s: 1 worker {s['workers_1_s']:.1f} s, "
+          f"2 workers {s['workers_2_s']:.1f} s, ratio {s['ratio_2_to_1']:.3f}  (target <= 0.6)")
 
 
 if __name__ == "__main__":

@@ -1,0 +1,132 @@
+"""The coupled chipping-hammer model: a free-running tool held and pushed by a hand-arm model.
+
+Runs go through the whole pipeline (scenario -> MCAP -> analysis). References: the crank
+frequency (the blow rate of a working hammer), the 3-12 J blow-energy class of SDS-max
+hammers, the 4-16 m/s^2 band of chipping-hammer handle vibration (MODEL_NOTES: about 8
+declared, 12-16 in use; Table 5.1: 4.6-8.8), the model's own energy ledger, and the
+hand-arm's frequency-domain VPA for the logged handle motion.
+"""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from hav_sim import analysis, mcap_log, pipeline, scenario
+from hav_sim.errors import HavSimError
+
+SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
+
+
+def _run(tmp_path_factory, name: str, **changes) -> dict:
+    scn = scenario.load(SCENARIOS / f"{name}.toml")
+    text = scn.source_text
+    for key, value in changes.get("tool", {}).items():
+        text = text.replace(f"{key} = {getattr(scn.tool, key)!r}", f"{key} = {value!r}")
+    if "hand_arm" in changes:
+        text = text.replace('hand_arm = "bent_arm"', f'hand_arm = "{changes["hand_arm"]}"')
+    scn = scenario.parse(text, scn.path).with_overrides(duration_s=changes.get("duration_s"), settle_s=changes.get("settle_s"))
+    out = tmp_path_factory.mktemp("coupled") / "run.mcap"
+    summary = pipeline.run_scenario(scn, out)
+    result = analysis.analyze(out)
+    meta = mcap_log.read_log(out).metadata["hav_sim.tool"]
+    return {"summary": summary, "result": result, "ledger": json.loads(meta["energy_ledger_j"]),
+            "stats": json.loads(meta["blow_statistics"]), "path": out}
+
+
+@pytest.fixture(scope="module")
+def high_78(tmp_path_factory):
+    # The scenario as shipped: 10 s of operation (the ledger's acceptance span).
+    return _run(tmp_path_factory, "chipping_hammer_coupled_high_speed_78N")
+
+
+@pytest.fixture(scope="module")
+def low_78(tmp_path_factory):
+    return _run(tmp_path_factory, "chipping_hammer_coupled_low_speed_78N", duration_s=3.0, settle_s=1.0)
+
+
+@pytest.fixture(scope="module")
+def high_118(tmp_path_factory):
+    return _run(tmp_path_factory, "chipping_hammer_coupled_high_speed_118N", duration_s=3.0, settle_s=1.0)
+
+
+@pytest.fixture(scope="module")
+def high_78_extended(tmp_path_factory):
+    return _run(tmp_path_factory, "chipping_hammer_coupled_high_speed_78N", duration_s=3.0, settle_s=1.0,
+                hand_arm="extended_arm")
+
+
+def test_one_blow_per_crank_turn(high_78, low_78):
+    for run in (high_78, low_78):
+        s = run["stats"]
+        assert s["blow_rate_hz"] == pytest.approx(s["crank_hz"], rel=0.01)
+        assert s["interval_s_cv"] < 0.05  # regular, not chattering
+
+
+def test_blow_energy_in_the_sds_max_class(high_78, low_78, high_118):
+    for run in (high_78, low_78, high_118):
+        assert 3.0 <= run["stats"]["energy_j_mean"] <= 12.0
+        assert run["stats"]["peak_force_n_mean"] > 1e3  # a real impact, not a push
+
+
+def test_handle_vibration_in_the_chipping_hammer_band(high_78, low_78):
+    for run in (high_78, low_78):
+        assert 4.0 <= run["result"]["a_hw"] <= 16.0
+        assert run["result"]["a_hw"] == pytest.approx(run["summary"].a_hw, rel=1e-6)
+
+
+def test_energy_ledger_closes_over_10_s(high_78):
+    led = high_78["ledger"]
+    assert high_78["summary"].duration_s == 10.0
+    assert abs(led["residual"]) < 0.01 * led["motor_work"]
+    total = sum(led["dissipated"].values()) + led["stored_change"] + led["residual"]
+    assert total == pytest.approx(led["motor_work"], rel=1e-9)
+    # No energy blow-up: what the parts hold stays far below what went through them.
+    assert abs(led["stored_change"]) < 0.01 * led["motor_work"]
+    assert all(v >= 0 for v in led["dissipated"].values())
+
+
+def test_hand_arm_and_push_change_the_handle_vibration(high_78, high_118, high_78_extended):
+    base = high_78["result"]["a_hw"]
+    assert abs(high_118["result"]["a_hw"] / base - 1) > 0.05
+    assert abs(high_78_extended["result"]["a_hw"] / base - 1) > 0.05
+
+
+def test_time_domain_vpa_matches_the_hand_arm_frequency_domain(high_78):
+    """The hand-arm is linear: its VPA follows from the logged handle motion alone."""
+    r = high_78["result"]
+    assert r["vpa_time_mw"]["total"] == pytest.approx(r["vpa_frequency_mw"]["total"], rel=0.05)
+    assert r["tool"]["blow_statistics"]["blows"] > 300
+
+
+def test_blows_are_logged_per_blow(high_78):
+    from mcap.reader import make_reader
+
+    with open(high_78["path"], "rb") as f:
+        msgs = [json.loads(m.data) for _, c, m in make_reader(f).iter_messages(topics=["/hav/blows"])]
+    assert len(msgs) >= high_78["stats"]["blows"]
+    assert {"time_s", "impact_velocity_m_s", "energy_j", "peak_force_n", "duration_s", "interval_s"} <= set(msgs[0])
+
+
+def test_too_small_push_is_reported(tmp_path_factory):
+    run = _run(tmp_path_factory, "chipping_hammer_coupled_high_speed_78N", duration_s=2.0, settle_s=1.0,
+               tool={"push_n": 10.0})
+    assert any("push force 10 N is too small" in w or "jumps off the workpiece" in w or "irregular" in w
+               for w in run["result"]["warnings"])
+
+
+def test_bad_tool_input(tmp_path):
+    text = (SCENARIOS / "chipping_hammer_coupled_high_speed_78N.toml").read_text()
+    bad = scenario.parse(text.replace("blows_per_min = 2600.0", "blows_per_min = 3200.0"))
+    with pytest.raises(HavSimError, match="tool.blows_per_min: 3200 is outside the tool's range 1300-2600"):
+        pipeline.run_scenario(bad, tmp_path / "x.mcap")
+    with pytest.raises(HavSimError, match="tool.push_n: must be > 0"):
+        scenario.parse(text.replace("push_n = 78.0", "push_n = -5.0"))
+    with pytest.raises(HavSimError, match="remove \\[excitation\\]"):
+        scenario.parse(text + '\n[excitation]\ntype = "sine"\n')
+    gas = tmp_path / "bad_gas.toml"
+    gas.write_text('[selection]\nmodel = "chipping_hammer"\ninherits = "%s"\n[parameters]\nn_gas = "2.5 1"\n'
+                   % (SCENARIOS.parent / "models_mjcf/chipping_hammer/params/sds_max.toml"))
+    bad = scenario.parse(text.replace('model = "chipping_hammer"', f'model = "chipping_hammer"\nparams = "{gas}"'))
+    with pytest.raises(HavSimError, match="n_gas .* not physical"):
+        pipeline.run_scenario(bad, tmp_path / "y.mcap")

@@ -1,0 +1,121 @@
+"""The percussive-tool elements (hav_sim.tool) and the push preload, against closed forms."""
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from hav_sim import assembly, conventions, coupled, tool
+from hav_sim.errors import HavSimError
+
+
+def test_crank_offset_is_the_slider_crank_geometry():
+    r, l = 0.017, 0.065
+    theta = np.linspace(0, 2 * np.pi, 721)
+    s, ds = tool.crank_offset(theta, r, l)
+    # Independent: the piston pin is where the rod of length l from the crank pin meets the axis.
+    pin_x, pin_y = -r * np.cos(theta), r * np.sin(theta)
+    pin_to_piston = np.sqrt(l**2 - pin_y**2)
+    assert_allclose(s, (pin_x + pin_to_piston) - (-r + l), atol=1e-15)
+    assert_allclose(s[[0, 360]], [0.0, 2 * r], atol=1e-15)  # rearmost and foremost
+    h = 1e-6
+    fd = (tool.crank_offset(theta + h, r, l)[0] - tool.crank_offset(theta - h, r, l)[0]) / (2 * h)
+    assert_allclose(ds, fd, atol=1e-9)
+
+
+def test_gas_force_and_energy_are_consistent():
+    area, length0, p0, n = 1.5e-3, 0.07, 101325.0, 1.35
+    dl = np.linspace(-0.05, 0.03, 401)
+    f = tool.gas_force(dl, area, length0, p0, n)
+    # Polytropic law: p V^n = p0 V0^n, force = (p - p0) A.
+    assert_allclose(f, area * (p0 * (length0 / (length0 + dl)) ** n - p0), rtol=1e-12)
+    h = 1e-7
+    dE = (tool.gas_energy(dl + h, area, length0, p0, n) - tool.gas_energy(dl - h, area, length0, p0, n)) / (2 * h)
+    assert_allclose(-dE, f, rtol=1e-5, atol=1e-6)  # the force is minus the energy's gradient
+    assert tool.gas_energy(0.0, area, length0, p0, n) == pytest.approx(0.0, abs=1e-15)
+    # Small strokes: a linear spring of stiffness n p0 A / L0.
+    k = n * p0 * area / length0
+    assert tool.gas_force(-1e-6, area, length0, p0, n) == pytest.approx(k * 1e-6, rel=1e-4)
+    # A vent that resets the charge moves the zero of force and energy.
+    assert tool.gas_force(0.01, area, length0, p0, n, charge=length0 + 0.01) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_hysteresis_factor():
+    assert tool.hysteresis_factor(1.0) == 0.0
+    # Light damping: the energy lost is that of a dashpot chi k d d'/v_in over one
+    # undamped half-sine, 1 - e^2 = 4 chi / 3, so e = 1 - 2 chi / 3 to first order.
+    chi = 1e-3
+    assert tool.restitution(chi) == pytest.approx(1 - 2 * chi / 3, abs=1e-6)
+    for e in (0.2, 0.5, 0.9):
+        assert tool.restitution(tool.hysteresis_factor(e)) == pytest.approx(e, abs=1e-9)
+    with pytest.raises(HavSimError, match="restitution"):
+        tool.hysteresis_factor(1.2)
+
+
+@pytest.mark.parametrize("e", [0.2, 0.5, 0.8])
+def test_contact_restitution_in_the_stepped_model(e):
+    """A striker thrown at a fixed chisel rebounds with the declared restitution (RK4, MuJoCo).
+
+    Flores et al. (2011) fitted chi so that e holds within a few % over the whole range.
+    """
+    xml = """
+    <mujoco><option gravity="0 0 0" timestep="1e-6" integrator="RK4"/>
+      <worldbody><body name="s"><joint name="s_z" type="slide" axis="1 0 0"/>
+        <inertial pos="0 0 0" mass="0.15" diaginertia="1e-5 1e-5 1e-5"/></body></worldbody>
+      <tendon><fixed name="gap" stiffness="1e8" springlength="0 1e9"><joint joint="s_z" coef="-1"/></fixed></tendon>
+      <custom><numeric name="hav:restitution:gap" data="E"/></custom>
+    </mujoco>"""
+    m = mujoco.MjModel.from_xml_string(xml.replace('data="E"', f'data="{e}"'))
+    d = mujoco.MjData(m)
+    f = tool.ToolForces(m, 0.0)
+    d.qvel[0] = 5.0
+    mujoco.set_mjcb_passive(f)
+    try:
+        mujoco.mj_step(m, d, nstep=2000)
+    finally:
+        mujoco.set_mjcb_passive(None)
+    assert -d.qvel[0] / 5.0 == pytest.approx(e, rel=2e-3)  # 1e-6 s steps resolve the 34 us contact
+
+
+@pytest.mark.parametrize("hand", ["bent_arm", "iso10068", "extended_arm"])
+def test_push_preload_presses_the_handle_with_push_n(hand):
+    asm = assembly.tool_held("chipping_hammer", hand)
+    m = asm.model
+    names = coupled.hand_tendon_names(hand)
+    coupled.preload(m, names, 78.0)
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    grip = m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, conventions.GRIP_JOINT)]
+    hand_dofs = set()
+    for t in names:
+        tid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_TENDON, t)
+        for w in range(m.tendon_adr[tid], m.tendon_adr[tid] + m.tendon_num[tid]):
+            hand_dofs.add(int(m.jnt_dofadr[m.wrap_objid[w]]))
+    # Only the hand-arm tendons are summed: the tool's own (mount) spring is at rest at qpos = 0.
+    frc = np.zeros(m.nv)
+    for t in names:
+        tid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_TENDON, t)
+        k = float(np.ravel(m.tendon_stiffness[tid])[0])
+        row = np.zeros(m.nv)
+        for w in range(m.tendon_adr[tid], m.tendon_adr[tid] + m.tendon_num[tid]):
+            row[m.jnt_dofadr[m.wrap_objid[w]]] += m.wrap_prm[w]
+        frc += -k * (d.ten_length[tid] - m.tendon_lengthspring[tid][0]) * row
+    assert frc[grip] == pytest.approx(78.0, rel=1e-9)
+    others = sorted(hand_dofs - {grip})
+    assert_allclose(frc[others], 0.0, atol=1e-9)
+    assert_allclose(d.qfrc_passive[grip], 78.0, rtol=1e-9)  # MuJoCo's own spring forces agree
+
+
+def test_tool_bad_input():
+    asm = assembly.tool_held("chipping_hammer", "bent_arm")
+    with pytest.raises(HavSimError, match="blows_per_min: 3000 is outside the tool's range 1300-2600"):
+        coupled.prepare(asm, "bent_arm", 3000.0, 78.0)
+    with pytest.raises(HavSimError, match="push_n: must be > 0"):
+        coupled.prepare(asm, "bent_arm", 2000.0, 0.0)
+    m = asm.model
+    nid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_NUMERIC, "hav:gas:air_cushion")
+    m.numeric_data[m.numeric_adr[nid] + 3] = 2.5
+    with pytest.raises(HavSimError, match="n_gas .* 2.5 is not physical; allowed 1 .* to 1.67"):
+        coupled.prepare(asm, "bent_arm", 2000.0, 78.0)
