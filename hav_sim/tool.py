@@ -142,17 +142,6 @@ def _tendon_terms(model: mujoco.MjModel, tid: int) -> tuple[np.ndarray, np.ndarr
     return dofs, np.array(model.wrap_prm[adr:adr + num], float)
 
 
-def _reduced_mass(model: mujoco.MjModel, dofs: np.ndarray, coefs: np.ndarray) -> float:
-    """Effective mass seen along a fixed tendon: 1 / (J M^-1 J^T), M diagonal here."""
-    data = mujoco.MjData(model)
-    mujoco.mj_forward(model, data)
-    M = np.zeros((model.nv, model.nv))
-    mujoco.mj_fullM(model, data, M)
-    J = np.zeros(model.nv)
-    J[dofs] = coefs
-    return 1.0 / float(J @ np.linalg.solve(M, J))
-
-
 def elements(model: mujoco.MjModel) -> list[Element]:
     """The ``hav:gas``, ``hav:crank`` and ``hav:restitution`` elements of a compiled model.
 
@@ -266,12 +255,6 @@ class ToolForces:
         self.v_in: dict[str, float | None] = {e.tendon: None for e in self._contacts}
         #: Total force of each contact (N, pushing apart) at the last evaluation outside a step.
         self.contact_force: dict[str, float] = {e.tendon: 0.0 for e in self._contacts}
-
-    def crank_target(self, t: float) -> tuple[float, float]:
-        """Kinematic piston offset (m) and its rate (m/s) at time t."""
-        e = self._crank[0]
-        s, ds = crank_offset(self.omega * t, e.params[0], e.params[1])
-        return float(s), float(ds * self.omega)
 
     def _bind(self, data: mujoco.MjData) -> None:
         # MjData's array attributes build a new numpy view on every access; keep them.
