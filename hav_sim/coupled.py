@@ -93,7 +93,12 @@ class ToolModel:
     impact: str = "striker_chisel"
     striker_dof: int = 0
     tip: str = "chisel_anvil"
-    substructure_of: dict[str, str] = field(default_factory=dict)
+    #: Constant geometry (slides along fixed axes): the grip's dof and qpos index, each
+    #: output site's world Jacobian, each contact tendon's coefficient on the grip.
+    grip_dof: int = 0
+    grip_qpos: int = 0
+    site_jac: dict[str, np.ndarray] = field(default_factory=dict)
+    grip_coef: dict[str, float] = field(default_factory=dict)
 
     @property
     def crank_hz(self) -> float:
@@ -221,13 +226,21 @@ def prepare(asm: Assembly, hand_arm: str | None, blows_per_min: float, push_n: f
         lo_, hi_ = (float(x) for x in model.tendon_lengthspring[i])
         tendons.append({"name": name, "id": i, "k": k, "c": c, "lo": lo_, "hi": hi_,
                         "rate_unit": "m/s" if _is_translational(model, i) else "rad/s"})
-    subs = {t: s for s, ts in asm.annotations.substructures.items() for t in ts}
+    gj = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, conventions.GRIP_JOINT)
+    grip_dof = int(model.jnt_dofadr[gj])
+    site_jac = {}
+    for site, _ in asm.annotations.outputs.values():
+        jacp = np.zeros((3, model.nv))
+        mujoco.mj_jacSite(model, data, jacp, None, mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, site))
+        site_jac[site] = jacp
+    grip_coef = {t: float(linear.tendon_coefficients(model, t)[grip_dof])
+                 for _, tendons in asm.annotations.contacts.values() for t in tendons}
     sj = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, blow[1])
     if sj < 0:
         raise HavSimError(f"model: hav:blow names joint {blow[1]!r}, which does not exist")
     tm = ToolModel(asm, model, float(blows_per_min), float(push_n), forces, hand, mass, tendons,
                    impact=blow[0], striker_dof=int(model.jnt_dofadr[sj]), tip=tip[0] if tip else "",
-                   substructure_of=subs)
+                   grip_dof=grip_dof, grip_qpos=int(model.jnt_qposadr[gj]), site_jac=site_jac, grip_coef=grip_coef)
     limit = stability_limit(tm)
     if timestep > limit:
         raise HavSimError(f"simulation.timestep_s: {timestep:g} s exceeds the stability limit {limit:.3g} s "
@@ -468,12 +481,11 @@ def run(tm: ToolModel, duration_s: float, output_rate_hz: float, block_s: float 
                                   f"length at p0) at t = {forces.collapsed_at:.6g} s; the tool parameters are "
                                   "outside the model's validity")
             block = _channels(tm, groups, Q, V, A, TL, TV, T, W, D, G, dict(zip(contact_names, F.T)), k, c, lo, hi,
-                              elements, group_of)
-            stored = block["/hav/energy"][:, 2]
+                              elements, group_of, stored0)
+            energy = block["/hav/energy"]
+            stored = energy[:, 2]
             if stored0 is None:
                 stored0 = float(stored[0])
-            energy = block["/hav/energy"]
-            energy[:, 4] = energy[:, 3] - energy[:, 4] - (stored - stored0)
             if np.abs(energy[:, 2]).max() > 100.0 * (abs(energy[:, 3]).max() + abs(stored0) + 1.0):
                 raise HavSimError(f"simulation diverged near t = {data.time:.6g} s (stored energy grew beyond "
                                   "the motor work); reduce simulation.timestep_s")
@@ -500,17 +512,18 @@ def run(tm: ToolModel, duration_s: float, output_rate_hz: float, block_s: float 
         forces.on_stage0 = None
 
 
-def _channels(tm, groups, Q, V, A, TL, TV, T, W, D, G, contact_force, k, c, lo, hi, elements, group_of) -> dict[str, np.ndarray]:
+def _channels(tm, groups, Q, V, A, TL, TV, T, W, D, G, contact_force, k, c, lo, hi, elements, group_of,
+              stored0) -> dict[str, np.ndarray]:
+    """Output channels of one block; ``stored0`` is the run's first stored energy (None: this block's)."""
     m = tm.model
     ann = tm.assembly.annotations
-    grip = m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, conventions.GRIP_JOINT)]
-    gq = m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, conventions.GRIP_JOINT)]
+    grip, gq = tm.grip_dof, tm.grip_qpos
     out = {"/hav/drive": np.column_stack([Q[:, gq], V[:, grip], A[:, grip], V[:, grip]])}
     cols = [A[:, grip]]
     for name, (site, axis) in ann.outputs.items():
         if name == "handle_z":
             continue
-        cols.append(_site_acceleration(m, site, A) @ ann.axes[axis])
+        cols.append(A @ tm.site_jac[site].T @ ann.axes[axis])  # J qacc: slides along fixed axes
     out["/hav/acceleration"] = np.column_stack(cols)
 
     # Spring force of each tendon along its length (dead band for one-sided contacts).
@@ -521,9 +534,8 @@ def _channels(tm, groups, Q, V, A, TL, TV, T, W, D, G, contact_force, k, c, lo, 
         body = m.site_bodyid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, site)]
         f = m.body_mass[body] * A[:, grip]
         for t in tendons:
-            row = linear.tendon_coefficients(m, t)
             tension = -(spring[:, by_id[t]] - c[by_id[t]] * TV[:, by_id[t]])
-            f = f + row[grip] * tension
+            f = f + tm.grip_coef[t] * tension
         cols.append(f)
     cols.append(np.sum(cols, axis=0))
     out["/hav/force"] = np.column_stack(cols)
@@ -534,7 +546,7 @@ def _channels(tm, groups, Q, V, A, TL, TV, T, W, D, G, contact_force, k, c, lo, 
     gas = next(e for e in elements.values() if e.kind == "gas")
     area, length0, p0, n, _ = gas.params
     vented = G[:, 1] > 0
-    pressure = np.where(vented, p0, p0 * (G[:, 0] / (length0 + TL[:, gas.tid])) ** n)
+    pressure = np.where(vented, p0, p0 + tool.gas_force(TL[:, gas.tid], area, length0, p0, n, G[:, 0]) / area)
     crank = next(e for e in elements.values() if e.kind == "crank")
     r, l, kd, cd = crank.params
     s, ds = tool.crank_offset(tm.forces.omega * T, r, l)
@@ -560,20 +572,11 @@ def _channels(tm, groups, Q, V, A, TL, TV, T, W, D, G, contact_force, k, c, lo, 
     groups_cum = {g: D[:, [j for j, gg in enumerate(group_of) if gg == g]].sum(axis=1)
                   for g in ("impact", "absorber", "hand_arm", "tool")}
     dissipated = sum(groups_cum.values())
-    out["/hav/energy"] = np.column_stack([f_drive * ds, diss_w, stored, W, dissipated,
+    residual = W - dissipated - (stored - (stored[0] if stored0 is None else stored0))
+    out["/hav/energy"] = np.column_stack([f_drive * ds, diss_w, stored, W, residual,
                                           groups_cum["impact"], groups_cum["absorber"],
                                           groups_cum["hand_arm"], groups_cum["tool"]])
     for topic, chans in groups.items():
         if out[topic].shape[1] != len(chans):
             raise AssertionError(f"{topic}: {out[topic].shape[1]} columns for {len(chans)} channels")
     return out
-
-
-def _site_acceleration(m: mujoco.MjModel, site: str, A: np.ndarray) -> np.ndarray:
-    """World linear acceleration of a site (slides only along fixed axes: J qacc)."""
-    data = mujoco.MjData(m)
-    mujoco.mj_forward(m, data)
-    jacp = np.zeros((3, m.nv))
-    mujoco.mj_jacSite(m, data, jacp, None, mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, site))
-    return A @ jacp.T
-

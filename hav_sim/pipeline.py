@@ -323,10 +323,6 @@ class PreparedTool:
     assembly: assembly.Assembly
     tool: "coupled.ToolModel"
 
-    @property
-    def driven(self):  # the scene and the metadata read the assembly through this name
-        return self.tool
-
 
 def build_tool(scn: Scenario) -> PreparedTool:
     """Resolve a ``model.drive = "tool"`` scenario into the prepared tool model."""
