@@ -1,18 +1,23 @@
 #!/usr/bin/env python3
 """The coupled chipping hammer under each operating condition, side by side (README table).
 
-Usage: ``.venv/bin/python tools/coupled_hammer_table.py [--duration 4] [--settle 1] [--workers 2]``
+Usage: ``.venv/bin/python tools/coupled_hammer_table.py [--duration 4] [--settle 1] [--workers 2]
+[--speeds 1300,1500,...]``
 
 Runs the four ``chipping_hammer_coupled_*`` scenarios with the bent arm, then the high-speed,
 78 N case with the extended arm, the ISO 10068 model and the isolated handle, through the
 whole pipeline (MCAP log, ``hav-sim analyze``), and prints one markdown row per case: blow
 rate against the crank frequency, blow energy, handle a_rms and a_hw, VPA of the hand-arm
 (time and frequency domain), the ledger residual and any operating warning.
+
+``--speeds`` instead runs the 78 N, bent-arm scenario at each of these crank speeds
+(blows/min): the tool's operating map over its speed range.
 """
 
 from __future__ import annotations
 
 import argparse
+import re
 import tempfile
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -30,16 +35,22 @@ def run_case(case, duration: float, settle: float, folder: str) -> str:
     from hav_sim import analysis, pipeline, scenario
 
     speed, push, hand, params = case
-    path = SCENARIOS / f"chipping_hammer_coupled_{speed}_speed_{push}N.toml"
+    setting = speed if isinstance(speed, str) else "low"
+    path = SCENARIOS / f"chipping_hammer_coupled_{setting}_speed_{push}N.toml"
     text = path.read_text().replace('hand_arm = "bent_arm"', f'hand_arm = "{hand}"')
+    if not isinstance(speed, str):
+        text = re.sub(r"(?m)^blows_per_min = .*$", f"blows_per_min = {speed}", text)
+        speed = "map"
     if params:
         tool_params = SCENARIOS.parent / "models_mjcf" / "chipping_hammer" / "params" / params
         text = text.replace('model = "chipping_hammer"', f'model = "chipping_hammer"\nparams = "{tool_params}"')
     scn = scenario.parse(text, path).with_overrides(duration_s=duration, settle_s=settle)
-    out = Path(folder) / f"{speed}_{push}_{hand}_{params or 'rigid'}.mcap"
+    out = Path(folder) / f"{scn.tool.blows_per_min:g}_{push}_{hand}_{params or 'rigid'}.mcap"
     s = pipeline.run_scenario(scn, out, force=True)
     r = analysis.analyze(out)
-    b = r["tool"]["blow_statistics"]
+    nan = float("nan")
+    b = {"blow_rate_hz": nan, "energy_j_mean": nan, "impact_velocity_m_s_mean": nan,
+         **r["tool"]["blow_statistics"]}
     handle = "isolated" if params else "rigid"
     warn = "; ".join(r["warnings"]) or "none"
     return (f"| {speed} ({scn.tool.blows_per_min:g}/min) | {push} | {hand} | {handle} | "
@@ -54,13 +65,15 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=4.0)
     ap.add_argument("--settle", type=float, default=1.0)
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--speeds", help="comma-separated crank speeds (blows/min) for the operating map")
     args = ap.parse_args()
+    cases = CASES if not args.speeds else [(float(v), 78, "bent_arm", None) for v in args.speeds.split(",")]
     print("| speed | push (N) | hand-arm | handle | blow rate / crank (Hz) | blow energy (J) | impact velocity (m/s) "
           "| a_rms (m/s²) | a_hw (m/s²) | VPA time / freq. (mW) | ledger residual | warnings |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     with tempfile.TemporaryDirectory() as folder, ProcessPoolExecutor(args.workers) as pool:
-        rows = pool.map(run_case, CASES, [args.duration] * len(CASES), [args.settle] * len(CASES),
-                        [folder] * len(CASES))
+        rows = pool.map(run_case, cases, [args.duration] * len(cases), [args.settle] * len(cases),
+                        [folder] * len(cases))
         for row in rows:
             print(row, flush=True)
 

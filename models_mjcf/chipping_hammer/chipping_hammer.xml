@@ -1,5 +1,5 @@
 <!--
-  Electro-pneumatic chipping hammer of the SDS-max class (~5.6 kg with its chisel), on the
+  Electro-pneumatic chipping hammer of the SDS-max class (~6 kg with its chisel), on the
   ISO 28927-10 (Annex C) / ISO 8662-2 steel-ball energy absorber. Parameters and their
   sources or reasoning: params/sds_max.toml (README, "Percussion tools: coupled model").
 
@@ -64,7 +64,7 @@
     <!-- Housing: motor, gears, crank case, cylinder and nose. -->
     <body name="housing" pos="0.52 -0.19 1.215">
       <joint name="housing_z" class="tool_slide"/>
-      <inertial pos="0 0 0" mass="4.5" diaginertia="0.01 0.03 0.03"/>
+      <inertial pos="0 0 0" mass="4.9" diaginertia="0.011 0.033 0.033"/>
       <geom class="tool_part" type="box" size="0.14 0.045 0.06"/>
       <geom class="tool_part" type="cylinder" pos="-0.05 0 0.1" size="0.045 0.05"/>
       <geom class="tool_part" type="cylinder" pos="0.2 0 0" zaxis="1 0 0" size="0.03 0.06"/>
@@ -72,13 +72,13 @@
     </body>
     <body name="piston" pos="0.50 -0.19 1.215">
       <joint name="piston_z" class="tool_slide"/>
-      <inertial pos="0 0 0" mass="0.08" diaginertia="1e-5 1e-5 1e-5"/>
+      <inertial pos="0 0 0" mass="0.05" diaginertia="1e-5 1e-5 1e-5"/>
       <geom class="tool_steel" type="cylinder" zaxis="1 0 0" size="0.017 0.015"/>
     </body>
     <!-- Free striker ("flying mass"). -->
     <body name="striker" pos="0.60 -0.19 1.215">
       <joint name="striker_z" class="tool_slide"/>
-      <inertial pos="0 0 0" mass="0.12" diaginertia="1e-5 1e-5 1e-5"/>
+      <inertial pos="0 0 0" mass="0.105" diaginertia="1e-5 1e-5 1e-5"/>
       <geom class="tool_steel" type="cylinder" zaxis="1 0 0" size="0.015 0.03"/>
     </body>
     <!-- Chisel (tool bit): shank end at the striker, collar at the nose, tip on the absorber. -->
@@ -128,8 +128,9 @@
       <joint joint="anvil_z" coef="1"/>
       <joint joint="chisel_z" coef="-1"/>
     </fixed>
-    <!-- Nose buffer: the housing's front bushing pushes the chisel collar (the feed-force path). -->
-    <fixed name="nose_buffer" class="tool_gap" stiffness="3e5" springlength="0 1e9">
+    <!-- Nose buffer: the elastomer ring through which the housing pushes the chisel collar (the
+         feed-force path); soft, so that the push holds it closed through the blow's recoil. -->
+    <fixed name="nose_buffer" class="tool_gap" stiffness="3e4" springlength="0 1e9">
       <joint joint="chisel_z" coef="1"/>
       <joint joint="housing_z" coef="-1"/>
     </fixed>
@@ -148,7 +149,7 @@
     <numeric name="hav:axis:z" data="1 0 0"/>
     <numeric name="hav:axis:y" data="0 0 -1"/>
     <!-- piston area (m^2), cushion length at qpos = 0 (m), p0 (Pa), polytropic exponent, air charge (m) -->
-    <numeric name="hav:gas:air_cushion" data="0.0016 0.09 101325 1.35 0.06"/>
+    <numeric name="hav:gas:air_cushion" data="0.0014 0.073 101325 1.35 0.029"/>
     <!-- crank radius (m), connecting-rod length (m), drive-train stiffness (N/m), damping (N s/m) -->
     <numeric name="hav:crank:crank_drive" data="0.02 0.075 5e6 150"/>
     <!-- idle port 4 mm ahead of the striker's working impact position -->
@@ -160,8 +161,8 @@
     <numeric name="hav:restitution:chisel_retainer" data="0.3"/>
     <!-- rated crank speed range, Hz (1300-2600 blows/min, BOSCH 11313 EVS) -->
     <numeric name="hav:speed_range" data="21.666666666666668 43.333333333333336"/>
-    <!-- start: the striker rests at the rear of its travel, the cushion at p0 -->
-    <numeric name="hav:initial:striker_z" data="-0.03"/>
+    <!-- start: the striker at the rear of its travel, where the breather port closes (cushion at p0) -->
+    <numeric name="hav:initial:striker_z" data="-0.044"/>
     <!-- the impact contact and the striker's joint (blow detection); the workpiece contact -->
     <text name="hav:blow" data="striker_chisel striker_z"/>
     <text name="hav:workpiece" data="chisel_anvil"/>
