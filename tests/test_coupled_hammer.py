@@ -90,7 +90,8 @@ def test_handle_vibration_rises_with_speed(high_78, low_78):
     """Table 5.1: a_hw 4.55 -> 8.84 m/s^2 from dial 3 to dial 6 at 78 N.
 
     The model's rise (about 25 %) is smaller than the measured one (94 %); the test asks for
-    a rise well clear of the blow-to-blow scatter of a 2 s average (about 1 %).
+    a rise well clear of the scatter of a 2 s average over 60-90 blows (blow energies
+    scatter by about 10 % from blow to blow).
     """
     assert high_78["result"]["a_hw"] > 1.1 * low_78["result"]["a_hw"]
     assert high_78["summary"].a_rms > 1.2 * low_78["summary"].a_rms
