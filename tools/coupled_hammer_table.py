@@ -34,13 +34,11 @@ CASES = [
 def run_case(case, duration: float, settle: float, folder: str) -> str:
     from hav_sim import analysis, pipeline, scenario
 
-    speed, push, hand, params = case
-    setting = speed if isinstance(speed, str) else "low"
-    path = SCENARIOS / f"chipping_hammer_coupled_{setting}_speed_{push}N.toml"
+    speed, push, hand, params, *blows_per_min = case
+    path = SCENARIOS / f"chipping_hammer_coupled_{speed}_speed_{push}N.toml"
     text = path.read_text().replace('hand_arm = "bent_arm"', f'hand_arm = "{hand}"')
-    if not isinstance(speed, str):
-        text = re.sub(r"(?m)^blows_per_min = .*$", f"blows_per_min = {speed}", text)
-        speed = "map"
+    if blows_per_min:
+        text = re.sub(r"(?m)^blows_per_min = .*$", f"blows_per_min = {blows_per_min[0]}", text)
     if params:
         tool_params = SCENARIOS.parent / "models_mjcf" / "chipping_hammer" / "params" / params
         text = text.replace('model = "chipping_hammer"', f'model = "chipping_hammer"\nparams = "{tool_params}"')
@@ -67,7 +65,7 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--speeds", help="comma-separated crank speeds (blows/min) for the operating map")
     args = ap.parse_args()
-    cases = CASES if not args.speeds else [(float(v), 78, "bent_arm", None) for v in args.speeds.split(",")]
+    cases = CASES if not args.speeds else [("low", 78, "bent_arm", None, float(v)) for v in args.speeds.split(",")]
     print("| speed | push (N) | hand-arm | handle | blow rate / crank (Hz) | blow energy (J) | impact velocity (m/s) "
           "| a_rms (m/s²) | a_hw (m/s²) | VPA time / freq. (mW) | ledger residual | warnings |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
