@@ -66,6 +66,8 @@ class Assembly:
     driven: str | None
     parameter_sets: dict = field(default_factory=dict)
     values: dict = field(default_factory=dict)
+    #: Tendons that came from the hand-arm model, in its file order (a tool's push preloads them).
+    hand_tendons: tuple[str, ...] = ()
 
     def xml(self) -> str:
         """The assembled model as MJCF (MuJoCo's writer; numbers to 6 digits)."""
@@ -237,7 +239,8 @@ def handle_driven(hand_arm: str | Path, parameters: params.ParameterSet | None =
     sets, values = {}, {}
     _apply(spec, ps, ann_src, "hand_arm", sets, values)
     model = _compile(spec, path.name)
-    return Assembly(name, model, spec, conventions.parse(spec), conventions.GRIP_JOINT, sets, values)
+    return Assembly(name, model, spec, conventions.parse(spec), conventions.GRIP_JOINT, sets, values,
+                    _tendon_names(root))
 
 
 def fixture_driven(
@@ -304,4 +307,10 @@ def _held(holder: str | Path, role: str, holder_parameters, hand_arm, parameters
     if ann_hand is not None:
         _apply(spec, hps, ann_hand, "hand_arm", sets, values)
     model = _compile(spec, name)
-    return Assembly(name, model, spec, conventions.parse(spec), driven, sets, values)
+    hand_tendons = () if hand_arm is None else _tendon_names(hand)
+    return Assembly(name, model, spec, conventions.parse(spec), driven, sets, values, hand_tendons)
+
+
+def _tendon_names(root: ET.Element) -> tuple[str, ...]:
+    section = root.find("tendon")
+    return () if section is None else tuple(el.get("name") for el in section if el.get("name"))

@@ -1,9 +1,10 @@
-"""Time-domain simulation of a free-running percussive tool held by a hand-arm model.
+"""The free-running tool as a configuration of the one engine (:mod:`hav_sim.simulate`).
 
-Unlike the virtual shaker (:mod:`hav_sim.simulate`), nothing is prescribed here: the
-motor turns the crank at a constant speed, the air cushion throws the striker at the
-chisel, the chisel drives the absorber, and the handle vibration that reaches the hand
-emerges from the coupling of tool, hand-arm and push force.
+Nothing is prescribed for a tool: the motor turns the crank at a constant speed, the
+air cushion throws the striker at the chisel, the chisel drives the absorber, and the
+handle vibration that reaches the hand emerges from the coupling of tool, hand-arm and
+push force. This module holds what the engine needs to know about a tool; the stepping
+itself is :class:`hav_sim.simulate.Stepper`'s, as for every assembly.
 
 The operator's push
 -------------------
@@ -15,41 +16,37 @@ qpos = 0 the arm therefore pushes the handle with exactly ``push_n`` and every o
 hand-arm coordinate is in equilibrium; the support takes the reaction. The preload
 stores energy like any spring, so the ledger stays conservative.
 
-Stepping and the energy ledger
-------------------------------
-MuJoCo steps the assembled model with RK4 (:data:`DEFAULT_TIMESTEP`);
-:class:`hav_sim.tool.ToolForces` adds the crank, gas and contact forces at each stage
-and integrates motor work and every dissipation with RK4's weights. Before each output
-sample one forward pass (not counted in the ledger) gives accelerations and forces.
-The ledger: motor work = change of stored energy (kinetic, springs, preload, cushion,
+Tool forces and the energy ledger
+---------------------------------
+The crank, cushion and contact forces are compiled callbacks (:mod:`hav_sim._native`)
+evaluated at every RK4 stage. Motor work and every dissipation are activations of
+user-dynamics actuators (``hav_acc:NAME``, zero force) whose rates are the element
+powers, so MuJoCo's RK4 integrates them with the weights of the state itself. The
+ledger: motor work = change of stored energy (kinetic, springs, preload, cushion,
 drive train) + dissipation (impact face, absorber, hand-arm, tool's own dampers).
 
 Blows
 -----
 A blow is a closing of the striker-chisel contact (``hav:blow``) faster than
-:data:`BLOW_MIN_SPEED`. For each: onset time, striker impact velocity (ground frame),
-blow energy (the striker's kinetic energy at impact, as EN/ISO blow-energy tests
-define it), the peak contact force and the contact duration, sampled at the time step.
+:data:`BLOW_MIN_SPEED`, read from the state at the start of every step. For each:
+onset time, striker impact velocity (ground frame), blow energy (the striker's kinetic
+energy at impact, as EN/ISO blow-energy tests define it), the peak contact force and
+the contact duration, sampled at the time step.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Iterator
 
 import mujoco
 import numpy as np
 
-from hav_sim import conventions, linear, models, tool
-from hav_sim.assembly import Assembly
+from hav_sim import conventions, linear, tool
 from hav_sim.errors import HavSimError
-from hav_sim.simulate import Block, Channel
 
-DEFAULT_TIMESTEP = 1e-5
 #: Contact closings slower than this (m/s) are chatter, not blows.
 BLOW_MIN_SPEED = 1.0
-_BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
 
 
 @dataclass
@@ -62,51 +59,6 @@ class Blow:
     peak_force_n: float = 0.0
     duration_s: float = 0.0
     on_workpiece: bool = True
-
-
-@dataclass
-class ToolModel:
-    """An assembled tool + hand-arm model prepared for stepping.
-
-    Attributes
-    ----------
-    assembly : Assembly
-    model : mujoco.MjModel
-        The stepped model (preload applied, integrator and timestep set).
-    blows_per_min : float
-        Crank speed (one piston stroke per turn).
-    push_n : float
-        Feed force carried by the hand-arm (N).
-    forces : tool.ToolForces
-    hand_tendons : list of str
-        Tendons of the hand-arm model (the preloaded ones).
-    """
-
-    assembly: Assembly
-    model: mujoco.MjModel
-    blows_per_min: float
-    push_n: float
-    forces: tool.ToolForces
-    hand_tendons: list[str]
-    mass: np.ndarray
-    tendons: list[dict] = field(default_factory=list)
-    impact: str = "striker_chisel"
-    striker_dof: int = 0
-    tip: str = "chisel_anvil"
-    #: Constant geometry (slides along fixed axes): the grip's dof and qpos index, each
-    #: output site's world Jacobian, each contact tendon's coefficient on the grip.
-    grip_dof: int = 0
-    grip_qpos: int = 0
-    site_jac: dict[str, np.ndarray] = field(default_factory=dict)
-    grip_coef: dict[str, float] = field(default_factory=dict)
-
-    @property
-    def crank_hz(self) -> float:
-        return self.blows_per_min / 60.0
-
-    @property
-    def timestep(self) -> float:
-        return float(self.model.opt.timestep)
 
 
 def _text(model: mujoco.MjModel, name: str) -> str | None:
@@ -146,12 +98,6 @@ def initial_positions(model: mujoco.MjModel) -> dict[str, float]:
     return out
 
 
-def hand_tendon_names(hand_arm: str) -> list[str]:
-    """Tendons of a hand-arm model file, in file order."""
-    spec = mujoco.MjSpec.from_file(str(models.model_file(hand_arm)))
-    return [t.name for t in spec.tendons]
-
-
 def preload(model: mujoco.MjModel, tendons: list[str], push_n: float) -> dict[str, float]:
     """Shift the rest lengths of ``tendons`` so that at qpos = 0 they press ``grip`` with ``push_n``.
 
@@ -184,207 +130,148 @@ def preload(model: mujoco.MjModel, tendons: list[str], push_n: float) -> dict[st
     return out
 
 
-def prepare(asm: Assembly, hand_arm: str | None, blows_per_min: float, push_n: float,
-            timestep: float = DEFAULT_TIMESTEP) -> ToolModel:
-    """Check the operating point and prepare the assembled model for stepping.
-
-    Raises
-    ------
-    HavSimError
-        On a crank speed outside the tool's range, a non-positive push, a non-physical
-        tool element (see :func:`hav_sim.tool.elements`) or an unstable timestep.
-    """
-    model = asm.model
+def check_operating_point(model: mujoco.MjModel, blows_per_min: float, push_n: float) -> None:
+    """Reject a crank speed outside the tool's range or a non-positive push (one line)."""
     lo, hi = speed_range(model)
     if not lo <= blows_per_min <= hi:
         raise HavSimError(f"tool.blows_per_min: {blows_per_min:g} is outside the tool's range "
                           f"{lo:g}-{hi:g} blows/min")
     if not push_n > 0:
         raise HavSimError(f"tool.push_n: must be > 0 N (the operator's feed force), got {push_n:g}")
-    if hand_arm is None:
+
+
+def accumulator_names(model: mujoco.MjModel) -> list[str]:
+    """Names of the ledger and discrete-state activations a tool model needs, in act order."""
+    els = tool.elements(model)
+    names = ["motor_work"]
+    names += [f"loss:{e.tendon}" for e in els if e.kind in ("crank", "restitution")]
+    names += [f"loss:{mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_TENDON, i)}" for i in range(model.ntendon)
+              if np.ravel(model.tendon_damping[i])[0] > 0]
+    vents = {e.params[1] for e in els if e.kind == "vent"}
+    for e in els:
+        if e.kind == "gas":
+            names.append(f"charge:{e.tendon}")
+            if e.tid in vents:
+                names.append(f"loss:{e.tendon}_vent")
+    names += [f"v_in:{e.tendon}" for e in els if e.kind == "restitution"]
+    return names
+
+
+def add_accumulators(spec: mujoco.MjSpec, model: mujoco.MjModel) -> None:
+    """Give a tool's stepped specification its accumulator actuators and program space."""
+    joint = spec.joints[0].name
+    for name in accumulator_names(model):
+        act = spec.add_actuator(name=f"hav_acc:{name}", target=joint, trntype=mujoco.mjtTrn.mjTRN_JOINT,
+                                dyntype=mujoco.mjtDyn.mjDYN_USER, gaintype=mujoco.mjtGain.mjGAIN_FIXED,
+                                biastype=mujoco.mjtBias.mjBIAS_NONE)
+        act.gainprm[0] = 0.0
+        act.ctrllimited = act.actlimited = mujoco.mjtLimited.mjLIMITED_FALSE
+    names = accumulator_names(model)
+    spec.nuserdata = tool.program(model, tool.elements(model), 0.0, dict.fromkeys(names, 0), 0).size
+
+
+def accumulators(model: mujoco.MjModel) -> tuple[dict[str, int], int]:
+    """Accumulator name -> index in ``mjData.act``, and the first accumulator's actuator id."""
+    ids = [i for i in range(model.nu)
+           if (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, i) or "").startswith("hav_acc:")]
+    if not ids or ids != list(range(ids[0], ids[0] + len(ids))):
+        raise HavSimError("model: the tool's accumulator actuators must be contiguous (add_accumulators)")
+    names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, i).split(":", 1)[1] for i in ids]
+    return {n: int(model.actuator_actadr[i]) for n, i in zip(names, ids)}, ids[0]
+
+
+@dataclass
+class ToolSetup:
+    """What the engine needs to step and log a free-running tool.
+
+    Attributes
+    ----------
+    blows_per_min, push_n : float
+        Crank speed (one piston stroke per turn) and the feed force through the hand-arm (N).
+    hand_tendons : list of str
+        Tendons of the hand-arm model (the preloaded ones).
+    act : dict
+        Accumulator name -> index in ``mjData.act``.
+    program : ndarray
+        The kernel's program (``mjData.userdata`` at the start of a run).
+    """
+
+    blows_per_min: float
+    push_n: float
+    elements: list
+    hand_tendons: list[str]
+    act: dict[str, int]
+    program: np.ndarray
+    impact: str
+    striker_dof: int
+    tip: str
+    loss_group: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def crank_hz(self) -> float:
+        return self.blows_per_min / 60.0
+
+    @property
+    def omega(self) -> float:
+        return 2.0 * math.pi * self.crank_hz
+
+    def element(self, kind: str, tendon: str | None = None):
+        return next(e for e in self.elements if e.kind == kind and (tendon is None or e.tendon == tendon))
+
+
+def setup(model: mujoco.MjModel, hand_tendons: list[str], blows_per_min: float, push_n: float) -> ToolSetup:
+    """Preload the stepped model's hand-arm for ``push_n`` and write the kernel's program.
+
+    Raises
+    ------
+    HavSimError
+        On a bad operating point, a non-physical tool element, or missing annotations.
+    """
+    check_operating_point(model, blows_per_min, push_n)
+    if not hand_tendons:
         raise HavSimError("model.hand_arm: a free-running tool needs a hand-arm model to hold it")
-    model.opt.timestep = timestep
-    model.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4
-    model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
-    hand = hand_tendon_names(hand_arm)
-    preload(model, hand, push_n)
+    preload(model, hand_tendons, push_n)
     blow = (_text(model, "hav:blow") or "").split()
     if len(blow) != 2:
         raise HavSimError("model: the tool needs text hav:blow = 'IMPACT_TENDON STRIKER_JOINT'")
-    tip = (_text(model, "hav:workpiece") or "").split()
-    dampers = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_TENDON, i) for i in range(model.ntendon)
-               if np.ravel(model.tendon_damping[i])[0] > 0]
-    forces = tool.ToolForces(model, 2.0 * math.pi * blows_per_min / 60.0, dampers)
-    data = mujoco.MjData(model)
-    mujoco.mj_forward(model, data)
-    mass = np.zeros((model.nv, model.nv))
-    mujoco.mj_fullM(model, data, mass)
-    tendons = []
-    for i in range(model.ntendon):
-        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_TENDON, i)
-        k, c = linear.tendon_stiffness_damping(model, name)
-        lo_, hi_ = (float(x) for x in model.tendon_lengthspring[i])
-        tendons.append({"name": name, "id": i, "k": k, "c": c, "lo": lo_, "hi": hi_,
-                        "rate_unit": "m/s" if _is_translational(model, i) else "rad/s"})
-    gj = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, conventions.GRIP_JOINT)
-    grip_dof = int(model.jnt_dofadr[gj])
-    site_jac = {}
-    for site, _ in asm.annotations.outputs.values():
-        jacp = np.zeros((3, model.nv))
-        mujoco.mj_jacSite(model, data, jacp, None, mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, site))
-        site_jac[site] = jacp
-    grip_coef = {t: float(linear.tendon_coefficients(model, t)[grip_dof])
-                 for _, tendons in asm.annotations.contacts.values() for t in tendons}
     sj = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, blow[1])
     if sj < 0:
         raise HavSimError(f"model: hav:blow names joint {blow[1]!r}, which does not exist")
-    tm = ToolModel(asm, model, float(blows_per_min), float(push_n), forces, hand, mass, tendons,
-                   impact=blow[0], striker_dof=int(model.jnt_dofadr[sj]), tip=tip[0] if tip else "",
-                   grip_dof=grip_dof, grip_qpos=int(model.jnt_qposadr[gj]), site_jac=site_jac, grip_coef=grip_coef)
-    limit = stability_limit(tm)
-    if timestep > limit:
-        raise HavSimError(f"simulation.timestep_s: {timestep:g} s exceeds the stability limit {limit:.3g} s "
-                          "of the stiffest contact or mode; lower it")
-    return tm
+    tip = (_text(model, "hav:workpiece") or "").split()
+    acts, first = accumulators(model)
+    els = tool.elements(model)
+    ts = ToolSetup(float(blows_per_min), float(push_n), els, list(hand_tendons), acts, np.zeros(0),
+                   impact=blow[0], striker_dof=int(model.jnt_dofadr[sj]), tip=tip[0] if tip else "")
+    ts.program = tool.program(model, els, ts.omega, acts, first)
+    ts.loss_group = {name: _loss_group(ts, name) for name in acts if name.startswith("loss:")}
+    return ts
 
 
-def _is_translational(model: mujoco.MjModel, tid: int) -> bool:
-    adr, num = model.tendon_adr[tid], model.tendon_num[tid]
-    slide = int(mujoco.mjtJoint.mjJNT_SLIDE)
-    return all(model.jnt_type[model.wrap_objid[w]] == slide for w in range(adr, adr + num))
-
-
-def stability_limit(tm: ToolModel) -> float:
-    """RK4's stability bound (2.78 / max |lambda|) with every contact closed.
-
-    The linear part (tendon springs and dampers, contacts closed, drive train) bounds
-    the step; the air cushion's stiffness is far below the contacts', and the contacts'
-    hysteretic damping starts from zero at each onset.
-    """
-    m = tm.model
-    n = m.nv
-    K = np.zeros((n, n))
-    C = np.zeros((n, n))
-    for t in tm.tendons:
-        row = linear.tendon_coefficients(m, t["name"])
-        K += t["k"] * np.outer(row, row)
-        C += t["c"] * np.outer(row, row)
-    for e in tm.forces.elements:
-        row = np.zeros(n)
-        row[e.dofs] = e.coefs
-        if e.kind == "crank":
-            K += e.params[2] * np.outer(row, row)
-            C += e.params[3] * np.outer(row, row)
-    A = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(tm.mass, K), -np.linalg.solve(tm.mass, C)]])
-    return 2.78 / float(np.abs(np.linalg.eigvals(A)).max())
-
-
-def channel_groups(tm: ToolModel) -> dict[str, list[Channel]]:
-    """The logged channels, by MCAP topic (SI units).
-
-    The handle's motion takes the shaker's ``/hav/drive`` names, so that
-    ``hav-sim analyze`` treats it as the driving-point motion (here an output).
-    """
-    ann = tm.assembly.annotations
-    groups = {
-        "/hav/drive": [
-            Channel("drive_disp_z", "m", "handle displacement along z_h (emergent, not prescribed)"),
-            Channel("drive_vel_z", "m/s", "handle velocity along z_h"),
-            Channel("drive_acc_z", "m/s^2", "handle acceleration along z_h"),
-            Channel("grip_vel_z", "m/s", "velocity of the gripped surface (driving point)"),
-        ],
-        "/hav/acceleration": [Channel("grip_acc_z", "m/s^2", "acceleration of the gripped surface (driving point)")]
-        + [Channel(f"{n.rsplit('_', 1)[0]}_acc_{n.rsplit('_', 1)[1]}", "m/s^2", f"absolute acceleration at site {s}")
-           for n, (s, _) in ann.outputs.items() if n != "handle_z"],
-        "/hav/force": [Channel(f"{c}_force_z", "N", f"force of the handle on the {c} (driving point)") for c in ann.contacts]
-        + [Channel("driving_point_force_z", "N", "total force of the handle on the hand")],
-        "/hav/tool": [
-            Channel("piston_offset_m", "m", "piston position relative to the housing"),
-            Channel("striker_vel_m_s", "m/s", "striker velocity (ground frame)"),
-            Channel("cushion_pressure_pa", "Pa", "absolute pressure of the air cushion"),
-            Channel("impact_force_n", "N", "striker-chisel contact force"),
-            Channel("tip_force_n", "N", "chisel-workpiece contact force"),
-            Channel("buffer_force_n", "N", "housing-chisel collar (nose buffer) force"),
-            Channel("drive_force_n", "N", "crank drive force on the piston"),
-            Channel("motor_power_w", "W", "mechanical power of the crank motor"),
-        ],
-        "/hav/damper": [],
-        "/hav/energy": [
-            Channel("power_in_w", "W", "motor power (crank)"),
-            Channel("dissipation_w", "W", "power dissipated by every damper and contact"),
-            Channel("stored_energy_j", "J", "kinetic + spring + preload + cushion + drive-train energy"),
-            Channel("energy_in_j", "J", "motor work, cumulative (RK4-integrated)"),
-            Channel("energy_residual_j", "J", "motor work - dissipated - stored-energy change, cumulative"),
-            Channel("loss_impact_j", "J", "dissipated at the striker-chisel face, cumulative"),
-            Channel("loss_absorber_j", "J", "dissipated in the absorber (tip contact + ball column), cumulative"),
-            Channel("loss_hand_arm_j", "J", "dissipated in the hand-arm, cumulative"),
-            Channel("loss_tool_j", "J", "dissipated in the tool (mount, buffer, retainer, drive train), cumulative"),
-        ],
-    }
-    for name in tm.hand_tendons:
-        t = next(t for t in tm.tendons if t["name"] == name)
-        if t["c"] > 0:
-            groups["/hav/damper"].append(Channel(f"{name}_rel_vel", t["rate_unit"], f"stretch rate of {name}"))
-    return groups
-
-
-def _loss_group(tm: ToolModel, name: str) -> str:
-    if name == tm.impact:
+def _loss_group(ts: ToolSetup, name: str) -> str:
+    tendon = name.split(":", 1)[1]
+    if tendon == ts.impact:
         return "impact"
-    if name.endswith("_vent"):
+    if tendon.endswith("_vent"):
         return "tool"
-    if name == tm.tip or name.startswith("absorber"):
+    if tendon == ts.tip or tendon.startswith("absorber"):
         return "absorber"
-    if name in tm.hand_tendons:
+    if tendon in ts.hand_tendons:
         return "hand_arm"
     return "tool"
 
 
-@dataclass
-class _Tracker:
-    """Blow detection at the first RK4 stage of every step."""
-
-    tm: ToolModel
-    blows: list = field(default_factory=list)
-    current: Blow | None = None
-    prev_depth: float = 0.0
-    prev_time: float = 0.0
-
-    def __post_init__(self):
-        m = self.tm.model
-        self.tid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_TENDON, self.tm.impact)
-        self.tip = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_TENDON, self.tm.tip) if self.tm.tip else -1
-        e = next(e for e in self.tm.forces.elements if e.kind == "restitution" and e.tid == self.tid)
-        _, self.k, self.chi, self.lo = e.params
-        self.m_striker = float(self.tm.mass[self.tm.striker_dof, self.tm.striker_dof])
-        self.lo_tip = float(m.tendon_lengthspring[self.tip][0]) if self.tip >= 0 else 0.0
-
-    def __call__(self, data: mujoco.MjData) -> None:
-        depth = self.lo - data.ten_length[self.tid]
-        if depth > 0:
-            rate = -data.ten_velocity[self.tid]
-            if self.current is None and self.prev_depth <= 0 and rate > BLOW_MIN_SPEED:
-                # Onset between the previous step and this one, by linear interpolation.
-                frac = -self.prev_depth / (depth - self.prev_depth) if depth != self.prev_depth else 1.0
-                t0 = self.prev_time + frac * (data.time - self.prev_time)
-                v = float(data.qvel[self.tm.striker_dof])
-                on = self.tip < 0 or self.lo_tip - data.ten_length[self.tip] > 0
-                self.current = Blow(float(t0), v, 0.5 * self.m_striker * v * v, on_workpiece=bool(on))
-            v_in = self.tm.forces.v_in.get(self.tm.impact)
-            if self.current is not None and v_in:
-                f = self.k * depth * max(1.0 + self.chi * rate / v_in, 0.0)
-                self.current.peak_force_n = max(self.current.peak_force_n, float(f))
-        elif self.current is not None:
-            self.current.duration_s = float(data.time) - self.current.time_s
-            self.blows.append(self.current)
-            self.current = None
-        self.prev_depth = float(depth)
-        self.prev_time = float(data.time)
+def initial_act(ts: ToolSetup, na: int) -> np.ndarray:
+    """Activations at the start: ledger at zero, each cushion holding its air charge."""
+    act = np.zeros(na)
+    for e in ts.elements:
+        if e.kind == "gas":
+            act[ts.act[f"charge:{e.tendon}"]] = e.params[4]
+    return act
 
 
 @dataclass
 class RunState:
-    """What a run leaves behind besides its blocks: blows, ledger, warnings."""
+    """What a tool run leaves behind besides its blocks: blows, ledger, warnings."""
 
     blows: list = field(default_factory=list)
     energy_in_j: float = 0.0
@@ -394,189 +281,121 @@ class RunState:
     retainer_fraction: float = 0.0
     buffer_open_fraction: float = 0.0
     vent_open_fraction: float = 0.0
+    collapsed_at: float | None = None
 
 
-def run(tm: ToolModel, duration_s: float, output_rate_hz: float, block_s: float = 0.5,
-        progress=None, state: RunState | None = None) -> Iterator[Block]:
-    """Step the tool and hand-arm and yield blocks of output channels.
+class BlowTracker:
+    """Blows from the state at the start of every step, one block of steps at a time.
 
     Parameters
     ----------
-    tm : ToolModel
-    duration_s, output_rate_hz, block_s : float
-    progress : callable, optional
-        Called with the simulated seconds done after each block.
-    state : RunState, optional
-        Filled as the run goes (blows, ledger totals).
-
-    Raises
-    ------
-    HavSimError
-        If the simulation diverges or the air cushion collapses.
+    ts : ToolSetup
+    model : mujoco.MjModel
+        The stepped model (the impact and workpiece tendons' coefficients, the striker's mass).
+    mass : ndarray
+        Its mass matrix.
     """
-    m = tm.model
-    h = tm.timestep
-    decim = int(round(1.0 / (h * output_rate_hz)))
-    if decim < 1 or abs(decim * h * output_rate_hz - 1.0) > 1e-9:
-        raise HavSimError(f"simulation.output_rate_hz: must divide the step rate {1 / h:g} Hz by a whole number")
-    n_out = int(round(duration_s * output_rate_hz))
-    per_block = max(1, int(round(block_s * output_rate_hz)))
-    state = state if state is not None else RunState()
-    data = mujoco.MjData(m)
-    for joint, value in initial_positions(m).items():
-        data.qpos[m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, joint)]] = value
-    forces = tm.forces
-    tracker = _Tracker(tm)
-    forces.on_stage0 = tracker
-    groups = channel_groups(tm)
-    nt = m.ntendon
-    k = np.array([t["k"] for t in tm.tendons])
-    c = np.array([t["c"] for t in tm.tendons])
-    lo = np.array([t["lo"] for t in tm.tendons])
-    hi = np.array([t["hi"] for t in tm.tendons])
-    by_name = {t["name"]: t for t in tm.tendons}
-    elements = {e.tendon: e for e in forces.elements if e.kind != "vent"}
-    loss_names = list(forces.loss)
-    group_of = [_loss_group(tm, n) for n in loss_names]
-    stored0 = None
-    retainer = by_name.get("chisel_retainer")
-    buffer = by_name.get("nose_buffer")
-    n_retainer = n_buffer_open = n_total = n_vent = 0
-    gas_name = next(e.tendon for e in forces.elements if e.kind == "gas")
-    contact_names = list(forces.contact_force)
-    mujoco.set_mjcb_passive(forces)
-    try:
-        for start in range(0, n_out, per_block):
-            stop = min(n_out, start + per_block)
-            n = stop - start
-            Q = np.empty((n, m.nq))
-            V = np.empty((n, m.nv))
-            A = np.empty((n, m.nv))
-            TL = np.empty((n, nt))
-            TV = np.empty((n, nt))
-            T = np.empty(n)
-            W = np.empty(n)
-            D = np.empty((n, len(loss_names)))
-            G = np.empty((n, 2))  # the cushion's air charge (m) and whether its vent is open
-            F = np.empty((n, len(contact_names)))  # contact forces (N)
-            for i in range(n):
-                forces.integrating = False
-                mujoco.mj_forward(m, data)
-                Q[i], V[i], A[i] = data.qpos, data.qvel, data.qacc
-                TL[i], TV[i] = data.ten_length, data.ten_velocity
-                T[i] = data.time
-                W[i] = forces.work_motor
-                D[i] = [forces.loss[name] for name in loss_names]
-                G[i] = forces.charge[gas_name], forces.vent_open[gas_name]
-                F[i] = [forces.contact_force[c_] for c_ in contact_names]
-                forces.integrating = True
-                forces.stage = 0
-                mujoco.mj_step(m, data, nstep=decim)
-            forces.integrating = False
-            if not np.all(np.isfinite(data.qpos)) or data.warning[_BADQACC].number > 0:
-                raise HavSimError(f"simulation diverged near t = {data.time:.6g} s (non-finite state or bad qacc); "
-                                  "reduce simulation.timestep_s")
-            if forces.collapsed_at is not None:
-                raise HavSimError(f"the air cushion collapsed (volume below {tool.MIN_VOLUME_RATIO:g} of its "
-                                  f"length at p0) at t = {forces.collapsed_at:.6g} s; the tool parameters are "
-                                  "outside the model's validity")
-            block = _channels(tm, groups, Q, V, A, TL, TV, T, W, D, G, dict(zip(contact_names, F.T)), k, c, lo, hi,
-                              elements, group_of, stored0)
-            energy = block["/hav/energy"]
-            stored = energy[:, 2]
-            if stored0 is None:
-                stored0 = float(stored[0])
-            if np.abs(energy[:, 2]).max() > 100.0 * (abs(energy[:, 3]).max() + abs(stored0) + 1.0):
-                raise HavSimError(f"simulation diverged near t = {data.time:.6g} s (stored energy grew beyond "
-                                  "the motor work); reduce simulation.timestep_s")
-            if retainer is not None:
-                n_retainer += int(np.sum(TL[:, retainer["id"]] < retainer["lo"]))
-            if buffer is not None:
-                n_buffer_open += int(np.sum(TL[:, buffer["id"]] >= buffer["lo"]))
-            n_total += n
-            n_vent += int(G[:, 1].sum())
-            state.vent_open_fraction = n_vent / n_total
-            state.blows = list(tracker.blows)
-            state.energy_in_j = float(energy[-1, 3])
-            state.residual_j = float(energy[-1, 4])
-            state.stored_change_j = float(stored[-1] - stored0)
-            state.dissipated_j = {g: float(v) for g, v in zip(("impact", "absorber", "hand_arm", "tool"),
-                                                               energy[-1, 5:9])}
-            state.retainer_fraction = n_retainer / n_total
-            state.buffer_open_fraction = n_buffer_open / n_total
-            yield Block(start / output_rate_hz, block, Q)
-            if progress is not None:
-                progress(stop / output_rate_hz)
-    finally:
-        mujoco.set_mjcb_passive(None)
-        forces.on_stage0 = None
+
+    def __init__(self, ts: ToolSetup, model: mujoco.MjModel, mass: np.ndarray):
+        e = ts.element("restitution", ts.impact)
+        _, self.k, self.chi, self.lo = e.params
+        self.coef = linear.tendon_coefficients(model, ts.impact)
+        self.tip = ts.element("restitution", ts.tip) if ts.tip else None
+        self.tip_coef = linear.tendon_coefficients(model, ts.tip) if ts.tip else None
+        self.striker = ts.striker_dof
+        self.m_striker = float(mass[self.striker, self.striker])
+        self.vin = ts.act[f"v_in:{ts.impact}"]
+        self.blows: list[Blow] = []
+        self.current: Blow | None = None
+        self.prev = (0.0, 0.0)  # (depth, time) at the start of the last step seen
+
+    def feed(self, t: np.ndarray, q: np.ndarray, v: np.ndarray, act_after: np.ndarray) -> None:
+        """Steps starting at times ``t`` in states (q, v); ``act_after`` the activations after each."""
+        depth = self.lo - q @ self.coef
+        rate = -(v @ self.coef)
+        closed = depth > 0
+        prev_closed = np.concatenate([[self.prev[0] > 0], closed[:-1]])
+        starts = np.flatnonzero(closed & ~prev_closed)
+        ends = np.flatnonzero(~closed & prev_closed)  # the first open step after a closed run
+        vin = act_after[:, self.vin]
+        ok = vin > 0  # the closing speed is known (set at a stage of an earlier step)
+        force = self.k * depth * np.maximum(1.0 + self.chi * rate / np.where(ok, vin, 1.0), 0.0)
+        if self.current is not None:  # a blow still in contact at the end of the last block
+            self._close_or_carry(t, force, ok, 0, ends[0] if ends.size else len(t))
+        for a in starts:
+            if rate[a] <= BLOW_MIN_SPEED:
+                continue
+            d0, t0 = self.prev if a == 0 else (depth[a - 1], t[a - 1])
+            frac = -d0 / (depth[a] - d0) if depth[a] != d0 else 1.0  # onset between two step starts
+            vel = float(v[a, self.striker])
+            on = self.tip is None or self.tip.params[3] - q[a] @ self.tip_coef > 0
+            self.current = Blow(float(t0 + frac * (t[a] - t0)), vel, 0.5 * self.m_striker * vel * vel,
+                                on_workpiece=bool(on))
+            later = ends[ends > a]
+            self._close_or_carry(t, force, ok, a, later[0] if later.size else len(t))
+        self.prev = (float(depth[-1]), float(t[-1]))
+
+    def _close_or_carry(self, t, force, ok, a: int, end: int) -> None:
+        seg = force[a:end][ok[a:end]]
+        if seg.size:
+            self.current.peak_force_n = max(self.current.peak_force_n, float(seg.max()))
+        if end < len(t):
+            self.current.duration_s = float(t[end]) - self.current.time_s
+            self.blows.append(self.current)
+            self.current = None
 
 
-def _channels(tm, groups, Q, V, A, TL, TV, T, W, D, G, contact_force, k, c, lo, hi, elements, group_of,
-              stored0) -> dict[str, np.ndarray]:
-    """Output channels of one block; ``stored0`` is the run's first stored energy (None: this block's)."""
-    m = tm.model
-    ann = tm.assembly.annotations
-    grip, gq = tm.grip_dof, tm.grip_qpos
-    out = {"/hav/drive": np.column_stack([Q[:, gq], V[:, grip], A[:, grip], V[:, grip]])}
-    cols = [A[:, grip]]
-    for name, (site, axis) in ann.outputs.items():
-        if name == "handle_z":
+#: The tool's own channels on /hav/tool: name, SI unit, description.
+TOOL_CHANNELS = (
+    ("piston_offset_m", "m", "piston position relative to the housing"),
+    ("striker_vel_m_s", "m/s", "striker velocity (ground frame)"),
+    ("cushion_pressure_pa", "Pa", "absolute pressure of the air cushion"),
+    ("impact_force_n", "N", "striker-chisel contact force"),
+    ("tip_force_n", "N", "chisel-workpiece contact force"),
+    ("buffer_force_n", "N", "housing-chisel collar (nose buffer) force"),
+    ("drive_force_n", "N", "crank drive force on the piston"),
+    ("motor_power_w", "W", "mechanical power of the crank motor"),
+)
+#: What each ledger loss group covers (the loss_GROUP_j channels of /hav/energy).
+LOSS_DESCRIPTIONS = {
+    "impact": "dissipated at the striker-chisel face, cumulative",
+    "absorber": "dissipated in the absorber (tip contact + ball column), cumulative",
+    "hand_arm": "dissipated in the hand-arm, cumulative",
+    "tool": "dissipated in the tool (mount, buffer, retainer, drive train), cumulative",
+}
+
+
+@dataclass
+class Samples:
+    """The tool's view of one block of output samples (all SI)."""
+
+    t: np.ndarray  # (n,) time
+    q: np.ndarray  # (n, nq) coordinates
+    v: np.ndarray  # (n, nv) velocities
+    act: np.ndarray  # (n, na) activations at the sample
+    act_next: np.ndarray  # (n, na) activations after the step that starts at the sample
+    length: np.ndarray  # (n, ntendon) tendon lengths
+    rate: np.ndarray  # (n, ntendon) tendon velocities
+
+
+def contact_forces(ts: ToolSetup, s: Samples) -> dict[str, np.ndarray]:
+    """Total force of each restitution contact (N, pushing apart) at the samples."""
+    out = {}
+    for e in ts.elements:
+        if e.kind != "restitution":
             continue
-        cols.append(A @ tm.site_jac[site].T @ ann.axes[axis])  # J qacc: slides along fixed axes
-    out["/hav/acceleration"] = np.column_stack(cols)
-
-    # Spring force of each tendon along its length (dead band for one-sided contacts).
-    spring = -k * (np.minimum(TL - lo, 0.0) + np.maximum(TL - hi, 0.0))
-    by_id = {t["name"]: t["id"] for t in tm.tendons}
-    cols = []
-    for cname, (site, tendons) in ann.contacts.items():
-        body = m.site_bodyid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, site)]
-        f = m.body_mass[body] * A[:, grip]
-        for t in tendons:
-            tension = -(spring[:, by_id[t]] - c[by_id[t]] * TV[:, by_id[t]])
-            f = f + tm.grip_coef[t] * tension
-        cols.append(f)
-    cols.append(np.sum(cols, axis=0))
-    out["/hav/force"] = np.column_stack(cols)
-
-    def contact(name):
-        return contact_force.get(name, np.zeros(len(T)))
-
-    gas = next(e for e in elements.values() if e.kind == "gas")
-    area, length0, p0, n, _ = gas.params
-    vented = G[:, 1] > 0
-    pressure = np.where(vented, p0, p0 + tool.gas_force(TL[:, gas.tid], area, length0, p0, n, G[:, 0]) / area)
-    crank = next(e for e in elements.values() if e.kind == "crank")
-    r, l, kd, cd = crank.params
-    s, ds = tool.crank_offset(tm.forces.omega * T, r, l)
-    ds = ds * tm.forces.omega
-    f_drive = kd * (s - TL[:, crank.tid]) + cd * (ds - TV[:, crank.tid])
-    out["/hav/tool"] = np.column_stack([TL[:, crank.tid], V[:, tm.striker_dof], pressure, contact(tm.impact),
-                                        contact(tm.tip), contact("nose_buffer"), f_drive, f_drive * ds])
-
-    out["/hav/damper"] = np.column_stack([TV[:, by_id[t]] for t in tm.hand_tendons if c[by_id[t]] > 0])
-
-    kinetic = 0.5 * np.einsum("ij,jk,ik->i", V, tm.mass, V)
-    stretch = np.minimum(TL - lo, 0.0) + np.maximum(TL - hi, 0.0)
-    springs = 0.5 * (k * stretch * stretch).sum(axis=1)
-    stored = kinetic + springs + np.where(vented, 0.0, tool.gas_energy(TL[:, gas.tid], *gas.params[:4], G[:, 0])) \
-        + 0.5 * kd * (s - TL[:, crank.tid]) ** 2
-    # Dissipation power from the logged velocities (display); the cumulative columns are
-    # the RK4-integrated losses.
-    diss_w = (c * TV * TV).sum(axis=1) + cd * (ds - TV[:, crank.tid]) ** 2
-    for name, f in contact_force.items():
-        i = by_id[name]
-        _, kk, _, low = elements[name].params
-        diss_w -= (f - kk * np.maximum(low - TL[:, i], 0.0)) * TV[:, i]  # the hysteretic part's power
-    groups_cum = {g: D[:, [j for j, gg in enumerate(group_of) if gg == g]].sum(axis=1)
-                  for g in ("impact", "absorber", "hand_arm", "tool")}
-    dissipated = sum(groups_cum.values())
-    residual = W - dissipated - (stored - (stored[0] if stored0 is None else stored0))
-    out["/hav/energy"] = np.column_stack([f_drive * ds, diss_w, stored, W, residual,
-                                          groups_cum["impact"], groups_cum["absorber"],
-                                          groups_cum["hand_arm"], groups_cum["tool"]])
-    for topic, chans in groups.items():
-        if out[topic].shape[1] != len(chans):
-            raise AssertionError(f"{topic}: {out[topic].shape[1]} columns for {len(chans)} channels")
+        _, k, chi, lo = e.params
+        depth = np.maximum(lo - s.length[:, e.tid], 0.0)
+        vin = s.act_next[:, ts.act[f"v_in:{e.tendon}"]]
+        vin = np.where(vin > 0, vin, np.maximum(-s.rate[:, e.tid], tool.MIN_CLOSING_SPEED))
+        hyst = np.maximum(-k * depth * chi * s.rate[:, e.tid] / vin, -k * depth)
+        out[e.tendon] = np.where(depth > 0, k * depth + hyst, 0.0)
     return out
+
+
+def vent_open(ts: ToolSetup, s: Samples) -> np.ndarray:
+    """Whether the idle port is open over the step that starts at each sample."""
+    vents = [e for e in ts.elements if e.kind == "vent"]
+    if not vents:
+        return np.zeros(len(s.t), bool)
+    return s.length[:, vents[0].tid] > vents[0].params[0]

@@ -45,6 +45,7 @@ from mcap.stream_reader import StreamReader, get_chunk_data_stream
 from mcap.writer import CompressionType, IndexType, Writer
 
 from hav_sim import __version__
+from hav_sim.channels import Channel
 from hav_sim.errors import HavSimError
 
 PREVIEW_TOPIC = "/hav/preview"
@@ -79,25 +80,6 @@ _CORRUPT = (McapError, struct.error, ValueError, KeyError, IndexError, EOFError,
             zstandard.ZstdError, DecodeError)
 
 _WIRE_VARINT, _WIRE_FIXED64, _WIRE_LEN, _WIRE_FIXED32 = 0, 1, 2, 5
-
-
-@dataclass(frozen=True)
-class Channel:
-    """One sensor channel.
-
-    Parameters
-    ----------
-    name : str
-        snake_case, unique over all groups of a log (it is the protobuf field name).
-    unit : str
-        SI unit, e.g. ``"m/s^2"``, ``"N"``, ``"W"``.
-    description : str
-        Free text, kept in the channel metadata.
-    """
-
-    name: str
-    unit: str
-    description: str = ""
 
 
 @dataclass(frozen=True)

@@ -21,9 +21,9 @@ import mujoco
 import numpy as np
 import scipy
 
-from hav_sim import __version__, assembly, biodynamics, excitation, metrics, models, params, simulate
+from hav_sim import __version__, assembly, biodynamics, coupled, excitation, metrics, models, params, simulate
 from hav_sim.errors import HavSimError
-from hav_sim.mcap_log import Channel, Group, LogWriter
+from hav_sim.mcap_log import Group, LogWriter
 from hav_sim.scenario import Scenario
 
 
@@ -34,7 +34,7 @@ class Prepared:
     scenario: Scenario
     assembly: assembly.Assembly
     driven: simulate.DrivenModel
-    excitation: excitation.Excitation
+    excitation: excitation.Excitation | None  # None: a free-running tool, nothing prescribed
     timestep_rule: str = ""  # how the timestep was chosen (simulation.timestep_s = "auto")
 
 
@@ -117,6 +117,16 @@ def build(scn: Scenario) -> Prepared:
     """Resolve a scenario into the models and the excitation (no stepping)."""
     mc, sim = scn.model, scn.simulation
     asm = assemble(scn)
+    if mc.drive == "tool":
+        point = simulate.ToolPoint(scn.tool.blows_per_min, scn.tool.push_n)
+        if sim.timestep_s == "auto":
+            dm = simulate.prepare(asm, sim.integrator, None, point)
+            h, reason = simulate.tool_timestep(dm, sim.output_rate_hz)
+            simulate.set_timestep(dm, h)
+        else:
+            dm = simulate.prepare(asm, sim.integrator, sim.timestep_s, point)
+            reason = "given as simulation.timestep_s"
+        return Prepared(scn, asm, dm, None, reason)
     cfg = dict(scn.excitation)
     if "path" in cfg and scn.path is not None and not Path(cfg["path"]).is_absolute():
         cfg["path"] = str(scn.path.parent / cfg["path"])
@@ -147,32 +157,42 @@ def versions() -> dict[str, str]:
 
 
 def _metadata(prep: Prepared) -> dict[str, str]:
-    scn, asm = prep.scenario, prep.assembly
+    scn, asm, dm = prep.scenario, prep.assembly, prep.driven
     param_info = {role: {"file": str(ps.path), "source": ps.source, "values_si": asm.values[role]}
                   for role, ps in asm.parameter_sets.items()}
-    return {
+    meta = {
         "scenario_name": scn.name,
         "scenario_path": str(scn.path or ""),
         "scenario_toml": scn.source_text,
         "overrides": json.dumps(scn.overrides),
         "assembly": asm.name,
-        "drive": asm.driven,
+        "drive": asm.driven or "tool",
         "parameters": json.dumps(param_info),
-        "excitation": json.dumps(prep.excitation.summary()),
+        "excitation": json.dumps(prep.excitation.summary() if prep.excitation is not None else _tool_summary(prep)),
         "seed": str(scn.simulation.seed),
         "integrator": scn.simulation.integrator,
-        "timestep_s": repr(prep.driven.timestep),
+        "timestep_s": repr(dm.timestep),
         "timestep_rule": prep.timestep_rule,
         "output_rate_hz": repr(scn.simulation.output_rate_hz),
         "duration_s": repr(scn.simulation.duration_s),
         "settle_s": repr(scn.simulation.settle_s),
         "substructures": json.dumps(asm.annotations.substructures),
         "contacts": json.dumps({k: list(v[1]) for k, v in asm.annotations.contacts.items()}),
-        "dampers": json.dumps({t["name"]: t["c"] for t in prep.driven.tendons if t["c"] > 0}),
+        "dampers": json.dumps({t["name"]: t["c"] for t in simulate.logged_dampers(dm)}),
         "versions": json.dumps(versions()),
         "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "command": " ".join(sys.argv),
     }
+    if dm.tool is not None:
+        meta["push_preload"] = ("hand-arm tendon rest lengths shifted so the arm presses the handle with push_n "
+                                "at qpos = 0")
+    return meta
+
+
+def _tool_summary(prep: Prepared) -> dict:
+    ts = prep.driven.tool
+    return {"kind": "tool", "tool": Path(prep.scenario.tool.model).stem, "blows_per_min": ts.blows_per_min,
+            "crank_hz": ts.crank_hz, "push_n": ts.push_n}
 
 
 def _attachments(prep: Prepared) -> list[tuple[str, str, bytes]]:
@@ -251,7 +271,7 @@ PREVIEW_TOPICS = ("/hav/drive", "/hav/acceleration", "/hav/force", "/hav/energy"
 
 
 def run_scenario(scn: Scenario, out: Path, force: bool = False, progress=None) -> RunSummary:
-    """Run a scenario and log it to ``out`` (MCAP).
+    """Run a scenario (virtual shaker or free-running tool) and log it to ``out`` (MCAP).
 
     Parameters
     ----------
@@ -264,39 +284,44 @@ def run_scenario(scn: Scenario, out: Path, force: bool = False, progress=None) -
         On bad input, an existing output without ``force``, or a diverging simulation
         (the partial log is then closed and marked incomplete; the message says so).
     """
-    if scn.model.drive == "tool":
-        return run_tool(scn, out, force, progress)
     prep = build(scn)
     dm, sim, lc = prep.driven, scn.simulation, scn.log
     groups = simulate.channel_groups(dm)
-    mgroups = [Group(topic, tuple(Channel(c.name, c.unit, c.description) for c in chans))
-               for topic, chans in groups.items()]
-    preview = [(topic, c.name) for topic in PREVIEW_TOPICS for c in groups[topic]]
+    topics = PREVIEW_TOPICS + (("/hav/tool",) if dm.tool is not None else ())
+    preview = [(topic, c.name) for topic in topics for c in groups[topic]]
     pose_every = int(round(sim.output_rate_hz / lc.pose_rate_hz))
     t_wall = time.perf_counter()
-    writer = LogWriter(out, mgroups, sample_rate_hz=sim.output_rate_hz, precision=lc.precision,
+    writer = LogWriter(out, [Group(topic, tuple(chans)) for topic, chans in groups.items()],
+                       sample_rate_hz=sim.output_rate_hz, precision=lc.precision,
                        metadata=_metadata(prep), attachments=_attachments(prep), preview=preview,
                        preview_decimation=int(round(sim.output_rate_hz / lc.preview_rate_hz)),
                        frames=[b["name"] for b in dm.bodies], force=force, compression=lc.compression)
+    tool_log = _ToolLog(prep, writer) if dm.tool is not None else None
     energy = None
     with writer:
         writer.set_scene(_scene(dm))
         try:
-            for block in simulate.run(dm, prep.excitation, sim.duration_s, sim.output_rate_hz, lc.block_s, progress):
+            for block in simulate.run(dm, prep.excitation, sim.duration_s, sim.output_rate_hz, lc.block_s, progress,
+                                      tool_log.state if tool_log else None):
                 writer.write_block(block.t0, block.data)
                 idx = np.arange(0, block.q.shape[0], pose_every)
-                t = block.t0 + idx / sim.output_rate_hz
                 pos, quat = _poses(dm, block.q[idx], lc.pose_amplification)
-                writer.write_poses(t, pos, quat)
+                writer.write_poses(block.t0 + idx / sim.output_rate_hz, pos, quat)
                 energy = block.data["/hav/energy"][-1]
+                if tool_log:
+                    tool_log.block(block)
         except HavSimError as exc:
             writer.close(complete=False, reason=str(exc))
             raise HavSimError(f"{exc}; the log up to there is in {out}, marked incomplete") from None
+        lines = tool_log.finish() if tool_log else []
         writer.close(complete=True)
     # Residual of the energy ledger relative to the energy put in (last sample).
     closure = float(energy[4] / energy[3]) if energy is not None and energy[3] != 0 else None
-    return RunSummary(Path(out), True, prep.excitation.a_rms, prep.excitation.a_hw, sim.duration_s,
-                      time.perf_counter() - t_wall, closure)
+    if tool_log:
+        a_rms, a_hw = tool_log.handle_vibration()
+    else:
+        a_rms, a_hw = prep.excitation.a_rms, prep.excitation.a_hw
+    return RunSummary(Path(out), True, a_rms, a_hw, sim.duration_s, time.perf_counter() - t_wall, closure, lines=lines)
 
 
 # ---------------------------------------------------------------- free-running tools
@@ -315,27 +340,48 @@ BLOW_SCHEMA = {
 }
 
 
-@dataclass
-class PreparedTool:
-    """A free-running tool scenario, resolved."""
+class _ToolLog:
+    """What a tool run logs besides its blocks: one event per blow, statistics, warnings."""
 
-    scenario: Scenario
-    assembly: assembly.Assembly
-    tool: "coupled.ToolModel"
+    def __init__(self, prep: Prepared, writer: LogWriter):
+        self.prep, self.writer = prep, writer
+        self.state = coupled.RunState()
+        self.handle: list[np.ndarray] = []
+        self.written = 0
 
+    def block(self, block: simulate.Block) -> None:
+        self.handle.append(block.data["/hav/drive"][:, 2])
+        blows = self.state.blows
+        for i, b in enumerate(blows[self.written:], start=self.written):
+            interval = b.time_s - blows[i - 1].time_s if i > 0 else 0.0
+            self.writer.write_event("/hav/blows", BLOW_SCHEMA, b.time_s, {**b.__dict__, "interval_s": interval})
+        self.written = len(blows)
 
-def build_tool(scn: Scenario) -> PreparedTool:
-    """Resolve a ``model.drive = "tool"`` scenario into the prepared tool model."""
-    from hav_sim import coupled
+    def finish(self) -> list[str]:
+        sim, ts, state = self.prep.scenario.simulation, self.prep.driven.tool, self.state
+        stats = blow_statistics(state.blows, sim.settle_s, ts.crank_hz)
+        warnings = _tool_warnings(stats, state, ts)
+        self.writer.add_metadata("hav_sim.tool", {
+            "blow_statistics": json.dumps(stats), "warnings": json.dumps(warnings),
+            "energy_ledger_j": json.dumps({"motor_work": state.energy_in_j, "stored_change": state.stored_change_j,
+                                           "dissipated": state.dissipated_j, "residual": state.residual_j}),
+            "vent_open_fraction": repr(state.vent_open_fraction),
+            "retainer_fraction": repr(state.retainer_fraction),
+            "buffer_open_fraction": repr(state.buffer_open_fraction)})
+        lines = [f"blows: {stats['blows']} after the settle time, "
+                 f"{stats.get('blow_rate_hz', 0):.3f} Hz at a crank frequency of {ts.crank_hz:.3f} Hz; "
+                 f"blow energy {stats.get('energy_j_mean', 0):.2f} J, impact velocity "
+                 f"{stats.get('impact_velocity_m_s_mean', 0):.2f} m/s, "
+                 f"peak force {stats.get('peak_force_n_mean', 0) / 1e3:.1f} kN"]
+        return lines + [f"warning: {w}" for w in warnings]
 
-    sim = scn.simulation
-    asm = assemble(scn)
-    h = coupled.DEFAULT_TIMESTEP if sim.timestep_s == "auto" else float(sim.timestep_s)
-    if sim.integrator != "RK4":
-        raise HavSimError("simulation.integrator: a free-running tool is stepped with RK4 only "
-                          "(its contact and cushion forces are evaluated at each RK4 stage)")
-    tm = coupled.prepare(asm, scn.model.hand_arm, scn.tool.blows_per_min, scn.tool.push_n, h)
-    return PreparedTool(scn, asm, tm)
+    def handle_vibration(self) -> tuple[float, float]:
+        """a_rms and a_hw (m/s^2) of the handle after the settle time."""
+        from hav_sim import weighting
+
+        sim = self.prep.scenario.simulation
+        acc = np.concatenate(self.handle)[int(round(sim.settle_s * sim.output_rate_hz)):]
+        return weighting.a_hw_of_lines(*metrics.line_spectrum(acc, sim.output_rate_hz))
 
 
 def blow_statistics(blows: list, t_from: float, crank_hz: float) -> dict:
@@ -356,109 +402,17 @@ def blow_statistics(blows: list, t_from: float, crank_hz: float) -> dict:
             "on_workpiece_fraction": float(np.mean([b.on_workpiece for b in sel]))}
 
 
-def _tool_warnings(stats: dict, state, tm) -> list[str]:
+def _tool_warnings(stats: dict, state, ts) -> list[str]:
     """Operating problems worth a line in the log and on the command line."""
     out = []
     if state.vent_open_fraction > 0.05:
         out.append(f"the idle port was open {100 * state.vent_open_fraction:.0f} % of the time: the push force "
-                   f"{tm.push_n:g} N is too small to keep the tool on the workpiece (it lifts off and idles)")
+                   f"{ts.push_n:g} N is too small to keep the tool on the workpiece (it lifts off and idles)")
     if state.retainer_fraction > 0.0:
         out.append(f"the chisel hung on its retainer {100 * state.retainer_fraction:.1f} % of the time: "
-                   f"the tool jumps off the workpiece at {tm.push_n:g} N push")
+                   f"the tool jumps off the workpiece at {ts.push_n:g} N push")
     bpr = stats.get("blows_per_revolution")
     if bpr is None or abs(bpr - 1.0) > 0.01:
         out.append(f"irregular operation: {stats['blows']} blows, "
                    f"{bpr if bpr is not None else 0:.3g} blows per crank revolution (a working hammer strikes once)")
     return out
-
-
-def run_tool(scn: Scenario, out: Path, force: bool = False, progress=None) -> RunSummary:
-    """Run a free-running tool scenario and log it (see :func:`run_scenario`)."""
-    from hav_sim import coupled, weighting
-
-    prep = build_tool(scn)
-    tm, sim, lc = prep.tool, scn.simulation, scn.log
-    groups = coupled.channel_groups(tm)
-    mgroups = [Group(topic, tuple(Channel(c.name, c.unit, c.description) for c in chans))
-               for topic, chans in groups.items()]
-    preview = [(topic, c.name) for topic in PREVIEW_TOPICS + ("/hav/tool",) for c in groups[topic]]
-    meta = _tool_metadata(prep)
-    pose_every = int(round(sim.output_rate_hz / lc.pose_rate_hz))
-    model = tm.model
-    frames = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) for b in range(1, model.nbody)]
-    kin = mujoco.MjData(model)
-    state = coupled.RunState()
-    t_wall = time.perf_counter()
-    writer = LogWriter(out, mgroups, sample_rate_hz=sim.output_rate_hz, precision=lc.precision,
-                       metadata=meta, attachments=_attachments(prep), preview=preview,
-                       preview_decimation=int(round(sim.output_rate_hz / lc.preview_rate_hz)),
-                       frames=frames, force=force, compression=lc.compression)
-    handle = []
-    written = 0
-    with writer:
-        writer.set_scene(_scene(prep))
-        try:
-            for block in coupled.run(tm, sim.duration_s, sim.output_rate_hz, lc.block_s, progress, state):
-                writer.write_block(block.t0, block.data)
-                handle.append(block.data["/hav/drive"][:, 2])
-                idx = np.arange(0, block.q.shape[0], pose_every)
-                pos = np.empty((idx.size, len(frames), 3))
-                quat = np.empty((idx.size, len(frames), 4))
-                for j, i in enumerate(idx):
-                    kin.qpos[:] = lc.pose_amplification * block.q[i]
-                    mujoco.mj_kinematics(model, kin)
-                    pos[j], quat[j] = kin.xpos[1:], kin.xquat[1:]
-                writer.write_poses(block.t0 + idx / sim.output_rate_hz, pos, quat)
-                for i, b in enumerate(state.blows[written:], start=written):
-                    interval = b.time_s - state.blows[i - 1].time_s if i > 0 else 0.0
-                    writer.write_event("/hav/blows", BLOW_SCHEMA, b.time_s, {**b.__dict__, "interval_s": interval})
-                written = len(state.blows)
-        except HavSimError as exc:
-            writer.close(complete=False, reason=str(exc))
-            raise HavSimError(f"{exc}; the log up to there is in {out}, marked incomplete") from None
-        stats = blow_statistics(state.blows, sim.settle_s, tm.crank_hz)
-        warnings = _tool_warnings(stats, state, tm)
-        writer.add_metadata("hav_sim.tool", {
-            "blow_statistics": json.dumps(stats), "warnings": json.dumps(warnings),
-            "energy_ledger_j": json.dumps({"motor_work": state.energy_in_j, "stored_change": state.stored_change_j,
-                                           "dissipated": state.dissipated_j, "residual": state.residual_j}),
-            "vent_open_fraction": repr(state.vent_open_fraction),
-            "retainer_fraction": repr(state.retainer_fraction),
-            "buffer_open_fraction": repr(state.buffer_open_fraction)})
-        writer.close(complete=True)
-    acc = np.concatenate(handle)[int(round(sim.settle_s * sim.output_rate_hz)):]
-    a_rms, a_hw = weighting.a_hw_of_lines(*metrics.line_spectrum(acc, sim.output_rate_hz))
-    closure = state.residual_j / state.energy_in_j if state.energy_in_j else None
-    lines = [f"blows: {stats['blows']} after the settle time, "
-             f"{stats.get('blow_rate_hz', 0):.3f} Hz at a crank frequency of {tm.crank_hz:.3f} Hz; "
-             f"blow energy {stats.get('energy_j_mean', 0):.2f} J, impact velocity "
-             f"{stats.get('impact_velocity_m_s_mean', 0):.2f} m/s, peak force {stats.get('peak_force_n_mean', 0) / 1e3:.1f} kN"]
-    lines += [f"warning: {w}" for w in warnings]
-    return RunSummary(Path(out), True, a_rms, a_hw, sim.duration_s, time.perf_counter() - t_wall, closure,
-                      lines=lines)
-
-
-def _tool_metadata(prep: PreparedTool) -> dict[str, str]:
-    scn, asm, tm = prep.scenario, prep.assembly, prep.tool
-    hand_dampers = {t["name"]: t["c"] for t in tm.tendons if t["name"] in tm.hand_tendons and t["c"] > 0}
-    param_info = {role: {"file": str(ps.path), "source": ps.source, "values_si": asm.values[role]}
-                  for role, ps in asm.parameter_sets.items()}
-    return {
-        "scenario_name": scn.name, "scenario_path": str(scn.path or ""), "scenario_toml": scn.source_text,
-        "overrides": json.dumps(scn.overrides), "assembly": asm.name, "drive": "tool",
-        "parameters": json.dumps(param_info),
-        "excitation": json.dumps({"kind": "tool", "tool": Path(scn.tool.model).stem,
-                                  "blows_per_min": tm.blows_per_min, "crank_hz": tm.crank_hz,
-                                  "push_n": tm.push_n}),
-        "seed": str(scn.simulation.seed), "integrator": "RK4", "timestep_s": repr(tm.timestep),
-        "timestep_rule": "free-running tool: 1e-5 s, a fifth of the impact contact's stability limit",
-        "output_rate_hz": repr(scn.simulation.output_rate_hz), "duration_s": repr(scn.simulation.duration_s),
-        "settle_s": repr(scn.simulation.settle_s),
-        "substructures": json.dumps({k: v for k, v in asm.annotations.substructures.items()}),
-        "contacts": json.dumps({k: list(v[1]) for k, v in asm.annotations.contacts.items()}),
-        "dampers": json.dumps(hand_dampers),
-        "push_preload": "hand-arm tendon rest lengths shifted so the arm presses the handle with push_n at qpos = 0",
-        "versions": json.dumps(versions()),
-        "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-        "command": " ".join(sys.argv),
-    }

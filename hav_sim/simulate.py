@@ -46,6 +46,7 @@ ledger (input power, dissipation, stored energy, cumulative residual).
 
 from __future__ import annotations
 
+import contextlib
 import copy
 from dataclasses import dataclass, field, replace
 from typing import Iterator
@@ -54,8 +55,9 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
-from hav_sim import conventions, linear
+from hav_sim import _native, conventions, coupled, linear, tool
 from hav_sim.assembly import Assembly
+from hav_sim.channels import Channel
 from hav_sim.errors import HavSimError
 from hav_sim.excitation import Excitation
 
@@ -83,13 +85,6 @@ ACCURACY_HZ = 1000.0
 # h = 1e-5 s, |lambda_max| = 961 /s), at every frequency; rounded up to 5.
 _RK4_FORCING_GAIN = 10.0
 _EULER_MODE_GAIN = 5.0
-
-
-@dataclass(frozen=True)
-class Channel:
-    name: str
-    unit: str
-    description: str = ""
 
 
 @dataclass
@@ -130,8 +125,8 @@ class DrivenModel:
     tendons: list[dict] = field(default_factory=list)
     sites: dict[str, dict] = field(default_factory=dict)
     outputs: dict[str, tuple[str, np.ndarray]] = field(default_factory=dict)
-    driven_jac: dict[str, np.ndarray] = field(default_factory=dict)
     bodies: list[dict] = field(default_factory=list)
+    tool: coupled.ToolSetup | None = None  # the tool's elements, when a free-running tool is stepped
 
     @property
     def timestep(self) -> float:
@@ -146,73 +141,116 @@ def _name(model, obj, i) -> str:
     return mujoco.mj_id2name(model, obj, i)
 
 
-def prepare(asm: Assembly, integrator: str = "RK4", timestep: float | None = 1e-5) -> DrivenModel:
-    """Build the stepped model of an assembly: driven joint removed, sensors added.
+@dataclass(frozen=True)
+class ToolPoint:
+    """The operating point of a free-running tool: crank speed and the operator's push."""
 
+    blows_per_min: float
+    push_n: float
+
+
+def prepare(asm: Assembly, integrator: str = "RK4", timestep: float | None = 1e-5,
+            tool_point: ToolPoint | None = None) -> DrivenModel:
+    """Build the stepped model of an assembly: driven joint removed, tool elements bound, sensors added.
+
+    A prescribed base motion (``asm.driven``), a free-running tool (``tool_point``) and
+    both at once are configurations of the same stepped model.
     ``timestep=None`` leaves the timestep to be set afterwards with :func:`set_timestep`
     (e.g. from :func:`auto_timestep`, which needs the prepared model's eigenvalues).
 
     Raises
     ------
     HavSimError
-        If the integrator is unknown, the driven body carries other bodies, or the
-        timestep is above the explicit stability limit of the assembled model.
+        If the integrator is unknown, nothing drives the assembly, the driven body
+        carries other bodies, a tool element is non-physical, or the timestep is above
+        the explicit stability limit of the assembled model.
     """
     if integrator not in INTEGRATORS:
         raise HavSimError(f"simulation.integrator: {integrator!r} is not allowed; choose one of {', '.join(INTEGRATORS)}")
+    if tool_point is not None and integrator != "RK4":
+        raise HavSimError("simulation.integrator: a free-running tool is stepped with RK4 only "
+                          "(its contact and cushion forces are evaluated at each RK4 stage)")
+    if asm.driven is None and tool_point is None:
+        raise HavSimError("model: nothing drives this assembly (no driven joint and no tool)")
     full = asm.model
     lin = linear.linearize(full, asm.driven)
-    b, free = lin.driven, lin.free
-    if np.any(np.abs(lin.M[free, b]) > 1e-12 * np.abs(lin.M).max()):
+    b = lin.driven
+    if b is not None and np.any(np.abs(lin.M[lin.free, b]) > 1e-12 * np.abs(lin.M).max()):
         raise HavSimError(f"model: the driven body of {asm.driven!r} must not carry other moving bodies")
-
     spec = asm.spec.copy()
+    if b is not None:
+        _remove_driven(spec, full, lin, asm.driven)
+        _add_force_actuators(spec)
+    if tool_point is not None:
+        coupled.check_operating_point(full, tool_point.blows_per_min, tool_point.push_n)
+        coupled.add_accumulators(spec, full)
+    spec.option.integrator = INTEGRATORS[integrator]
+    if timestep is not None:
+        spec.option.timestep = timestep
+    spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
+    ann = asm.annotations
+    grip_site = next(iter(ann.contacts.values()))[0] if ann.contacts else _site_on_grip(full)
+    site_names = sorted({s for s, _ in ann.outputs.values()} | {s for s, _ in ann.contacts.values()}
+                        | ({grip_site} if grip_site else set()))
+    tendon_names = [_name(full, mujoco.mjtObj.mjOBJ_TENDON, t) for t in range(full.ntendon)]
+    _add_sensors(spec, site_names, tendon_names)
+    model = _compile(spec, asm.name)
+    _skip_empty_constraint_stage(model)
+    dm = _driven_model(asm, model, integrator, grip_site, lin)
+    _describe(dm, full, site_names, tendon_names)
+    if tool_point is not None:
+        dm.tool = coupled.setup(model, asm.hand_tendons, tool_point.blows_per_min, tool_point.push_n)
+    if timestep is not None:
+        set_timestep(dm, timestep)
+    return dm
+
+
+def _remove_driven(spec: mujoco.MjSpec, full: mujoco.MjModel, lin: linear.LinearModel, driven: str) -> None:
+    """Delete the driven joint and every tendon term on it (the rest of each tendon stays)."""
     for tid in range(full.ntendon):
         name = _name(full, mujoco.mjtObj.mjOBJ_TENDON, tid)
         coef = linear.tendon_coefficients(full, name)
-        if coef[b] == 0.0:
+        if coef[lin.driven] == 0.0:
             continue
         wraps = [(lin.dof_names[i], float(coef[i])) for i in np.nonzero(coef)[0]]
         old = spec.tendon(name)
         stiffness, damping, springlength = old.stiffness.copy(), old.damping.copy(), old.springlength.copy()
         spec.delete(old)
         new = spec.add_tendon(name=name, stiffness=stiffness, damping=damping, springlength=springlength)
-        for j, coef in wraps:
-            if j != asm.driven:
-                new.wrap_joint(j, coef)
-    spec.delete(spec.joint(asm.driven))
+        for j, c in wraps:
+            if j != driven:
+                new.wrap_joint(j, c)
+    spec.delete(spec.joint(driven))
 
-    # The base-motion force enters through one integrator-dynamics actuator per
-    # coordinate (activation = force, control = its slope; see the module notes).
+
+def _add_force_actuators(spec: mujoco.MjSpec) -> None:
+    """One integrator-dynamics actuator per coordinate (activation = base-motion force,
+    control = its slope; see the module notes)."""
     for joint in list(spec.joints):
         act = spec.add_actuator(name=f"hav_force:{joint.name}", target=joint.name,
                                 trntype=mujoco.mjtTrn.mjTRN_JOINT, dyntype=mujoco.mjtDyn.mjDYN_INTEGRATOR,
                                 gaintype=mujoco.mjtGain.mjGAIN_FIXED, biastype=mujoco.mjtBias.mjBIAS_NONE)
         act.gainprm[0] = 1.0
         act.ctrllimited = act.actlimited = mujoco.mjtLimited.mjLIMITED_FALSE
-    spec.option.integrator = INTEGRATORS[integrator]
-    if timestep is not None:
-        spec.option.timestep = timestep
-    spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
 
-    ann = asm.annotations
-    grip_site = next(iter(ann.contacts.values()))[0] if ann.contacts else _site_on_grip(full)
-    site_names = sorted({s for s, _ in ann.outputs.values()} | {s for s, _ in ann.contacts.values()}
-                        | ({grip_site} if grip_site else set()))
+
+def _add_sensors(spec: mujoco.MjSpec, site_names: list[str], tendon_names: list[str]) -> None:
     for s in site_names:
         spec.add_sensor(name=f"acc:{s}", type=mujoco.mjtSensor.mjSENS_FRAMELINACC,
                         objtype=mujoco.mjtObj.mjOBJ_SITE, objname=s)
         spec.add_sensor(name=f"vel:{s}", type=mujoco.mjtSensor.mjSENS_FRAMELINVEL,
                         objtype=mujoco.mjtObj.mjOBJ_SITE, objname=s)
-    tendon_names = [_name(full, mujoco.mjtObj.mjOBJ_TENDON, t) for t in range(full.ntendon)]
     for t in tendon_names:
-        spec.add_sensor(name=f"len:{t}", type=mujoco.mjtSensor.mjSENS_TENDONPOS, objtype=mujoco.mjtObj.mjOBJ_TENDON, objname=t)
-        spec.add_sensor(name=f"vel:{t}", type=mujoco.mjtSensor.mjSENS_TENDONVEL, objtype=mujoco.mjtObj.mjOBJ_TENDON, objname=t)
-    model = _compile(spec, asm.name)
-    _skip_empty_constraint_stage(model)
+        spec.add_sensor(name=f"len:{t}", type=mujoco.mjtSensor.mjSENS_TENDONPOS, objtype=mujoco.mjtObj.mjOBJ_TENDON,
+                        objname=t)
+        spec.add_sensor(name=f"vel:{t}", type=mujoco.mjtSensor.mjSENS_TENDONVEL, objtype=mujoco.mjtObj.mjOBJ_TENDON,
+                        objname=t)
 
+
+def _driven_model(asm: Assembly, model: mujoco.MjModel, integrator: str, grip_site, lin) -> DrivenModel:
+    """The coupling of the stepped coordinates to the drive (zero for a free-running tool)."""
     names = linear.dof_names(model)
-    full_free = [lin.dof_names[i] for i in free]
+    full_free = [lin.dof_names[i] for i in lin.free]
     if list(names) != full_free:
         raise HavSimError("model: coordinate order changed when the driven joint was removed")
     order = [lin.dof_names.index(n) for n in names]
@@ -220,14 +258,23 @@ def prepare(asm: Assembly, integrator: str = "RK4", timestep: float | None = 1e-
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
     mujoco.mj_fullM(model, data, mass)
-
-    e_full = _frame_vector(full, ann, asm.driven)
-    e = e_full[order]
+    e = _frame_vector(asm.model, asm.annotations, asm.driven)[order]
     ix = np.ix_(order, order)
-    dm = DrivenModel(asm, model, integrator, grip_site,
-                     coupling_z=lin.K[ix] @ e + lin.K[order, b], coupling_v=lin.C[ix] @ e + lin.C[order, b],
-                     coupling_a=lin.M[ix] @ e, frame=e, lin=lin, mass=mass,
-                     actuator_dof=model.jnt_dofadr[model.actuator_trnid[:, 0]].copy())
+    b = lin.driven
+    zero = np.zeros(model.nv)
+    forces = [i for i in range(model.nu) if _name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, i).startswith("hav_force:")]
+    return DrivenModel(asm, model, integrator, grip_site,
+                       coupling_z=lin.K[ix] @ e + lin.K[order, b] if b is not None else zero,
+                       coupling_v=lin.C[ix] @ e + lin.C[order, b] if b is not None else zero,
+                       coupling_a=lin.M[ix] @ e if b is not None else zero, frame=e, lin=lin, mass=mass,
+                       actuator_dof=model.jnt_dofadr[model.actuator_trnid[forces, 0]].copy())
+
+
+def _describe(dm: DrivenModel, full: mujoco.MjModel, site_names: list[str], tendon_names: list[str]) -> None:
+    """Tendons, sites, outputs and bodies of the stepped model, as the channels need them."""
+    model, lin, ann = dm.model, dm.lin, dm.assembly.annotations
+    b = lin.driven
+    e_full = _frame_vector(full, ann, dm.assembly.driven)
     for t in tendon_names:
         coef = linear.tendon_coefficients(full, t)
         k, c = linear.tendon_stiffness_damping(full, t)
@@ -236,39 +283,35 @@ def prepare(asm: Assembly, integrator: str = "RK4", timestep: float | None = 1e-
         dm.tendons.append({
             # beta: the tendon's term on the driven coordinate (input power);
             # gamma: its stretch per unit translation of the moving frame.
-            "name": t, "k": k, "c": c, "beta": float(coef[b]), "gamma": float(coef @ e_full), "coef_full": coef,
-            "len": _sensor(model, f"len:{t}"),
-            "vel": _sensor(model, f"vel:{t}"),
+            "name": t, "tid": mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TENDON, t), "k": k, "c": c, "beta": float(coef[b]) if b is not None else 0.0,
+            "gamma": float(coef @ e_full), "coef_full": coef,
+            "len": _sensor(model, f"len:{t}"), "vel": _sensor(model, f"vel:{t}"),
             "rate_unit": "rad/s" if rotational else "m/s",
         })
+    fdata = mujoco.MjData(full)
+    mujoco.mj_forward(full, fdata)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    inv_mass = np.linalg.inv(dm.mass)
     for s in site_names:
         sid = mujoco.mj_name2id(full, mujoco.mjtObj.mjOBJ_SITE, s)
         jac = np.zeros((3, full.nv))
-        fdata = mujoco.MjData(full)
-        mujoco.mj_forward(full, fdata)
         mujoco.mj_jacSite(full, fdata, jac, None, sid)
         jac_stepped = np.zeros((3, model.nv))
         mujoco.mj_jacSite(model, data, jac_stepped, None, mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, s))
         dm.sites[s] = {
-            "adr": _sensor(model, f"acc:{s}"),
-            "vel": _sensor(model, f"vel:{s}"),
+            "adr": _sensor(model, f"acc:{s}"), "vel": _sensor(model, f"vel:{s}"),
             "frame": jac @ e_full,  # site motion per unit translation of the moving frame
             "mass": float(full.body_mass[full.site_bodyid[sid]]),
-            # site acceleration per unit generalized force (J M^-1): see run()
-            "per_force": jac_stepped @ np.linalg.inv(mass),
+            "per_force": jac_stepped @ inv_mass,  # site acceleration per unit generalized force (see run())
         }
     for name, (site, axis) in ann.outputs.items():
         dm.outputs[name] = (site, ann.axes[axis])
-    fdata = mujoco.MjData(full)
-    mujoco.mj_forward(full, fdata)
     for bid in range(1, full.nbody):
         jp, jr = np.zeros((3, full.nv)), np.zeros((3, full.nv))
         mujoco.mj_jacBody(full, fdata, jp, jr, bid)
         dm.bodies.append({"name": _name(full, mujoco.mjtObj.mjOBJ_BODY, bid), "pos": fdata.xpos[bid].copy(),
                           "quat": fdata.xquat[bid].copy(), "jacp": jp, "jacr": jr})
-    if timestep is not None:
-        set_timestep(dm, timestep)
-    return dm
 
 
 def _frame_vector(model: mujoco.MjModel, ann: conventions.Annotations, driven: str) -> np.ndarray:
@@ -276,6 +319,8 @@ def _frame_vector(model: mujoco.MjModel, ann: conventions.Annotations, driven: s
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
     e = np.zeros(model.nv)
+    if driven is None:
+        return e
     for name in (driven,) + ann.moving_frame:
         j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
         if j < 0 or model.jnt_type[j] != int(mujoco.mjtJoint.mjJNT_SLIDE):
@@ -326,10 +371,27 @@ def stability_limit(dm: DrivenModel) -> float:
 
 
 def _eigenvalues(dm: DrivenModel) -> np.ndarray:
-    """Eigenvalues of the free system (1/s): the stepped coordinates with the drive held."""
+    """Eigenvalues of the free system (1/s): the stepped coordinates with the drive held.
+
+    For a tool every contact is taken closed and the crank's drive train engaged: the
+    stiffest configuration bounds the step (the air cushion is far softer than the
+    contacts, and the contacts' hysteretic damping starts from zero at each onset).
+    """
     n = dm.model.nv
-    ix = np.ix_(dm.lin.free, dm.lin.free)
-    M, C, K = dm.lin.M[ix], dm.lin.C[ix], dm.lin.K[ix]
+    if dm.tool is None:
+        ix = np.ix_(dm.lin.free, dm.lin.free)
+        M, C, K = dm.lin.M[ix], dm.lin.C[ix], dm.lin.K[ix]
+    else:
+        M, K, C = dm.mass, np.zeros((n, n)), np.zeros((n, n))
+        for t in dm.tendons:
+            K += t["k"] * np.outer(t["coef_full"], t["coef_full"])
+            C += t["c"] * np.outer(t["coef_full"], t["coef_full"])
+        for e in dm.tool.elements:
+            if e.kind == "crank":
+                row = np.zeros(n)
+                row[e.dofs] = e.coefs
+                K += e.params[2] * np.outer(row, row)
+                C += e.params[3] * np.outer(row, row)
     A = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
     return np.linalg.eigvals(A)
 
@@ -380,6 +442,11 @@ def auto_timestep(dm: DrivenModel, forcing_hz: float, output_rate_hz: float) -> 
         limits["modes"] = ACCURACY_TOL / (_EULER_MODE_GAIN * float(mag.max()))
         detail = {"modes": f"5 |lambda_max| h <= {ACCURACY_TOL:g}, |lambda_max| = {mag.max():.4g} /s"}
     detail["stability"] = f"half the {dm.integrator} stability limit {2 * limits['stability']:.3g} s"
+    return _step_within(limits, detail, output_rate_hz)
+
+
+def _step_within(limits: dict[str, float], detail: dict[str, str], output_rate_hz: float) -> tuple[float, str]:
+    """The largest h = output period / n (n whole) below every limit, and which limit set it."""
     which = min(limits, key=limits.get)
     period = 1.0 / output_rate_hz
     n = max(1, int(np.ceil(period / limits[which] * (1 - 1e-9))))
@@ -387,6 +454,35 @@ def auto_timestep(dm: DrivenModel, forcing_hz: float, output_rate_hz: float) -> 
     return h, (f"{h:.6g} s = output period / {n}; set by the {which} limit {limits[which]:.3g} s "
                f"({detail[which]}); other limits: "
                + ", ".join(f"{k} {v:.3g} s" for k, v in limits.items() if k != which))
+
+
+#: Steps per contact time of the stiffest tool contact that ``timestep_s = "auto"`` takes.
+#: The timestep study (``tools/bench.py --case coupled``, README "Performance") found
+#: blow energy, a_hw and a_rms within 0.5 % of the run at half the step from here on.
+CONTACT_STEPS = 12
+
+
+def tool_timestep(dm: DrivenModel, output_rate_hz: float) -> tuple[float, str]:
+    """The timestep ``simulation.timestep_s = "auto"`` chooses for a free-running tool, and why.
+
+    The blows are the fastest events: the contact time of a restitution contact is
+    pi sqrt(mu / k) (half a period of the contact spring with the reduced mass mu of the
+    parts it joins). The step is the largest h = 1 / (n output_rate_hz), n whole, with at
+    least :data:`CONTACT_STEPS` steps per contact time of the stiffest contact and at most
+    half the RK4 stability limit.
+    """
+    inv_mass = np.linalg.inv(dm.mass)
+    times = {}
+    for e in dm.tool.elements:
+        if e.kind == "restitution":
+            row = np.zeros(dm.model.nv)
+            row[e.dofs] = e.coefs
+            times[e.tendon] = np.pi * np.sqrt(1.0 / float(row @ inv_mass @ row) / e.params[1])
+    stiffest = min(times, key=times.get)
+    limits = {"contact": times[stiffest] / CONTACT_STEPS, "stability": 0.5 * stability_limit(dm)}
+    detail = {"contact": f"{CONTACT_STEPS} steps per {times[stiffest] * 1e6:.4g} us contact of {stiffest}",
+              "stability": f"half the RK4 stability limit {2 * limits['stability']:.3g} s"}
+    return _step_within(limits, detail, output_rate_hz)
 
 
 def set_timestep(dm: DrivenModel, timestep: float) -> None:
@@ -410,35 +506,62 @@ def _output_channel(name: str) -> str:
 
 
 def channel_groups(dm: DrivenModel) -> dict[str, list[Channel]]:
-    """The logged channels, by MCAP topic. Units are SI."""
+    """The logged channels, by MCAP topic. Units are SI.
+
+    For a free-running tool the handle's motion takes the shaker's ``/hav/drive`` names,
+    so that ``hav-sim analyze`` treats it as the driving-point motion (there an output).
+    """
     ann = dm.assembly.annotations
     drive = dm.assembly.driven
+    what = f"prescribed {{}} of {drive}" if drive else "handle {} (emergent, not prescribed)"
     groups = {
         "/hav/drive": [
-            Channel("drive_disp_z", "m", f"prescribed displacement of {drive} along z_h"),
-            Channel("drive_vel_z", "m/s", f"prescribed velocity of {drive} along z_h"),
-            Channel("drive_acc_z", "m/s^2", f"prescribed acceleration of {drive} along z_h"),
+            Channel("drive_disp_z", "m", what.format("displacement") + " along z_h"),
+            Channel("drive_vel_z", "m/s", what.format("velocity") + " along z_h"),
+            Channel("drive_acc_z", "m/s^2", what.format("acceleration") + " along z_h"),
             Channel("grip_vel_z", "m/s", "velocity of the gripped surface (driving point)"),
         ],
         "/hav/acceleration": [Channel("grip_acc_z", "m/s^2", "acceleration of the gripped surface (driving point)")]
-        + [Channel(_output_channel(n), "m/s^2", f"absolute acceleration at site {s}") for n, (s, _) in ann.outputs.items()],
-        "/hav/force": [Channel(f"{c}_force_z", "N", f"force of the handle on the {c} (driving point)") for c in ann.contacts]
+        + [Channel(_output_channel(n), "m/s^2", f"absolute acceleration at site {s}")
+           for n, (s, _) in _outputs(dm).items()],
+        "/hav/force": [Channel(f"{c}_force_z", "N", f"force of the handle on the {c} (driving point)")
+                       for c in ann.contacts]
         + ([Channel("driving_point_force_z", "N", "total force of the handle on the hand")] if ann.contacts else [])
         + [Channel(f"{n}_force_z", "N", f"force passed through link {t}") for n, t in ann.forces.items()],
         "/hav/damper": [],
-        "/hav/energy": [
-            Channel("power_in_w", "W", "power put in by the drive"),
-            Channel("dissipation_w", "W", "power dissipated by all dampers"),
-            Channel("stored_energy_j", "J", "kinetic + spring energy of the free system"),
-            Channel("energy_in_j", "J", "energy put in by the drive, cumulative"),
-            Channel("energy_residual_j", "J", "input - dissipated - stored-energy change, cumulative"),
-        ],
+        "/hav/energy": _energy_channels(dm.tool is not None),
     }
-    for t in dm.tendons:
-        if t["c"] > 0:
-            groups["/hav/damper"].append(Channel(f"{t['name']}_rel_vel", t["rate_unit"], f"stretch rate of {t['name']}"))
-            groups["/hav/damper"].append(Channel(f"{t['name']}_power", "W", f"power dissipated by {t['name']}"))
+    for t in logged_dampers(dm):
+        groups["/hav/damper"].append(Channel(f"{t['name']}_rel_vel", t["rate_unit"], f"stretch rate of {t['name']}"))
+        groups["/hav/damper"].append(Channel(f"{t['name']}_power", "W", f"power dissipated by {t['name']}"))
+    if dm.tool is not None:
+        groups["/hav/tool"] = [Channel(*c) for c in coupled.TOOL_CHANNELS]
     return groups
+
+
+def _energy_channels(tool_run: bool) -> list[Channel]:
+    """The ledger: the drive's (trapezoid over the samples) or a tool's (RK4-integrated, by loss group)."""
+    source, what = ("motor (crank)", "motor work") if tool_run else ("the drive", "energy put in by the drive")
+    out = [Channel("power_in_w", "W", f"power put in by {source}"),
+           Channel("dissipation_w", "W", "power dissipated by every damper" + (" and contact" if tool_run else "")),
+           Channel("stored_energy_j", "J", "kinetic + spring" + (" + preload + cushion + drive-train" if tool_run
+                                                                  else "") + " energy"),
+           Channel("energy_in_j", "J", f"{what}, cumulative" + (" (RK4-integrated)" if tool_run else "")),
+           Channel("energy_residual_j", "J", "input - dissipated - stored-energy change, cumulative")]
+    if tool_run:
+        out += [Channel(f"loss_{g}_j", "J", d) for g, d in coupled.LOSS_DESCRIPTIONS.items()]
+    return out
+
+
+def _outputs(dm: DrivenModel) -> dict[str, tuple[str, np.ndarray]]:
+    # A tool's handle accelerometer sits on the grip: its channel would repeat grip_acc_z.
+    return {n: v for n, v in dm.outputs.items() if not (dm.tool is not None and n == "handle_z")}
+
+
+def logged_dampers(dm: DrivenModel) -> list[dict]:
+    """Tendons whose damper power is logged: all of them, or a tool's hand-arm ones."""
+    hand = set(dm.tool.hand_tendons) if dm.tool is not None else None
+    return [t for t in dm.tendons if t["c"] > 0 and (hand is None or t["name"] in hand)]
 
 
 @dataclass
@@ -462,62 +585,88 @@ class Ledger:
     peak_kinetic: float = 0.0
 
 
-def run(dm: DrivenModel, exc: Excitation, duration_s: float, output_rate_hz: float,
-        block_s: float = 0.1, progress=None) -> Iterator[Block]:
-    """Step the model under an excitation and yield blocks of output channels.
+def run(dm: DrivenModel, exc: Excitation | None, duration_s: float, output_rate_hz: float,
+        block_s: float = 0.1, progress=None, state: coupled.RunState | None = None) -> Iterator[Block]:
+    """Step the model and yield blocks of output channels.
 
     Parameters
     ----------
     dm : DrivenModel
-    exc : Excitation
-        Prescribed motion of the driven coordinate (acceleration in m/s^2).
+    exc : Excitation or None
+        Prescribed motion of the driven coordinate (acceleration in m/s^2); None for a
+        free-running tool with nothing driven.
     duration_s, output_rate_hz, block_s : float
     progress : callable, optional
         Called with the simulated seconds done after each block.
+    state : coupled.RunState, optional
+        Filled as a tool run goes (blows, ledger totals).
 
     Raises
     ------
     HavSimError
-        If the simulation diverges (NaN, MuJoCo's bad-qacc warning, energy blow-up).
+        If the simulation diverges (NaN, MuJoCo's bad-qacc warning, energy blow-up) or
+        a tool's air cushion collapses.
     """
     h = dm.timestep
     decim = int(round(1.0 / (h * output_rate_hz)))
+    if decim < 1 or abs(decim * h * output_rate_hz - 1.0) > 1e-9:
+        raise HavSimError(f"simulation.output_rate_hz: must divide the step rate {1 / h:g} Hz by a whole number")
     n_steps = int(round(duration_s / h))
     n_out = n_steps // decim
     per_block = max(1, int(round(block_s * output_rate_hz)))
     stepper = Stepper(dm, exc, n_steps)
-    z_out, v_out, a_out = exc.motion_on_grid(h * decim, n_out + 1)
-    m = dm.model
-    nv = m.nv
+    drive = exc.motion_on_grid(h * decim, n_out + 1) if exc is not None else None
     ledger = Ledger()
     groups = channel_groups(dm)
+    tool_run = _ToolRun(dm, state, stepper) if dm.tool is not None else None
     for start in range(0, n_out, per_block):
         stop = min(n_out, start + per_block)
-        s0, s1 = start * decim, stop * decim
         before = stepper.state.copy()
-        states, sens, knots = stepper.advance(s0, s1)
-        t_now = s1 * h
+        states, sens, knots = stepper.advance(start * decim, stop * decim)
+        t_now = stop * decim * h
         # Output samples are the states before steps s0, s0 + decim, ...: t_k = k h; the
         # sensors of a step are computed from the state at its start.
         at_out = np.vstack([before[None], states[decim - 1:-1:decim]])
-        q, qd = at_out[:, 1:1 + m.nq], at_out[:, 1 + m.nq:1 + m.nq + nv]
-        sl = slice(start, stop)
-        # MuJoCo computed the accelerations under the actuators' knot forces; the exact
-        # force at t_k differs by the hold compensation, and acceleration is linear in it.
-        force_error = dm.forcing(z_out[sl], v_out[sl], a_out[sl]) - knots[:-1:decim]
-        block = _channels(dm, groups, sens[::decim], q, qd, z_out[sl], v_out[sl], a_out[sl], ledger,
-                          1.0 / output_rate_hz, force_error)
-        # A passive system's kinetic energy never exceeds the energy put in (plus what
-        # it started with); growth far beyond that is a numerical or model instability.
-        if ledger.peak_kinetic > 10.0 * (ledger.peak_input + abs(ledger.stored0)) + 1e-12:
-            raise HavSimError(f"simulation diverged near t = {t_now:.6g} s (kinetic energy grew beyond the energy put in); "
-                              "reduce simulation.timestep_s")
-        q_full = np.zeros((stop - start, dm.lin.M.shape[0]))
-        q_full[:, dm.lin.free] = q + np.outer(z_out[sl], dm.frame)
-        q_full[:, dm.lin.driven] = z_out[sl]
-        yield Block(start / output_rate_hz, block, q_full)
+        smp = _Sampled(dm, at_out, sens[::decim], drive, slice(start, stop), knots[:-1:decim])
+        block = _motion_channels(dm, groups, smp)
+        if tool_run is None:
+            block["/hav/energy"] = _shaker_energy(dm, smp, ledger, 1.0 / output_rate_hz, t_now)
+        else:
+            tool_run.block(block, smp, before, states, decim, t_now)
+        for topic, chans in groups.items():
+            if block[topic].shape[1] != len(chans):
+                raise AssertionError(f"{topic}: {block[topic].shape[1]} columns for {len(chans)} channels")
+        yield Block(start / output_rate_hz, block, smp.q_full)
         if progress is not None:
             progress(t_now)
+
+
+class _Sampled:
+    """The state, sensors and drive at one block's output samples."""
+
+    def __init__(self, dm: DrivenModel, at_out, sens, drive, sl: slice, knots):
+        m = dm.model
+        self.state, self.sens = at_out, sens
+        self.q, self.qd = at_out[:, 1:1 + m.nq], at_out[:, 1 + m.nq:1 + m.nq + m.nv]
+        self.act = at_out[:, 1 + m.nq + m.nv:1 + m.nq + m.nv + m.na]
+        n = at_out.shape[0]
+        if drive is not None:
+            z, v, a = (x[sl] for x in drive)
+            # MuJoCo computed the accelerations under the actuators' knot forces; the exact
+            # force at t_k differs by the hold compensation, and acceleration is linear in it.
+            self.force_error = dm.forcing(z, v, a) - knots
+        else:
+            # A free tool: the handle's own motion stands where the drive's would.
+            grip = dm.lin.dof_names.index(conventions.GRIP_JOINT)
+            info = dm.sites[dm.grip_site]
+            z, v = self.q[:, grip], self.qd[:, grip]
+            a = sens[:, info["adr"]:info["adr"] + 3] @ dm.assembly.annotations.axes["z"]
+            self.force_error = np.zeros((n, m.nv))
+        self.z, self.v, self.a = z, v, a
+        self.q_full = np.zeros((n, dm.lin.M.shape[0]))
+        self.q_full[:, dm.lin.free] = self.q + np.outer(z, dm.frame) if drive is not None else self.q
+        if dm.lin.driven is not None:
+            self.q_full[:, dm.lin.driven] = z
 
 
 def hold(dm: DrivenModel, exc: Excitation) -> tuple[Excitation, float]:
@@ -545,37 +694,49 @@ def hold(dm: DrivenModel, exc: Excitation) -> tuple[Excitation, float]:
 
 
 class Stepper:
-    """The bare simulation: a driven model stepped under an excitation, block by block.
+    """The bare simulation: a prepared model stepped block by block in C (``mujoco.rollout``).
 
     Parameters
     ----------
     dm : DrivenModel
-    exc : Excitation
-        The prescribed motion of the driven coordinate.
+    exc : Excitation or None
+        The prescribed motion of the driven coordinate (None: nothing driven).
     n_steps : int
         Steps of the whole run (the force knots are computed once for all of them).
     sensors : bool, optional
         False: MuJoCo's sensor stage switched off (the bare simulation of the benchmark).
+    tool_forces : bool, optional
+        False: a tool's compiled elements are not installed (the benchmark's bare stepping).
 
     Attributes
     ----------
     state : ndarray
         MuJoCo's full physics state after the last step taken.
-    act : slice
-        Where the force actuators' activations lie in ``state``.
     """
 
-    def __init__(self, dm: DrivenModel, exc: Excitation, n_steps: int, sensors: bool = True):
+    def __init__(self, dm: DrivenModel, exc: Excitation | None, n_steps: int, sensors: bool = True,
+                 tool_forces: bool = True):
         self.dm = dm
-        knots, offset = hold(dm, exc)
-        self._zva = knots.motion_on_grid(dm.timestep, n_steps + 1, offset=offset)
         m = dm.model
         if not sensors:
             m = copy.deepcopy(m)
             m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
         self.model, self.data = m, mujoco.MjData(m)
         self.state = np.zeros(mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS))
-        self.act = slice(1 + m.nq + m.nv, 1 + m.nq + m.nv + m.na)
+        act0 = 1 + m.nq + m.nv
+        self._force_ids = np.array([i for i in range(m.nu) if _name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, i)
+                                    .startswith("hav_force:")], int)
+        self._force_act = act0 + m.actuator_actadr[self._force_ids]
+        self._zva = None
+        if exc is not None:
+            knots, offset = hold(dm, exc)
+            self._zva = knots.motion_on_grid(dm.timestep, n_steps + 1, offset=offset)
+        self._tool = dm.tool is not None and tool_forces
+        if dm.tool is not None:
+            for joint, value in coupled.initial_positions(m).items():
+                self.state[1 + m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, joint)]] = value
+            self.state[act0:act0 + m.na] += coupled.initial_act(dm.tool, m.na)
+            self.data.userdata[:] = dm.tool.program
 
     def advance(self, s0: int, s1: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Take steps s0 .. s1 - 1.
@@ -588,22 +749,27 @@ class Stepper:
             The sensors of each step, computed from the state at its start.
         knots : ndarray, shape (s1 - s0 + 1, nv)
             The force knots (generalized force per coordinate): the actuators' force at
-            the start of each step, and after the last.
+            the start of each step, and after the last (zero when nothing is driven).
 
         Raises
         ------
         HavSimError
             If the state becomes non-finite or MuJoCo warns of a bad qacc.
         """
-        dm = self.dm
-        z, v, a = (x[s0:s1 + 1] for x in self._zva)
-        knots = dm.forcing(z, v, a)
-        force = knots[:, dm.actuator_dof]
-        # Restarting the activations at each block's first knot keeps rounding from accumulating.
-        self.state[self.act] = force[0]
-        slope = np.diff(force, axis=0) / dm.timestep
-        states, sens = rollout.rollout(self.model, self.data, self.state[None], slope[None],
-                                       control_spec=int(mujoco.mjtState.mjSTATE_CTRL), nstep=s1 - s0)
+        dm, m = self.dm, self.model
+        ctrl = np.zeros((s1 - s0, m.nu))
+        knots = np.zeros((s1 - s0 + 1, m.nv))
+        if self._zva is not None:
+            z, v, a = (x[s0:s1 + 1] for x in self._zva)
+            knots = dm.forcing(z, v, a)
+            force = knots[:, dm.actuator_dof]
+            # Restarting the activations at each block's first knot keeps rounding from accumulating.
+            self.state[self._force_act] = force[0]
+            ctrl[:, self._force_ids] = np.diff(force, axis=0) / dm.timestep
+        with _native.installed() if self._tool else contextlib.nullcontext():
+            self.data.userdata[1] = 0.0  # the kernel's stage counter: each rollout starts a step
+            states, sens = rollout.rollout(m, self.data, self.state[None], ctrl[None],
+                                           control_spec=int(mujoco.mjtState.mjSTATE_CTRL), nstep=s1 - s0)
         states = states[0]
         if not np.all(np.isfinite(states[-1])) or self.data.warning[_BADQACC].number > 0:
             raise HavSimError(f"simulation diverged near t = {s1 * dm.timestep:.6g} s (non-finite state or bad qacc); "
@@ -612,58 +778,61 @@ class Stepper:
         return states, sens[0], knots
 
 
-def _channels(dm, groups, sens, q, qd, z_b, v_b, a_b, ledger: Ledger, dt_out, force_error) -> dict[str, np.ndarray]:
-    ann = dm.assembly.annotations
-    n = q.shape[0]
-    acc = {}
-    for s, info in dm.sites.items():
-        acc[s] = sens[:, info["adr"]:info["adr"] + 3] + np.outer(a_b, info["frame"]) + force_error @ info["per_force"].T
-    stretch, rate, tension = {}, {}, {}
+def _deadband(length: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """Spring stretch of a tendon with rest-length band [lo, hi] (a one-sided contact's gap)."""
+    return np.minimum(length - lo, 0.0) + np.maximum(length - hi, 0.0)
+
+
+def _motion_channels(dm: DrivenModel, groups, smp: _Sampled) -> dict[str, np.ndarray]:
+    """Drive, acceleration, force and damper channels of one block (any configuration)."""
+    ann, sens = dm.assembly.annotations, smp.sens
+    n = sens.shape[0]
+    acc = {s: sens[:, info["adr"]:info["adr"] + 3] + np.outer(smp.a, info["frame"])
+           + smp.force_error @ info["per_force"].T for s, info in dm.sites.items()}
+    smp.length, smp.rate, smp.stretch, smp.tension = {}, {}, {}, {}
     for t in dm.tendons:
-        stretch[t["name"]] = sens[:, t["len"]] + t["gamma"] * z_b
-        rate[t["name"]] = sens[:, t["vel"]] + t["gamma"] * v_b
-        tension[t["name"]] = t["k"] * stretch[t["name"]] + t["c"] * rate[t["name"]]
+        lo, hi = dm.model.tendon_lengthspring[t["tid"]]
+        smp.length[t["name"]] = sens[:, t["len"]] + t["gamma"] * smp.z
+        smp.rate[t["name"]] = sens[:, t["vel"]] + t["gamma"] * smp.v
+        smp.stretch[t["name"]] = _deadband(smp.length[t["name"]], lo, hi)
+        smp.tension[t["name"]] = t["k"] * smp.stretch[t["name"]] + t["c"] * smp.rate[t["name"]]
     axis_z = ann.axes["z"]
-    contacts = list(ann.contacts.items())
     grip_site = dm.grip_site
     if grip_site:
         info = dm.sites[grip_site]
-        grip_vel = (sens[:, info["vel"]:info["vel"] + 3] + np.outer(v_b, info["frame"])) @ axis_z
+        grip_vel = (sens[:, info["vel"]:info["vel"] + 3] + np.outer(smp.v, info["frame"])) @ axis_z
     else:
-        grip_vel = v_b
-    out = {"/hav/drive": np.column_stack([z_b, v_b, a_b, grip_vel])}
-    cols = [acc[grip_site] @ axis_z if grip_site else a_b]
-    for name, (site, axis) in dm.outputs.items():
-        cols.append(acc[site] @ axis)
-    out["/hav/acceleration"] = np.column_stack(cols)
-
+        grip_vel = smp.v
+    out = {"/hav/drive": np.column_stack([smp.z, smp.v, smp.a, grip_vel])}
+    out["/hav/acceleration"] = np.column_stack([acc[grip_site] @ axis_z if grip_site else smp.a]
+                                               + [acc[site] @ axis for site, axis in _outputs(dm).values()])
     grip_dof = dm.lin.dof_names.index(conventions.GRIP_JOINT) if conventions.GRIP_JOINT in dm.lin.dof_names else None
     by_name = {t["name"]: t for t in dm.tendons}
     cols = []
-    for c, (site, tendons) in contacts:
+    for site, tendons in ann.contacts.values():
         f = dm.sites[site]["mass"] * (acc[site] @ axis_z)
         for t in tendons:
-            f = f + by_name[t]["coef_full"][grip_dof] * tension[t]
+            f = f + by_name[t]["coef_full"][grip_dof] * smp.tension[t]
         cols.append(f)
-    if contacts:
+    if ann.contacts:
         cols.append(np.sum(cols, axis=0))
-    for name, t in ann.forces.items():
-        cols.append(-tension[t])  # the link's stretch runs from its base to its tip
+    cols += [-smp.tension[t] for t in ann.forces.values()]  # a link's stretch runs from its base to its tip
     out["/hav/force"] = np.column_stack(cols) if cols else np.zeros((n, 0))
-
-    cols, dissipation = [], np.zeros(n)
-    for t in dm.tendons:
-        if t["c"] > 0:
-            p = t["c"] * rate[t["name"]] ** 2
-            cols += [rate[t["name"]], p]
-            dissipation += p
+    cols = []
+    for t in logged_dampers(dm):
+        cols += [smp.rate[t["name"]], t["c"] * smp.rate[t["name"]] ** 2]
     out["/hav/damper"] = np.column_stack(cols) if cols else np.zeros((n, 0))
+    return out
 
-    power_in = v_b * sum(t["beta"] * tension[t["name"]] for t in dm.tendons)
-    qd_abs = qd + np.outer(v_b, dm.frame)
+
+def _shaker_energy(dm: DrivenModel, smp: _Sampled, ledger: Ledger, dt_out: float, t_now: float) -> np.ndarray:
+    """The drive's energy ledger at the samples (trapezoid over the output samples)."""
+    dissipation = sum((t["c"] * smp.rate[t["name"]] ** 2 for t in logged_dampers(dm)), np.zeros(len(smp.z)))
+    power_in = smp.v * sum(t["beta"] * smp.tension[t["name"]] for t in dm.tendons)
+    qd_abs = smp.qd + np.outer(smp.v, dm.frame)
     kinetic = 0.5 * np.einsum("ij,jk,ik->i", qd_abs, dm.mass, qd_abs)
     ledger.peak_kinetic = max(ledger.peak_kinetic, float(kinetic.max()))
-    stored = kinetic + sum(0.5 * t["k"] * stretch[t["name"]] ** 2 for t in dm.tendons)
+    stored = kinetic + sum(0.5 * t["k"] * smp.stretch[t["name"]] ** 2 for t in dm.tendons)
     if ledger.stored0 is None:
         ledger.stored0 = float(stored[0])
     cum_in = _cumulative(ledger.energy_in, None if ledger.last is None else ledger.last[0], power_in, dt_out)
@@ -671,12 +840,13 @@ def _channels(dm, groups, sens, q, qd, z_b, v_b, a_b, ledger: Ledger, dt_out, fo
     ledger.energy_in, ledger.dissipated = float(cum_in[-1]), float(cum_d[-1])
     ledger.last = (float(power_in[-1]), float(dissipation[-1]))
     ledger.peak_input = max(ledger.peak_input, float(np.abs(cum_in).max()))
+    # A passive system's kinetic energy never exceeds the energy put in (plus what it
+    # started with); growth far beyond that is a numerical or model instability.
+    if ledger.peak_kinetic > 10.0 * (ledger.peak_input + abs(ledger.stored0)) + 1e-12:
+        raise HavSimError(f"simulation diverged near t = {t_now:.6g} s (kinetic energy grew beyond the energy "
+                          "put in); reduce simulation.timestep_s")
     residual = cum_in - cum_d - (stored - ledger.stored0)
-    out["/hav/energy"] = np.column_stack([power_in, dissipation, stored, cum_in, residual])
-    for topic, chans in groups.items():
-        if out[topic].shape[1] != len(chans):
-            raise AssertionError(f"{topic}: {out[topic].shape[1]} columns for {len(chans)} channels")
-    return out
+    return np.column_stack([power_in, dissipation, stored, cum_in, residual])
 
 
 def _cumulative(total: float, previous: float | None, samples: np.ndarray, dt: float) -> np.ndarray:
@@ -687,3 +857,100 @@ def _cumulative(total: float, previous: float | None, samples: np.ndarray, dt: f
         joined = np.concatenate([[previous], samples])
         steps = 0.5 * (joined[1:] + joined[:-1]) * dt
     return total + np.cumsum(steps)
+
+
+class _ToolRun:
+    """A free-running tool's blows, internal channels and RK4 ledger, block by block."""
+
+    def __init__(self, dm: DrivenModel, state: coupled.RunState | None, stepper: Stepper):
+        self.dm, self.ts, self.stepper = dm, dm.tool, stepper
+        self.state = state if state is not None else coupled.RunState()
+        self.tracker = coupled.BlowTracker(self.ts, dm.model, dm.mass)
+        self.stored0: float | None = None
+        self.counts = {"total": 0, "retainer": 0, "buffer_open": 0, "vent": 0}
+        self.names = [t["name"] for t in dm.tendons]
+
+    def block(self, block: dict, smp: _Sampled, before, states, decim: int, t_now: float) -> None:
+        m = self.dm.model
+        nq, nv, na = m.nq, m.nv, m.na
+        starts = np.vstack([before[None], states[:-1]])  # the state at the start of every step
+        act_after = states[:, 1 + nq + nv:1 + nq + nv + na]
+        self.tracker.feed(starts[:, 0], starts[:, 1:1 + nq], starts[:, 1 + nq:1 + nq + nv], act_after)
+        tool_smp = coupled.Samples(
+            t=smp.state[:, 0], q=smp.q, v=smp.qd, act=smp.act, act_next=act_after[::decim][:len(smp.z)],
+            length=np.column_stack([smp.length[n] for n in self.names]),
+            rate=np.column_stack([smp.rate[n] for n in self.names]))
+        block["/hav/tool"], block["/hav/energy"], vented = self._channels(tool_smp)
+        self._check(block["/hav/energy"], t_now)
+        self._tally(tool_smp, vented)
+
+    def _channels(self, s: coupled.Samples):
+        ts, m = self.ts, self.dm.model
+        contact = coupled.contact_forces(ts, s)
+        vented = coupled.vent_open(ts, s)
+        gas = ts.element("gas")
+        area, length0, p0, n, _ = gas.params
+        charge = s.act[:, ts.act[f"charge:{gas.tendon}"]]
+        pressure = np.where(vented, p0, p0 + tool.gas_force(s.length[:, gas.tid], area, length0, p0, n, charge) / area)
+        crank = ts.element("crank")
+        r, l, kd, cd = crank.params
+        sd, ds = tool.crank_offset(ts.omega * s.t, r, l)
+        ds = ds * ts.omega
+        f_drive = kd * (sd - s.length[:, crank.tid]) + cd * (ds - s.rate[:, crank.tid])
+        zeros = np.zeros(len(s.t))
+        tool_cols = np.column_stack([s.length[:, crank.tid], s.v[:, ts.striker_dof], pressure,
+                                     contact.get(ts.impact, zeros), contact.get(ts.tip, zeros),
+                                     contact.get("nose_buffer", zeros), f_drive, f_drive * ds])
+        k = np.array([t["k"] for t in self.dm.tendons])
+        c = np.array([t["c"] for t in self.dm.tendons])
+        lo, hi = m.tendon_lengthspring[:, 0], m.tendon_lengthspring[:, 1]
+        stretch = np.minimum(s.length - lo, 0.0) + np.maximum(s.length - hi, 0.0)
+        kinetic = 0.5 * np.einsum("ij,jk,ik->i", s.v, self.dm.mass, s.v)
+        stored = kinetic + 0.5 * (k * stretch * stretch).sum(axis=1) + 0.5 * kd * (sd - s.length[:, crank.tid]) ** 2 \
+            + np.where(vented, 0.0, tool.gas_energy(s.length[:, gas.tid], area, length0, p0, n, charge))
+        # Dissipation power from the logged velocities (display); the cumulative columns are
+        # the RK4-integrated losses.
+        diss_w = (c * s.rate * s.rate).sum(axis=1) + cd * (ds - s.rate[:, crank.tid]) ** 2
+        for e in ts.elements:
+            if e.kind == "restitution":
+                diss_w -= (contact[e.tendon] - e.params[1] * np.maximum(e.params[3] - s.length[:, e.tid], 0.0)) \
+                    * s.rate[:, e.tid]
+        losses = {g: sum((s.act[:, ts.act[name]] for name, gg in ts.loss_group.items() if gg == g), zeros)
+                  for g in tuple(coupled.LOSS_DESCRIPTIONS)}
+        work = s.act[:, ts.act["motor_work"]]
+        if self.stored0 is None:
+            self.stored0 = float(stored[0])
+        residual = work - sum(losses.values()) - (stored - self.stored0)
+        energy = np.column_stack([f_drive * ds, diss_w, stored, work, residual]
+                                 + [losses[g] for g in tuple(coupled.LOSS_DESCRIPTIONS)])
+        return tool_cols, energy, vented
+
+    def _check(self, energy: np.ndarray, t_now: float) -> None:
+        if np.abs(energy[:, 2]).max() > 100.0 * (abs(energy[:, 3]).max() + abs(self.stored0) + 1.0):
+            raise HavSimError(f"simulation diverged near t = {t_now:.6g} s (stored energy grew beyond the motor "
+                              "work); reduce simulation.timestep_s")
+        collapsed = float(self.stepper.data.userdata[3])  # the kernel's H_COLLAPSED
+        if collapsed >= 0.0:
+            raise HavSimError(f"the air cushion collapsed (volume below {tool.MIN_VOLUME_RATIO:g} of its length at "
+                              f"p0) at t = {collapsed:.6g} s; the tool parameters are outside the model's validity")
+        st = self.state
+        st.energy_in_j = float(energy[-1, 3])
+        st.residual_j = float(energy[-1, 4])
+        st.stored_change_j = float(energy[-1, 2] - self.stored0)
+        st.dissipated_j = {g: float(v) for g, v in zip(tuple(coupled.LOSS_DESCRIPTIONS), energy[-1, 5:9])}
+        st.blows = list(self.tracker.blows)
+
+    def _tally(self, s: coupled.Samples, vented: np.ndarray) -> None:
+        m, cnt = self.dm.model, self.counts
+        ids = {t["name"]: t["tid"] for t in self.dm.tendons}
+        if "chisel_retainer" in ids:
+            i = ids["chisel_retainer"]
+            cnt["retainer"] += int(np.sum(s.length[:, i] < m.tendon_lengthspring[i, 0]))
+        if "nose_buffer" in ids:
+            i = ids["nose_buffer"]
+            cnt["buffer_open"] += int(np.sum(s.length[:, i] >= m.tendon_lengthspring[i, 0]))
+        cnt["total"] += len(s.t)
+        cnt["vent"] += int(vented.sum())
+        self.state.retainer_fraction = cnt["retainer"] / cnt["total"]
+        self.state.buffer_open_fraction = cnt["buffer_open"] / cnt["total"]
+        self.state.vent_open_fraction = cnt["vent"] / cnt["total"]

@@ -26,10 +26,12 @@ A tool model (``models_mjcf/chipping_hammer``) declares them on fixed tendons:
     while the contact is closed and never pulling, where v_in is the closing speed at
     the onset of that contact.
 
-:class:`ToolForces` adds these forces inside MuJoCo's passive-force callback, so that
-they are evaluated at every Runge-Kutta stage (stage-consistent, like MuJoCo's own
-springs), and integrates the power of every element with the same RK4 weights, which
-makes the energy ledger consistent with the integration to the integrator's order.
+The compiled kernel (:mod:`hav_sim._tool_kernel`, run by :mod:`hav_sim._native`) adds
+these forces inside MuJoCo's passive-force callback, so that they are evaluated at every
+Runge-Kutta stage (stage-consistent, like MuJoCo's own springs); :func:`program` writes
+the elements into the form it reads. The powers of every element are integrated by
+MuJoCo's RK4 itself, as activations (:mod:`hav_sim.coupled`), which makes the energy
+ledger consistent with the integration to the integrator's order.
 """
 
 from __future__ import annotations
@@ -39,7 +41,7 @@ from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
-from scipy import integrate, optimize
+from scipy import optimize
 
 from hav_sim.errors import HavSimError
 
@@ -50,7 +52,6 @@ MIN_VOLUME_RATIO = 0.05
 #: Closing speeds below this (m/s) are taken as this when scaling contact damping: a
 #: contact that settles (a resting chisel) would otherwise get an unbounded damper.
 MIN_CLOSING_SPEED = 0.5
-_RK4_WEIGHTS = (1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0)
 
 
 def crank_offset(theta, r: float, l: float):
@@ -86,26 +87,42 @@ def gas_energy(dl, area: float, length0: float, p0: float, n: float, charge=None
     return area * p0 * (charge * (ratio ** (n - 1.0) - 1.0) / (n - 1.0) + length - charge)
 
 
+def _rebound_balance(e: float, chi: float) -> float:
+    """G(e, chi) / chi^2 for chi < 0.5, zero at the restitution of ``chi``.
+
+    G = ln(1 + chi) - ln(1 - chi e) - chi (1 + e) = sum_k>=2 chi^k (e^k - (-1)^k) / k;
+    the series divided by chi^2 stays well conditioned as chi -> 0, where the logarithms
+    cancel to rounding.
+    """
+    total, power = 0.0, 1.0
+    for k in range(2, 80):
+        total += power * (e**k - (-1.0) ** k) / k
+        power *= chi
+    return total
+
+
 def restitution(chi: float) -> float:
     """Restitution of the contact F = k d (1 + chi d' / v_in) (linear spring, never pulling).
 
     In units of the contact's own time sqrt(mu / k) and of v_in the impact is
     x'' = -x (1 + chi x'), x(0) = 0, x'(0) = 1, whatever k, mu and v_in: e depends on chi
-    alone. It ends when the force vanishes (x = 0, or x' = -1/chi on the way out).
+    alone. Along the trajectory v dv/dx = -x (1 + chi v), which integrates in closed form
+    to v / chi - ln(1 + chi v) / chi^2 + x^2 / 2 = const; the contact ends at x = 0 with
+    v = -e, so e is the root in (0, min(1, 1/chi)) of
+    ln((1 + chi) / (1 - chi e)) = chi (1 + e). (The force never vanishes before x = 0:
+    v = -1/chi is a fixed point of the trajectory, approached but not crossed.)
     """
+    if chi < 0.0:
+        raise HavSimError(f"hysteresis factor must be >= 0, got {chi!r}")
     if chi == 0.0:
         return 1.0
-
-    def rhs(_, y):
-        return [y[1], -y[0] * (1.0 + chi * y[1])]
-
-    def released(_, y):
-        return y[0] * (1.0 + chi * y[1]) if y[1] < 0 else 1.0
-
-    released.terminal, released.direction = True, -1
-    sol = integrate.solve_ivp(rhs, (0.0, 50.0), [0.0, 1.0], events=released, rtol=1e-11, atol=1e-13,
-                              max_step=0.01)
-    return float(-sol.y_events[0][0][1])
+    if chi < 0.5:
+        return float(optimize.brentq(_rebound_balance, 0.0, 1.0, args=(chi,), xtol=1e-16, rtol=1e-15))
+    # With u = 1 - chi e the balance reads u - ln u = 1 + chi - ln(1 + chi); solved for
+    # ln u, which stays representable when e approaches 1 / chi (u -> exp(-chi)).
+    c = 1.0 + chi - math.log1p(chi)
+    w = optimize.brentq(lambda w: math.exp(w) - w - c, -c - 1.0, 0.0, xtol=1e-16, rtol=1e-15)
+    return float(-math.expm1(w) / chi)
 
 
 def hysteresis_factor(e: float) -> float:
@@ -202,141 +219,64 @@ def elements(model: mujoco.MjModel) -> list[Element]:
     return out
 
 
-class ToolForces:
-    """Passive-force callback for a tool's gas, crank and contact elements.
+#: Layout constants shared with the compiled kernel (:mod:`hav_sim._tool_kernel`).
+KERNEL_MAGIC = 4.74711e7  # marks a userdata block as a tool program
+KERNEL_HEADER = 9
+KERNEL_GAS, KERNEL_CRANK, KERNEL_CONTACT, KERNEL_DAMPER = 1, 2, 3, 4
 
-    Install with ``mujoco.set_mjcb_passive(forces)`` while stepping one model; MuJoCo calls
-    it at each of RK4's four stages. While ``integrating`` is true, every call is taken
-    as the next RK4 stage and the element powers are accumulated with the RK4 weights:
-    ``work_motor`` (crank), ``loss[name]`` (dissipation of each tendon damper and of each
-    contact's dashpot and the drive train), per the step ``h``.
+
+def _terms(e: Element) -> list[float]:
+    out = [float(len(e.dofs))]
+    for dof, coef in zip(e.dofs, e.coefs):
+        out += [float(dof), float(coef)]
+    return out
+
+
+def program(model: mujoco.MjModel, els: list[Element], omega: float, act: dict[str, int],
+            first_actuator: int) -> np.ndarray:
+    """The kernel's program for a tool model: header, one record per element, rate slots.
 
     Parameters
     ----------
     model : mujoco.MjModel
+        The stepped model (tendon ids, dampers).
+    els : list of Element
+        Its elements (:func:`elements`).
     omega : float
-        Crank speed (rad/s).
-    dampers : sequence of str
-        Tendons with MuJoCo dampers whose dissipation is accumulated too.
+        Crank speed, rad/s.
+    act : dict
+        Accumulator name -> index in ``mjData.act``; its order is that of the accumulator
+        actuators, the first of which is actuator ``first_actuator``.
+    first_actuator : int
+
+    Returns
+    -------
+    ndarray
+        ``mjData.userdata`` for the start of a run (see the kernel's record layouts).
     """
-
-    def __init__(self, model: mujoco.MjModel, omega: float, dampers=()):
-        self.elements = elements(model)
-        self.omega = float(omega)
-        self.h = float(model.opt.timestep)
-        self.integrating = False
-        self.stage = 0
-        self.work_motor = 0.0
-        self.loss: dict[str, float] = {e.tendon: 0.0 for e in self.elements if e.kind != "gas"}
-        self.dampers = [(t, mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TENDON, t),
-                         float(np.ravel(model.tendon_damping[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TENDON, t)])[0]))
-                        for t in dampers]
-        self.loss.update({t: 0.0 for t, _, _ in self.dampers})
-        self.collapsed_at: float | None = None
-        self.on_stage0 = None  # optional hook(data), called at the first stage of each step
-        self._data = None
-        self._gas = [e for e in self.elements if e.kind == "gas"]
-        vents = {e.tendon: e for e in self.elements if e.kind == "vent"}
-        #: Air charge of each cushion: the length at which it holds p0 (m); vents reset it.
-        self.charge = {e.tendon: e.params[4] for e in self._gas}
-        self.vent_open = {e.tendon: False for e in self._gas}
-        self.loss.update({f"{e.tendon}_vent": 0.0 for e in self._gas if e.tendon in vents})
-        self._crank = [e for e in self.elements if e.kind == "crank"]
-        self._contacts = [e for e in self.elements if e.kind == "restitution"]
-        # Plain-float tuples: the callback runs four times a step, so it avoids numpy.
-        self._fast_gas = [(e.tid, e.tendon, list(zip(e.dofs.tolist(), e.coefs.tolist())), *e.params[:4],
-                           vents[e.tendon].tid if e.tendon in vents else -1,
-                           vents[e.tendon].params[0] if e.tendon in vents else 0.0) for e in self._gas]
-        self._fast_crank = [(e.tid, e.tendon, list(zip(e.dofs.tolist(), e.coefs.tolist())), *e.params)
-                            for e in self._crank]
-        self._fast_contacts = [(e.tid, e.tendon, list(zip(e.dofs.tolist(), e.coefs.tolist())), *e.params[1:])
-                               for e in self._contacts]
-        #: Closing speed at the onset of each contact now closed (m/s), None when open.
-        self.v_in: dict[str, float | None] = {e.tendon: None for e in self._contacts}
-        #: Total force of each contact (N, pushing apart) at the last evaluation outside a step.
-        self.contact_force: dict[str, float] = {e.tendon: 0.0 for e in self._contacts}
-
-    def _bind(self, data: mujoco.MjData) -> None:
-        # MjData's array attributes build a new numpy view on every access; keep them.
-        self._data = data
-        self._views = (data.ten_length, data.ten_velocity, data.qfrc_passive)
-
-    def __call__(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
-        if data is not self._data:
-            self._bind(data)
-        ten_length, ten_velocity, qfrc = self._views
-        L, Ld = ten_length.tolist(), ten_velocity.tolist()
-        integrating = self.integrating
-        w = 0.0
-        if integrating:
-            w = _RK4_WEIGHTS[self.stage] * self.h
-            if self.stage == 0 and self.on_stage0 is not None:
-                self.on_stage0(data)
-            self.stage = (self.stage + 1) % 4
-        forces = {}
-        for tid, name, terms, area, length0, p0, n, travel, open_above in self._fast_gas:
-            length = length0 + L[tid]
-            if travel >= 0:
-                # The port is decided once a step, at its first stage, and held for the
-                # step: a switch inside a step would break RK4's smoothness assumption.
-                if integrating and self.stage == 1:  # this call is a step's first stage
-                    is_open = L[travel] > open_above
-                    if is_open and not self.vent_open[name]:
-                        self.loss[f"{name}_vent"] += float(gas_energy(L[tid], area, length0, p0, n, self.charge[name]))
-                    self.vent_open[name] = is_open
-                if self.vent_open[name]:
-                    if integrating and self.stage == 1:
-                        self.charge[name] = length
-                    continue
-            if length < MIN_VOLUME_RATIO * length0:
-                if self.collapsed_at is None:
-                    self.collapsed_at = float(data.time)
-                length = MIN_VOLUME_RATIO * length0
-            f = area * p0 * ((self.charge[name] / length) ** n - 1.0)
-            for dof, coef in terms:
-                forces[dof] = forces.get(dof, 0.0) + f * coef
-        if self._fast_crank:
-            theta = self.omega * data.time
-            sin, cos = math.sin(theta), math.cos(theta)
-        for tid, name, terms, r, l, k, c in self._fast_crank:
-            root = math.sqrt(l * l - r * r * sin * sin)
-            s = r * (1.0 - cos) + root - l
-            ds = r * sin * (1.0 - r * cos / root) * self.omega
-            rate = ds - Ld[tid]
-            f = k * (s - L[tid]) + c * rate
-            for dof, coef in terms:
-                forces[dof] = forces.get(dof, 0.0) + f * coef
-            if integrating:
-                self.work_motor += w * f * ds
-                self.loss[name] += w * c * rate * rate
-        v_in = self.v_in
-        contact_force = self.contact_force
-        if not integrating:
-            for name in contact_force:
-                contact_force[name] = 0.0
-        for tid, name, terms, k, chi, lo in self._fast_contacts:
-            depth = lo - L[tid]
-            if depth <= 0:
-                if self.stage == 1 or not integrating:
-                    v_in[name] = None
-                continue
-            v = Ld[tid]
-            if v_in[name] is None:
-                v_in[name] = max(-v, MIN_CLOSING_SPEED)
-            # Spring k d (MuJoCo's dead-band tendon) plus this: the total never pulls.
-            f = -k * depth * chi * v / v_in[name]
-            if f < -k * depth:
-                f = -k * depth
-            for dof, coef in terms:
-                forces[dof] = forces.get(dof, 0.0) + f * coef
-            if integrating:
-                self.loss[name] -= w * f * v
-            else:
-                contact_force[name] = k * depth + f
-        for dof, f in forces.items():
-            qfrc[dof] += f
-        if integrating:
-            loss = self.loss
-            for t, tid, c in self.dampers:
-                v = Ld[tid]
-                loss[t] += w * c * v * v
+    slot = {name: i for i, name in enumerate(act)}
+    vents = {e.params[1]: e for e in els if e.kind == "vent"}
+    records = []
+    for e in els:
+        if e.kind == "gas":
+            v = vents.get(e.tid)
+            rec = [KERNEL_GAS, 0, e.tid, *e.params[:4], v.tid if v else -1, v.params[0] if v else 0.0,
+                   act[f"charge:{e.tendon}"], act.get(f"loss:{e.tendon}_vent", 0), 0.0, *_terms(e)]
+        elif e.kind == "crank":
+            rec = [KERNEL_CRANK, 0, e.tid, *e.params, slot["motor_work"], slot[f"loss:{e.tendon}"], *_terms(e)]
+        elif e.kind == "restitution":
+            rec = [KERNEL_CONTACT, 0, e.tid, *e.params[1:], 0.0, act[f"v_in:{e.tendon}"], slot[f"loss:{e.tendon}"],
+                   *_terms(e)]
+        else:
+            continue
+        rec[1] = len(rec)
+        records.append(rec)
+    for i in range(model.ntendon):
+        c = float(np.ravel(model.tendon_damping[i])[0])
+        if c > 0:
+            name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_TENDON, i)
+            records.append([KERNEL_DAMPER, 5, i, c, slot[f"loss:{name}"]])
+    body = [x for rec in records for x in rec]
+    rates = KERNEL_HEADER + len(body)
+    header = [KERNEL_MAGIC, 0.0, omega, -1.0, len(records), rates, first_actuator, MIN_VOLUME_RATIO, MIN_CLOSING_SPEED]
+    return np.array(header + body + [0.0] * len(act), dtype=float)

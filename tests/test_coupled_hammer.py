@@ -40,14 +40,25 @@ def high_78(tmp_path_factory):
     return _run(tmp_path_factory, "chipping_hammer_coupled_high_speed_78N")
 
 
+# The recorded conditions (tests/data/coupled_baseline.json): 4 s with a 1 s settle.
 @pytest.fixture(scope="module")
 def low_78(tmp_path_factory):
-    return _run(tmp_path_factory, "chipping_hammer_coupled_low_speed_78N", duration_s=3.0, settle_s=1.0)
+    return _run(tmp_path_factory, "chipping_hammer_coupled_low_speed_78N", duration_s=4.0, settle_s=1.0)
 
 
 @pytest.fixture(scope="module")
 def low_118(tmp_path_factory):
-    return _run(tmp_path_factory, "chipping_hammer_coupled_low_speed_118N", duration_s=3.0, settle_s=1.0)
+    return _run(tmp_path_factory, "chipping_hammer_coupled_low_speed_118N", duration_s=4.0, settle_s=1.0)
+
+
+@pytest.fixture(scope="module")
+def high_78_4s(tmp_path_factory):
+    return _run(tmp_path_factory, "chipping_hammer_coupled_high_speed_78N", duration_s=4.0, settle_s=1.0)
+
+
+@pytest.fixture(scope="module")
+def high_118(tmp_path_factory):
+    return _run(tmp_path_factory, "chipping_hammer_coupled_high_speed_118N", duration_s=4.0, settle_s=1.0)
 
 
 @pytest.fixture(scope="module")
@@ -129,6 +140,27 @@ def test_too_small_push_is_reported(tmp_path_factory):
                tool={"push_n": 10.0})
     assert any("push force 10 N is too small" in w or "jumps off the workpiece" in w or "irregular" in w
                for w in run["result"]["warnings"])
+
+
+def test_same_physics_as_the_recorded_engine(low_78, low_118, high_78_4s, high_118):
+    """The compiled engine reproduces the blow energy, a_hw and a_rms of the four conditions
+    recorded with the earlier Python-callback engine within 0.5 %, and its ledger still closes."""
+    recorded = json.loads((Path(__file__).parent / "data" / "coupled_baseline.json").read_text())["runs"]
+    runs = {"low_speed_78N": low_78, "low_speed_118N": low_118, "high_speed_78N": high_78_4s,
+            "high_speed_118N": high_118}
+    for name, run in runs.items():
+        ref = recorded[f"chipping_hammer_coupled_{name}"]
+        assert run["stats"]["energy_j_mean"] == pytest.approx(ref["energy_j"], rel=5e-3), name
+        assert run["summary"].a_hw == pytest.approx(ref["a_hw"], rel=5e-3), name
+        assert run["summary"].a_rms == pytest.approx(ref["a_rms"], rel=5e-3), name
+        assert run["stats"]["blows"] == ref["blows"], name
+        assert abs(run["ledger"]["residual"]) < 0.01 * run["ledger"]["motor_work"], name
+
+
+def test_auto_timestep_is_recorded_with_its_reason(high_78):
+    meta = mcap_log.read_log(high_78["path"]).metadata["hav_sim.run"]
+    assert float(meta["timestep_s"]) == pytest.approx(1e-5)
+    assert "contact of striker_chisel" in meta["timestep_rule"]
 
 
 def test_bad_tool_input(tmp_path):

@@ -7,7 +7,9 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from hav_sim import assembly, conventions, coupled, tool
+from scipy import integrate
+
+from hav_sim import _native, assembly, conventions, coupled, simulate, tool
 from hav_sim.errors import HavSimError
 
 
@@ -42,6 +44,23 @@ def test_gas_force_and_energy_are_consistent():
     assert tool.gas_force(0.01, area, length0, p0, n, charge=length0 + 0.01) == pytest.approx(0.0, abs=1e-9)
 
 
+def _restitution_by_integration(chi: float) -> float:
+    """Independent reference: integrate x'' = -x (1 + chi x') until the force vanishes."""
+
+    def released(_, y):
+        return y[0] * (1.0 + chi * y[1]) if y[1] < 0 else 1.0
+
+    released.terminal, released.direction = True, -1
+    sol = integrate.solve_ivp(lambda _, y: [y[1], -y[0] * (1.0 + chi * y[1])], (0.0, 50.0), [0.0, 1.0],
+                              events=released, rtol=1e-12, atol=1e-14, max_step=0.01)
+    return float(-sol.y_events[0][0][1])
+
+
+@pytest.mark.parametrize("chi", [1e-3, 0.3, 0.49, 0.51, 2.0, 4.9, 20.0])
+def test_closed_form_restitution_matches_the_integrated_impact(chi):
+    assert tool.restitution(chi) == pytest.approx(_restitution_by_integration(chi), abs=1e-9)
+
+
 def test_hysteresis_factor():
     assert tool.hysteresis_factor(1.0) == 0.0
     # Light damping: the energy lost is that of a dashpot chi k d d'/v_in over one
@@ -56,9 +75,10 @@ def test_hysteresis_factor():
 
 @pytest.mark.parametrize("e", [0.2, 0.5, 0.8])
 def test_contact_restitution_in_the_stepped_model(e):
-    """A striker thrown at a fixed chisel rebounds with the declared restitution (RK4, MuJoCo).
+    """A striker thrown at a fixed chisel rebounds with the declared restitution (RK4, compiled kernel).
 
-    Flores et al. (2011) fitted chi so that e holds within a few % over the whole range.
+    Flores et al. (2011) fitted chi so that e holds within a few % over the whole range. The
+    contact's RK4-integrated loss must be the kinetic energy the rebound lost.
     """
     xml = """
     <mujoco><option gravity="0 0 0" timestep="1e-6" integrator="RK4"/>
@@ -67,23 +87,28 @@ def test_contact_restitution_in_the_stepped_model(e):
       <tendon><fixed name="gap" stiffness="1e8" springlength="0 1e9"><joint joint="s_z" coef="-1"/></fixed></tendon>
       <custom><numeric name="hav:restitution:gap" data="E"/></custom>
     </mujoco>"""
-    m = mujoco.MjModel.from_xml_string(xml.replace('data="E"', f'data="{e}"'))
+    spec = mujoco.MjSpec.from_string(xml.replace('data="E"', f'data="{e}"'))
+    coupled.add_accumulators(spec, spec.copy().compile())
+    m = spec.compile()
+    acts, first = coupled.accumulators(m)
     d = mujoco.MjData(m)
-    f = tool.ToolForces(m, 0.0)
+    d.userdata[:] = tool.program(m, tool.elements(m), 0.0, acts, first)
     d.qvel[0] = 5.0
-    mujoco.set_mjcb_passive(f)
-    try:
+    with _native.installed():
         mujoco.mj_step(m, d, nstep=2000)
-    finally:
-        mujoco.set_mjcb_passive(None)
     assert -d.qvel[0] / 5.0 == pytest.approx(e, rel=2e-3)  # 1e-6 s steps resolve the 34 us contact
+    lost = 0.5 * 0.15 * (5.0**2 - d.qvel[0] ** 2)
+    # The onset falls inside a step, where RK4 meets a kink: 1e-4 of the loss, far inside the
+    # ledger's 1 % acceptance.
+    assert d.act[acts["loss:gap"]] == pytest.approx(lost, rel=1e-4)
 
 
 @pytest.mark.parametrize("hand", ["bent_arm", "iso10068", "extended_arm"])
 def test_push_preload_presses_the_handle_with_push_n(hand):
     asm = assembly.tool_held("chipping_hammer", hand)
     m = asm.model
-    names = coupled.hand_tendon_names(hand)
+    names = list(asm.hand_tendons)
+    assert names and all(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_TENDON, t) >= 0 for t in names)
     coupled.preload(m, names, 78.0)
     d = mujoco.MjData(m)
     mujoco.mj_forward(m, d)
@@ -108,14 +133,30 @@ def test_push_preload_presses_the_handle_with_push_n(hand):
     assert_allclose(d.qfrc_passive[grip], 78.0, rtol=1e-9)  # MuJoCo's own spring forces agree
 
 
+def _point(bpm, push):
+    return simulate.ToolPoint(bpm, push)
+
+
 def test_tool_bad_input():
     asm = assembly.tool_held("chipping_hammer", "bent_arm")
     with pytest.raises(HavSimError, match="blows_per_min: 3000 is outside the tool's range 1300-2600"):
-        coupled.prepare(asm, "bent_arm", 3000.0, 78.0)
+        simulate.prepare(asm, "RK4", 1e-5, _point(3000.0, 78.0))
     with pytest.raises(HavSimError, match="push_n: must be > 0"):
-        coupled.prepare(asm, "bent_arm", 2000.0, 0.0)
+        simulate.prepare(asm, "RK4", 1e-5, _point(2000.0, 0.0))
+    with pytest.raises(HavSimError, match="RK4 only"):
+        simulate.prepare(asm, "Euler", 1e-5, _point(2000.0, 78.0))
+
+
+@pytest.mark.parametrize("index, value, message", [
+    (3, 2.5, "n_gas .* 2.5 is not physical; allowed 1 .* to 1.67"),
+    (3, 0.9, "n_gas .* 0.9 is not physical"),
+    (0, 0.0, "area, lengths and pressure must be positive"),  # zero bore
+    (4, -0.01, "area, lengths and pressure must be positive"),  # negative air charge
+])
+def test_ill_defined_compiled_elements_are_rejected_before_stepping(index, value, message):
+    asm = assembly.tool_held("chipping_hammer", "bent_arm")
     m = asm.model
     nid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_NUMERIC, "hav:gas:air_cushion")
-    m.numeric_data[m.numeric_adr[nid] + 3] = 2.5
-    with pytest.raises(HavSimError, match="n_gas .* 2.5 is not physical; allowed 1 .* to 1.67"):
-        coupled.prepare(asm, "bent_arm", 2000.0, 78.0)
+    m.numeric_data[m.numeric_adr[nid] + index] = value
+    with pytest.raises(HavSimError, match=message):
+        simulate.prepare(asm, "RK4", 1e-5, _point(2000.0, 78.0))

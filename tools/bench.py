@@ -21,6 +21,15 @@ d. **mcap** — ``LogWriter`` write and ``read_log`` read throughput, MB/s of sa
 e. **analyze** — ``analysis.analyze`` of a 60 s, 10 kHz log of the default scenario vs a
    numpy/scipy baseline (``tools/bench_analyze.py``).
 f. **sweep** — 8 cases with 1 and 2 workers. Target 2-worker / 1-worker <= 0.6.
+g. **coupled** — the free-running chipping hammer held by the bent arm
+   (``chipping_hammer_coupled_high_speed_78N``): ``pipeline.run_scenario`` (stepping, the
+   compiled tool forces, sensors, blows, ledger, MCAP) vs the bare stepping of the same
+   assembled model at the same timestep with the tool forces, sensors and logging off.
+   Target pipeline / bare <= 1.3. Also the start-up (a fresh interpreter from the first
+   import to the first step, kernel cache warm) and the timestep study: blow energy,
+   a_hw and a_rms at the "auto" step and at half and twice it.
+
+``--only NAME[,NAME]`` runs only those sections (a..g by their names above).
 
 ``--quick`` shortens every case (for the smoke test); its figures are not the README's.
 """
@@ -31,6 +40,7 @@ import argparse
 import json
 import platform
 import sys
+import subprocess
 import tempfile
 import time
 from pathlib import Path
@@ -199,6 +209,61 @@ def sweep_scaling(duration: float, tmp: Path) -> dict:
             "ratio_2_to_1": times[2] / times[1]}
 
 
+COUPLED = ROOT / "scenarios" / "chipping_hammer_coupled_high_speed_78N.toml"
+STARTUP = """
+import time
+t0 = time.perf_counter()
+from hav_sim import _native, pipeline, scenario
+prep = pipeline.build(scenario.load({path!r}))
+_native.kernel()
+print(time.perf_counter() - t0)
+"""
+
+
+def bare_tool(prep: pipeline.Prepared) -> None:
+    """The stepped tool model alone: no tool forces, sensors, channels or log."""
+    dm, sim, lc = prep.driven, prep.scenario.simulation, prep.scenario.log
+    n_steps = int(round(sim.duration_s / dm.timestep))
+    per_block = int(round(lc.block_s / dm.timestep))
+    stepper = simulate.Stepper(dm, None, n_steps, sensors=False, tool_forces=False)
+    for s0 in range(0, n_steps, per_block):
+        stepper.advance(s0, min(n_steps, s0 + per_block))
+
+
+def coupled_metrics(duration: float, settle: float, timestep, tmp: Path) -> dict:
+    """Blow energy, handle a_hw and a_rms of the coupled hammer at one timestep."""
+    scn = scenario.load(COUPLED).with_overrides(duration_s=duration, settle_s=settle, timestep_s=timestep)
+    out = tmp / "coupled_step.mcap"
+    s = pipeline.run_scenario(scn, out, force=True)
+    stats = json.loads(mcap_log.read_log(out).metadata["hav_sim.tool"]["blow_statistics"])
+    return {"energy_j": stats["energy_j_mean"], "a_hw": s.a_hw, "a_rms": s.a_rms, "wall_s": s.wall_s}
+
+
+def coupled_case(duration: float, repeat: int, study: float, tmp: Path) -> dict:
+    """Coupled pipeline vs bare stepping, the start-up time, and the timestep study."""
+    settle = min(1.0, duration / 2)
+    scn = scenario.load(COUPLED).with_overrides(duration_s=duration, settle_s=settle)
+    prep = pipeline.build(scn)
+    out = tmp / "coupled.mcap"
+    times = {"pipeline_s": _best(lambda: pipeline.run_scenario(scn, out, force=True), repeat),
+             "bare_s": _best(lambda: bare_tool(prep), repeat)}
+    code = STARTUP.format(path=str(COUPLED))
+    startup = min(float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                                       check=True).stdout.split()[-1]) for _ in range(2))
+    h = prep.driven.timestep
+    rows = []
+    for factor in (2.0, 1.0, 0.5):
+        r = coupled_metrics(study, min(1.0, study / 2), h * factor, tmp)
+        r["timestep_s"] = h * factor
+        rows.append(r)
+    ref = rows[1]
+    change = {k: abs(rows[2][k] / ref[k] - 1.0) for k in ("energy_j", "a_hw", "a_rms")}
+    coarse = {k: abs(ref[k] / rows[0][k] - 1.0) for k in ("energy_j", "a_hw", "a_rms")}
+    return {"duration_s": duration, "timestep_s": h, "timestep_rule": prep.timestep_rule, **times,
+            "pipeline_per_bare": times["pipeline_s"] / times["bare_s"], "startup_s": startup,
+            "study_duration_s": study, "study": rows, "halving_change": change, "doubling_change": coarse}
+
+
 def machine() -> dict:
     cpu = platform.processor() or "cpu"
     try:
@@ -217,20 +282,31 @@ def main(argv: list[str] | None = None) -> dict:
     ap.add_argument("--json", default="logs/bench.json", metavar="PATH", help="write the figures here (default logs/bench.json)")
     ap.add_argument("--duration", type=float, default=None, help="simulated seconds of the pipeline runs (default 60; quick 1)")
     ap.add_argument("--repeat", type=int, default=1, help="repetitions of the pipeline timings; the minimum is kept")
+    ap.add_argument("--only", default="", help="comma-separated sections to run (default: all)")
     args = ap.parse_args(argv)
+    only = set(filter(None, args.only.split(",")))
+    want = lambda name: not only or name in only  # noqa: E731
     q = args.quick
     duration = args.duration or (1.0 if q else 60.0)
     doc: dict = {"machine": machine(), "quick": q, "command": "tools/bench.py " + " ".join(argv or sys.argv[1:])}
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
-        doc["overhead"] = pipeline_vs("fixture", duration, args.repeat, tmp, {"bare": bare})
-        doc["exact"] = pipeline_vs("handle", duration, args.repeat, tmp, {"zoh": zoh})
-        doc["accuracy"] = [frf_errors(integ, h, 1.0 if q else 2.0) for integ in ("RK4", "Euler", "implicitfast")
-                           for h in ((1e-4, 2e-5) if q else (1e-4, 5e-5, 2e-5, 1e-5))]
-        doc["mcap"] = mcap_throughput(2.0 if q else 60.0, tmp)
-        log = bench_analyze.default_log(tmp / "analyze.mcap", 3.0 if q else 60.0)
-        doc["analyze"] = bench_analyze.measure(log, tmp, 1 if q else 3)
-        doc["sweep"] = sweep_scaling(2.0 if q else 20.0, tmp)
+        if want("overhead"):
+            doc["overhead"] = pipeline_vs("fixture", duration, args.repeat, tmp, {"bare": bare})
+        if want("exact"):
+            doc["exact"] = pipeline_vs("handle", duration, args.repeat, tmp, {"zoh": zoh})
+        if want("accuracy"):
+            doc["accuracy"] = [frf_errors(integ, h, 1.0 if q else 2.0) for integ in ("RK4", "Euler", "implicitfast")
+                               for h in ((1e-4, 2e-5) if q else (1e-4, 5e-5, 2e-5, 1e-5))]
+        if want("mcap"):
+            doc["mcap"] = mcap_throughput(2.0 if q else 60.0, tmp)
+        if want("analyze"):
+            log = bench_analyze.default_log(tmp / "analyze.mcap", 3.0 if q else 60.0)
+            doc["analyze"] = bench_analyze.measure(log, tmp, 1 if q else 3)
+        if want("sweep"):
+            doc["sweep"] = sweep_scaling(2.0 if q else 20.0, tmp)
+        if want("coupled"):
+            doc["coupled"] = coupled_case(0.3 if q else 10.0, args.repeat, 0.3 if q else 4.0, tmp)
     report(doc)
     out = Path(args.json)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -242,28 +318,51 @@ def main(argv: list[str] | None = None) -> dict:
 def report(doc: dict) -> None:
     m = doc["machine"]
     print(f"machine: {m['cpu']}, {m['cores']} cores, {m['arch']}, python {m['python']}, mujoco {m['mujoco']}")
-    o, e = doc["overhead"], doc["exact"]
-    for r in (o, e):
+    for r in (doc[k] for k in ("overhead", "exact") if k in doc):
         print(f"{r['drive']}-driven bent arm, {r['duration_s']:g} s simulated, RK4 h = {r['timestep_s']:.4g} s "
               f"(auto: {r['timestep_rule'].split('; ')[1]}), MCAP {r['mcap_mb']:.1f} MB")
         for k in (k for k in r if k.endswith("_s") and k not in ("duration_s", "timestep_s")):
             print(f"  {k[:-2]:9s} {r[k]:8.2f} s wall  ({r[k] / r['duration_s']:.4f} s per simulated s)")
-    print(f"(a) ratio pipeline / bare = {o['pipeline_per_bare']:.3f}  (target <= 1.3)")
-    print(f"(b) ratio pipeline / ZOH  = {e['pipeline_per_zoh']:.3f}  (target <= 3.0)")
-    print("(c) FRF error vs the frequency-domain core (max over DPMI and 4 transmissibilities)")
-    print(f"    {'integrator':12s} {'dt (s)':>8s} {'100 Hz':>9s} {'1 kHz':>9s} {'<=500 Hz':>9s}")
-    for r in doc["accuracy"]:
-        print(f"    {r['integrator']:12s} {r['timestep_s']:8.0e} {r['error_100hz']:9.2e} {r['error_1khz']:9.2e} "
-              f"{r['error_max_500hz']:9.2e}")
-    mc = doc["mcap"]
-    print(f"(d) MCAP {mc['channels']} ch x {mc['samples']} samples ({mc['sample_mb']:.0f} MB float32, "
-          f"file {mc['file_mb']:.0f} MB): write {mc['write_mb_s']:.0f} MB/s, read {mc['read_mb_s']:.0f} MB/s")
-    a = doc["analyze"]
-    print(f"(e) analyze {a['channels']} ch x {a['samples']} samples at {a['sample_rate_hz']:g} Hz ({a['mb']:.0f} MB): "
-          f"{a['analyze_s']:.2f} s; baseline {a['baseline_s']:.2f} s; ratio {a['ratio']:.2f} (target <= 3)")
-    s = doc["sweep"]
-    print(f"(f) sweep {s['cases']} cases x {s['case_duration_s']:g} s: 1 worker {s['workers_1_s']:.1f} s, "
-          f"2 workers {s['workers_2_s']:.1f} s, ratio {s['ratio_2_to_1']:.3f}  (target <= 0.6)")
+    if "overhead" in doc:
+        print(f"(a) ratio pipeline / bare = {doc['overhead']['pipeline_per_bare']:.3f}  (target <= 1.3)")
+    if "exact" in doc:
+        print(f"(b) ratio pipeline / ZOH  = {doc['exact']['pipeline_per_zoh']:.3f}  (target <= 3.0)")
+    if "accuracy" in doc:
+        print("(c) FRF error vs the frequency-domain core (max over DPMI and 4 transmissibilities)")
+        print(f"    {'integrator':12s} {'dt (s)':>8s} {'100 Hz':>9s} {'1 kHz':>9s} {'<=500 Hz':>9s}")
+        for r in doc["accuracy"]:
+            print(f"    {r['integrator']:12s} {r['timestep_s']:8.0e} {r['error_100hz']:9.2e} {r['error_1khz']:9.2e} "
+                  f"{r['error_max_500hz']:9.2e}")
+    if "mcap" in doc:
+        mc = doc["mcap"]
+        print(f"(d) MCAP {mc['channels']} ch x {mc['samples']} samples ({mc['sample_mb']:.0f} MB float32, "
+              f"file {mc['file_mb']:.0f} MB): write {mc['write_mb_s']:.0f} MB/s, read {mc['read_mb_s']:.0f} MB/s")
+    if "analyze" in doc:
+        a = doc["analyze"]
+        print(f"(e) analyze {a['channels']} ch x {a['samples']} samples at {a['sample_rate_hz']:g} Hz ({a['mb']:.0f} MB): "
+              f"{a['analyze_s']:.2f} s; baseline {a['baseline_s']:.2f} s; ratio {a['ratio']:.2f} (target <= 3)")
+    if "sweep" in doc:
+        s = doc["sweep"]
+        print(f"(f) sweep {s['cases']} cases x {s['case_duration_s']:g} s: 1 worker {s['workers_1_s']:.1f} s, "
+              f"2 workers {s['workers_2_s']:.1f} s, ratio {s['ratio_2_to_1']:.3f}  (target <= 0.6)")
+    if "coupled" in doc:
+        _report_coupled(doc["coupled"])
+
+
+def _report_coupled(c: dict) -> None:
+    d = c["duration_s"]
+    print(f"(g) coupled chipping hammer + bent arm, {d:g} s simulated, RK4 h = {c['timestep_s']:.4g} s "
+          f"(auto: {c['timestep_rule']})")
+    print(f"    pipeline {c['pipeline_s']:.2f} s ({c['pipeline_s'] / d:.3f} s per simulated s), bare stepping "
+          f"{c['bare_s']:.2f} s ({c['bare_s'] / d:.3f} s/s): ratio {c['pipeline_per_bare']:.3f} (target <= 1.3)")
+    print(f"    start-up (fresh interpreter to the first step) {c['startup_s']:.2f} s (target <= 2)")
+    print(f"    timestep study, {c['study_duration_s']:g} s runs:")
+    for r in c["study"]:
+        print(f"      h = {r['timestep_s']:.3g} s: blow energy {r['energy_j']:.4f} J, a_hw {r['a_hw']:.4f}, "
+              f"a_rms {r['a_rms']:.4f} m/s^2 ({r['wall_s']:.1f} s wall)")
+    print("    halving the auto step changes: " + ", ".join(f"{k} {100 * v:.3f} %" for k, v in c["halving_change"].items())
+          + " (rule: < 0.5 %)")
+    print("    doubling it would change: " + ", ".join(f"{k} {100 * v:.3f} %" for k, v in c["doubling_change"].items()))
 
 
 if __name__ == "__main__":

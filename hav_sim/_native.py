@@ -1,0 +1,120 @@
+"""Native-speed MuJoCo callbacks: numba ``cfunc`` copies of :mod:`hav_sim._tool_kernel`.
+
+MuJoCo's Python bindings install a ctypes function pointer as a physics callback
+directly, without the GIL, so a compiled callback runs at C speed inside
+``mujoco.rollout``. The callback receives raw ``mjModel*`` / ``mjData*`` pointers; the
+byte offsets of the ``mjData`` fields it reads differ between MuJoCo builds, so they are
+measured here, once per process, on a probe model (each field is the pointer whose value
+is the address of the array the bindings expose), written into a copy of the kernel
+template and compiled with numba's on-disk cache. A new MuJoCo build gets its own copy,
+named by a hash of the offsets and the template, so a cache can never hold code compiled
+for other offsets.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import hashlib
+import importlib.util
+import os
+import re
+import sys
+import tempfile
+from functools import lru_cache
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from hav_sim.errors import HavSimError
+
+_TEMPLATE = Path(__file__).with_name("_tool_kernel.py")
+_FIELDS = ("act", "userdata", "ten_length", "ten_velocity", "qfrc_passive")
+_PROBE = """<mujoco><size nuserdata="3"/><worldbody><body><joint name="j" type="slide"/>
+<inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/></body></worldbody>
+<tendon><fixed name="t"><joint joint="j" coef="1"/></fixed></tendon>
+<actuator><general joint="j" dyntype="integrator"/></actuator></mujoco>"""
+
+
+def _data_pointer(model: mujoco.MjModel, data: mujoco.MjData) -> int:
+    """The raw ``mjData*`` that MuJoCo hands a callback for ``data``."""
+    seen = []
+    probe = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)(lambda m, d: seen.append(d))
+    mujoco.set_mjcb_passive(probe)
+    try:
+        mujoco.mj_forward(model, data)
+    finally:
+        mujoco.set_mjcb_passive(None)
+    return int(seen[0])
+
+
+@lru_cache(maxsize=1)
+def offsets() -> dict[str, int]:
+    """Byte offsets in ``mjData`` of ``time`` and of the array pointers the kernel reads."""
+    model = mujoco.MjModel.from_xml_string(_PROBE)
+    data = mujoco.MjData(model)
+    base = _data_pointer(model, data)
+    span = 1 << 20  # the struct (with its solver statistics) is a few hundred kB
+    words = np.ctypeslib.as_array((ctypes.c_uint64 * (span // 8)).from_address(base))
+    out = {}
+    for name in _FIELDS:
+        hits = np.flatnonzero(words == getattr(data, name).ctypes.data)
+        # A zero-size array just before shares the pointer; ours (non-empty) is the last.
+        if hits.size == 0:
+            raise HavSimError(f"internal: cannot locate mjData.{name} in this MuJoCo build")
+        out[f"OFF_{name.upper()}"] = int(hits[-1]) * 8
+    data.time = 7.3197e5 + np.pi
+    values = np.ctypeslib.as_array((ctypes.c_double * (span // 8)).from_address(base))
+    hits = np.flatnonzero(values == data.time)
+    if hits.size != 1:
+        raise HavSimError("internal: cannot locate mjData.time in this MuJoCo build")
+    out["OFF_TIME"] = int(hits[0]) * 8
+    return out
+
+
+def _cache_dir() -> Path:
+    root = os.environ.get("HAV_SIM_CACHE") or os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    folder = Path(root) / "hav-sim" / "kernels"
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        return folder
+    except OSError:
+        folder = Path(tempfile.gettempdir()) / f"hav-sim-kernels-{os.getuid() if hasattr(os, 'getuid') else 0}"
+        folder.mkdir(parents=True, exist_ok=True)
+        return folder
+
+
+@lru_cache(maxsize=1)
+def kernel():
+    """The compiled kernel module (``passive`` and ``act_dyn`` cfuncs) for this MuJoCo build."""
+    offs = offsets()
+    text = _TEMPLATE.read_text()
+    for name, value in offs.items():
+        text, n = re.subn(rf"(?m)^{name} = -1$", f"{name} = {value}", text)
+        if n != 1:
+            raise HavSimError(f"internal: kernel template lacks {name}")
+    key = hashlib.sha256(f"{mujoco.__version__}\n{text}".encode()).hexdigest()[:16]
+    path = _cache_dir() / f"hav_sim_kernel_{key}.py"
+    if not path.exists():
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(text)
+        os.replace(tmp, path)
+    spec = importlib.util.spec_from_file_location(f"hav_sim_kernel_{key}", path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+@contextlib.contextmanager
+def installed():
+    """Install the tool kernel as MuJoCo's passive-force and actuator-dynamics callbacks."""
+    k = kernel()
+    mujoco.set_mjcb_passive(k.passive.ctypes)
+    mujoco.set_mjcb_act_dyn(k.act_dyn.ctypes)
+    try:
+        yield k
+    finally:
+        mujoco.set_mjcb_passive(None)
+        mujoco.set_mjcb_act_dyn(None)
