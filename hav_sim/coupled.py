@@ -59,6 +59,7 @@ class Blow:
     peak_force_n: float = 0.0
     duration_s: float = 0.0
     on_workpiece: bool = True
+    contact_step_energy_j: float = 0.0  # striker kinetic energy at the first step start inside the contact
 
 
 def _text(model: mujoco.MjModel, name: str) -> str | None:
@@ -287,13 +288,20 @@ class RunState:
 class BlowTracker:
     """Blows from the state at the start of every step, one block of steps at a time.
 
+    The impact velocity is the striker's free flight extrapolated to the onset of the
+    contact: linearly through the last two step starts before it, with the onset time
+    interpolated between the last open and the first closed step start. (The first
+    closed step start is already up to one step into the contact, where the striker
+    loses speed fast; its kinetic energy is kept as ``contact_step_energy_j``, the
+    definition of hav-sim 0.1, for comparison with older logs.)
+
     Parameters
     ----------
     ts : ToolSetup
     model : mujoco.MjModel
-        The stepped model (the impact and workpiece tendons' coefficients, the striker's mass).
+        The stepped model (the impact and workpiece tendons' coefficients).
     mass : ndarray
-        Its mass matrix.
+        Its mass matrix (the striker's mass).
     """
 
     def __init__(self, ts: ToolSetup, model: mujoco.MjModel, mass: np.ndarray):
@@ -307,33 +315,37 @@ class BlowTracker:
         self.vin = ts.act[f"v_in:{ts.impact}"]
         self.blows: list[Blow] = []
         self.current: Blow | None = None
-        self.prev = (0.0, 0.0)  # (depth, time) at the start of the last step seen
+        self.tail = np.zeros((0, 3))  # (time, depth, striker velocity) of the last two step starts
 
     def feed(self, t: np.ndarray, q: np.ndarray, v: np.ndarray, act_after: np.ndarray) -> None:
         """Steps starting at times ``t`` in states (q, v); ``act_after`` the activations after each."""
         depth = self.lo - q @ self.coef
         rate = -(v @ self.coef)
-        closed = depth > 0
-        prev_closed = np.concatenate([[self.prev[0] > 0], closed[:-1]])
-        starts = np.flatnonzero(closed & ~prev_closed)
-        ends = np.flatnonzero(~closed & prev_closed)  # the first open step after a closed run
+        k0 = len(self.tail)
+        ext = np.vstack([self.tail, np.column_stack([t, depth, v[:, self.striker]])])
+        closed = ext[:, 1] > 0
+        starts = np.flatnonzero(closed[1:] & ~closed[:-1]) + 1
+        ends = np.flatnonzero(~closed[1:] & closed[:-1]) + 1 - k0  # block index of the first open step
+        starts, ends = starts[starts >= k0], ends[ends >= 0]
         vin = act_after[:, self.vin]
         ok = vin > 0  # the closing speed is known (set at a stage of an earlier step)
         force = self.k * depth * np.maximum(1.0 + self.chi * rate / np.where(ok, vin, 1.0), 0.0)
         if self.current is not None:  # a blow still in contact at the end of the last block
             self._close_or_carry(t, force, ok, 0, ends[0] if ends.size else len(t))
         for a in starts:
-            if rate[a] <= BLOW_MIN_SPEED:
-                continue
-            d0, t0 = self.prev if a == 0 else (depth[a - 1], t[a - 1])
-            frac = -d0 / (depth[a] - d0) if depth[a] != d0 else 1.0  # onset between two step starts
-            vel = float(v[a, self.striker])
-            on = self.tip is None or self.tip.params[3] - q[a] @ self.tip_coef > 0
-            self.current = Blow(float(t0 + frac * (t[a] - t0)), vel, 0.5 * self.m_striker * vel * vel,
-                                on_workpiece=bool(on))
-            later = ends[ends > a]
-            self._close_or_carry(t, force, ok, a, later[0] if later.size else len(t))
-        self.prev = (float(depth[-1]), float(t[-1]))
+            if rate[a - k0] > BLOW_MIN_SPEED:
+                self.current = self._onset(ext, a, q[a - k0])
+                later = ends[ends > a - k0]
+                self._close_or_carry(t, force, ok, a - k0, later[0] if later.size else len(t))
+        self.tail = ext[-2:]
+
+    def _onset(self, ext: np.ndarray, a: int, q_a: np.ndarray) -> Blow:
+        (t1, d1, v1), (t2, d2, v2) = ext[a - 1], ext[a]
+        t0 = t1 + (-d1 / (d2 - d1) if d2 != d1 else 1.0) * (t2 - t1)
+        vel = v1 if a < 2 else v1 + (v1 - ext[a - 2, 2]) / (t1 - ext[a - 2, 0]) * (t0 - t1)
+        on = self.tip is None or self.tip.params[3] - q_a @ self.tip_coef > 0
+        return Blow(float(t0), float(vel), 0.5 * self.m_striker * vel * vel, on_workpiece=bool(on),
+                    contact_step_energy_j=0.5 * self.m_striker * float(v2) ** 2)
 
     def _close_or_carry(self, t, force, ok, a: int, end: int) -> None:
         seg = force[a:end][ok[a:end]]

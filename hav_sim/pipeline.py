@@ -335,6 +335,8 @@ BLOW_SCHEMA = {
         "energy_j": {"type": "number", "description": "blow energy (striker kinetic energy at impact), J"},
         "peak_force_n": {"type": "number", "description": "peak striker-chisel contact force, N"},
         "duration_s": {"type": "number", "description": "contact duration, s"},
+        "contact_step_energy_j": {"type": "number",
+                                  "description": "striker kinetic energy at the first step inside the contact, J"},
         "interval_s": {"type": "number", "description": "time since the previous blow, s"},
     },
 }
@@ -391,12 +393,14 @@ def blow_statistics(blows: list, t_from: float, crank_hz: float) -> dict:
         return {"blows": len(sel), "crank_hz": crank_hz}
     times = np.array([b.time_s for b in sel])
     energy = np.array([b.energy_j for b in sel])
+    first_step = np.array([b.contact_step_energy_j for b in sel])
     vel = np.array([b.impact_velocity_m_s for b in sel])
     peak = np.array([b.peak_force_n for b in sel])
     rate = (len(sel) - 1) / (times[-1] - times[0])
     return {"blows": len(sel), "crank_hz": crank_hz, "blow_rate_hz": float(rate),
             "blows_per_revolution": float(rate / crank_hz),
             "energy_j_mean": float(energy.mean()), "energy_j_std": float(energy.std()),
+            "contact_step_energy_j_mean": float(first_step.mean()),
             "impact_velocity_m_s_mean": float(vel.mean()), "peak_force_n_mean": float(peak.mean()),
             "interval_s_cv": float(np.std(np.diff(times)) / np.mean(np.diff(times))),
             "on_workpiece_fraction": float(np.mean([b.on_workpiece for b in sel]))}

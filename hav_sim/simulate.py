@@ -457,9 +457,12 @@ def _step_within(limits: dict[str, float], detail: dict[str, str], output_rate_h
 
 
 #: Steps per contact time of the stiffest tool contact that ``timestep_s = "auto"`` takes.
-#: The timestep study (``tools/bench.py --case coupled``, README "Performance") found
-#: blow energy, a_hw and a_rms within 0.5 % of the run at half the step from here on.
-CONTACT_STEPS = 12
+#: The timestep study (``tools/bench.py --only coupled``, README "Performance"): blow
+#: energy, a_hw and a_rms of the chipping hammer change by less than 0.25 % when the step
+#: is halved from as coarse as 4.8 steps per contact (25 us), but the energy ledger's
+#: residual, RK4's energy error in the stiff contacts, grows as h^4: 0.2 % at 12 steps,
+#: 0.5 % at 9.6 and 7 % at 4.8. The rule keeps the ledger within 0.5 %.
+CONTACT_STEPS = 9.5
 
 
 def tool_timestep(dm: DrivenModel, output_rate_hz: float) -> tuple[float, str]:

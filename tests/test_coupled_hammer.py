@@ -25,7 +25,8 @@ def _run(tmp_path_factory, name: str, **changes) -> dict:
         text = text.replace(f"{key} = {getattr(scn.tool, key)!r}", f"{key} = {value!r}")
     if "hand_arm" in changes:
         text = text.replace('hand_arm = "bent_arm"', f'hand_arm = "{changes["hand_arm"]}"')
-    scn = scenario.parse(text, scn.path).with_overrides(duration_s=changes.get("duration_s"), settle_s=changes.get("settle_s"))
+    scn = scenario.parse(text, scn.path).with_overrides(duration_s=changes.get("duration_s"), settle_s=changes.get("settle_s"),
+                                                        timestep_s=changes.get("timestep_s"))
     out = tmp_path_factory.mktemp("coupled") / "run.mcap"
     summary = pipeline.run_scenario(scn, out)
     result = analysis.analyze(out)
@@ -40,25 +41,14 @@ def high_78(tmp_path_factory):
     return _run(tmp_path_factory, "chipping_hammer_coupled_high_speed_78N")
 
 
-# The recorded conditions (tests/data/coupled_baseline.json): 4 s with a 1 s settle.
 @pytest.fixture(scope="module")
 def low_78(tmp_path_factory):
-    return _run(tmp_path_factory, "chipping_hammer_coupled_low_speed_78N", duration_s=4.0, settle_s=1.0)
+    return _run(tmp_path_factory, "chipping_hammer_coupled_low_speed_78N", duration_s=3.0, settle_s=1.0)
 
 
 @pytest.fixture(scope="module")
 def low_118(tmp_path_factory):
-    return _run(tmp_path_factory, "chipping_hammer_coupled_low_speed_118N", duration_s=4.0, settle_s=1.0)
-
-
-@pytest.fixture(scope="module")
-def high_78_4s(tmp_path_factory):
-    return _run(tmp_path_factory, "chipping_hammer_coupled_high_speed_78N", duration_s=4.0, settle_s=1.0)
-
-
-@pytest.fixture(scope="module")
-def high_118(tmp_path_factory):
-    return _run(tmp_path_factory, "chipping_hammer_coupled_high_speed_118N", duration_s=4.0, settle_s=1.0)
+    return _run(tmp_path_factory, "chipping_hammer_coupled_low_speed_118N", duration_s=3.0, settle_s=1.0)
 
 
 @pytest.fixture(scope="module")
@@ -101,8 +91,10 @@ def test_handle_vibration_rises_with_speed(high_78, low_78):
     """Table 5.1: a_hw 4.55 -> 8.84 m/s^2 from dial 3 to dial 6 at 78 N.
 
     The model's rise (about 25 %) is smaller than the measured one (94 %); the test asks for
-    a rise well clear of the scatter of a 2 s average over 60-90 blows (blow energies
-    scatter by about 10 % from blow to blow).
+    a rise well clear of the scatter of a 2 s average over 60-90 blows. (The model runs
+    periodically: measured at the contact onset its blow energies vary by well under 1 %
+    from blow to blow; the 10 % once seen was the sampling at the first step inside the
+    contact.)
     """
     assert high_78["result"]["a_hw"] > 1.1 * low_78["result"]["a_hw"]
     assert high_78["summary"].a_rms > 1.2 * low_78["summary"].a_rms
@@ -142,24 +134,28 @@ def test_too_small_push_is_reported(tmp_path_factory):
                for w in run["result"]["warnings"])
 
 
-def test_same_physics_as_the_recorded_engine(low_78, low_118, high_78_4s, high_118):
-    """The compiled engine reproduces the blow energy, a_hw and a_rms of the four conditions
-    recorded with the earlier Python-callback engine within 0.5 %, and its ledger still closes."""
-    recorded = json.loads((Path(__file__).parent / "data" / "coupled_baseline.json").read_text())["runs"]
-    runs = {"low_speed_78N": low_78, "low_speed_118N": low_118, "high_speed_78N": high_78_4s,
-            "high_speed_118N": high_118}
-    for name, run in runs.items():
-        ref = recorded[f"chipping_hammer_coupled_{name}"]
-        assert run["stats"]["energy_j_mean"] == pytest.approx(ref["energy_j"], rel=5e-3), name
-        assert run["summary"].a_hw == pytest.approx(ref["a_hw"], rel=5e-3), name
-        assert run["summary"].a_rms == pytest.approx(ref["a_rms"], rel=5e-3), name
-        assert run["stats"]["blows"] == ref["blows"], name
-        assert abs(run["ledger"]["residual"]) < 0.01 * run["ledger"]["motor_work"], name
+@pytest.mark.parametrize("condition", ["low_speed_78N", "low_speed_118N", "high_speed_78N", "high_speed_118N"])
+def test_same_physics_as_the_recorded_engine(tmp_path_factory, condition):
+    """The compiled engine reproduces, at the recorded 1e-5 s step, the blow energy, a_hw and
+    a_rms of each condition recorded with the earlier Python-callback engine within 0.5 %.
+
+    The recorded blow energy was sampled at the first step start inside the contact; the
+    logs keep that figure as contact_step_energy_j for this comparison.
+    """
+    recorded = json.loads((Path(__file__).parent / "data" / "coupled_baseline.json").read_text())
+    ref = recorded["runs_2s"][f"chipping_hammer_coupled_{condition}"]
+    run = _run(tmp_path_factory, f"chipping_hammer_coupled_{condition}", duration_s=2.0, settle_s=1.0,
+               timestep_s=1e-5)
+    assert run["stats"]["contact_step_energy_j_mean"] == pytest.approx(ref["energy_j"], rel=5e-3)
+    assert run["summary"].a_hw == pytest.approx(ref["a_hw"], rel=5e-3)
+    assert run["summary"].a_rms == pytest.approx(ref["a_rms"], rel=5e-3)
+    assert run["stats"]["blows"] == ref["blows"]
+    assert run["ledger"]["residual"] / run["ledger"]["motor_work"] == pytest.approx(ref["residual"], rel=0.05)
 
 
 def test_auto_timestep_is_recorded_with_its_reason(high_78):
     meta = mcap_log.read_log(high_78["path"]).metadata["hav_sim.run"]
-    assert float(meta["timestep_s"]) == pytest.approx(1e-5)
+    assert float(meta["timestep_s"]) == pytest.approx(1.25e-5)
     assert "contact of striker_chisel" in meta["timestep_rule"]
 
 
