@@ -26,6 +26,7 @@ from hav_sim.tool import KERNEL_CRANK as CRANK
 from hav_sim.tool import KERNEL_GAS as GAS
 from hav_sim.tool import KERNEL_HEADER
 from hav_sim.tool import KERNEL_MAGIC as MAGIC
+from hav_sim.tool import KERNEL_COLLAPSED, KERNEL_STAGE
 
 OFF_TIME = -1
 OFF_ACT = -1
@@ -36,6 +37,7 @@ OFF_QFRC_PASSIVE = -1
 
 # Program header (indices into userdata); hav_sim.tool.program writes the same layout.
 H_MAGIC, H_STAGE, H_OMEGA, H_COLLAPSED, H_NREC, H_RATES, H_ACT0, H_MINVOL, H_MINV = range(KERNEL_HEADER)
+assert (H_STAGE, H_COLLAPSED) == (KERNEL_STAGE, KERNEL_COLLAPSED)
 H_PROG = KERNEL_HEADER
 
 

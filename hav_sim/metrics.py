@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
-from scipy.signal import get_window
 
 from hav_sim.errors import HavSimError
 
@@ -46,6 +45,8 @@ def cross_spectra(reference: np.ndarray, outputs: np.ndarray, fs: float, resolut
         raise HavSimError(f"--resolution: {resolution_hz:g} Hz needs {nperseg} samples per segment, "
                           f"but the analysed window holds {n}; use a resolution of at least {fs / n:.3g} Hz")
     step = max(1, int(round(nperseg * (1.0 - overlap))))
+    from scipy.signal import get_window  # scipy.signal costs a run's start-up ~0.5 s; only analyses need it
+
     win = get_window("hann", nperseg)
     scale = 1.0 / (fs * np.sum(win**2))
     # Channel-major, so that every segment is contiguous for the FFT.

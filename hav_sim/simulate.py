@@ -461,7 +461,7 @@ def _step_within(limits: dict[str, float], detail: dict[str, str], output_rate_h
 #: energy, a_hw and a_rms of the chipping hammer change by less than 0.25 % when the step
 #: is halved from as coarse as 4.8 steps per contact (25 us), but the energy ledger's
 #: residual, RK4's energy error in the stiff contacts, grows as h^4: 0.2 % at 12 steps,
-#: 0.5 % at 9.6 and 7 % at 4.8. The rule keeps the ledger within 0.5 %.
+#: 0.4-0.55 % at 9.6 and 7 % at 4.8. The rule keeps it well inside the ledger's 1 %.
 CONTACT_STEPS = 9.5
 
 
@@ -770,7 +770,8 @@ class Stepper:
             self.state[self._force_act] = force[0]
             ctrl[:, self._force_ids] = np.diff(force, axis=0) / dm.timestep
         with _native.installed() if self._tool else contextlib.nullcontext():
-            self.data.userdata[1] = 0.0  # the kernel's stage counter: each rollout starts a step
+            if self._tool:
+                self.data.userdata[tool.KERNEL_STAGE] = 0.0  # each rollout starts with a step's first stage
             states, sens = rollout.rollout(m, self.data, self.state[None], ctrl[None],
                                            control_spec=int(mujoco.mjtState.mjSTATE_CTRL), nstep=s1 - s0)
         states = states[0]
@@ -932,7 +933,7 @@ class _ToolRun:
         if np.abs(energy[:, 2]).max() > 100.0 * (abs(energy[:, 3]).max() + abs(self.stored0) + 1.0):
             raise HavSimError(f"simulation diverged near t = {t_now:.6g} s (stored energy grew beyond the motor "
                               "work); reduce simulation.timestep_s")
-        collapsed = float(self.stepper.data.userdata[3])  # the kernel's H_COLLAPSED
+        collapsed = float(self.stepper.data.userdata[tool.KERNEL_COLLAPSED])
         if collapsed >= 0.0:
             raise HavSimError(f"the air cushion collapsed (volume below {tool.MIN_VOLUME_RATIO:g} of its length at "
                               f"p0) at t = {collapsed:.6g} s; the tool parameters are outside the model's validity")

@@ -222,6 +222,8 @@ def elements(model: mujoco.MjModel) -> list[Element]:
 #: Layout constants shared with the compiled kernel (:mod:`hav_sim._tool_kernel`).
 KERNEL_MAGIC = 4.74711e7  # marks a userdata block as a tool program
 KERNEL_HEADER = 9
+#: Header slots written by the kernel: the RK4 stage counter, the time the cushion collapsed (-1: never).
+KERNEL_STAGE, KERNEL_COLLAPSED = 1, 3
 KERNEL_GAS, KERNEL_CRANK, KERNEL_CONTACT, KERNEL_DAMPER = 1, 2, 3, 4
 
 
