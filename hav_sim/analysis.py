@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hav_sim import biodynamics, mcap_log, metrics, vpa, weighting
+from hav_sim import biodynamics, mcap_log, metrics, validate, vpa, weighting
 from hav_sim.errors import HavSimError
 
 SUBSTRUCTURE_ORDER = ("fingers", "palm", "hand_back", "wrist", "elbow", "shoulder", "trunk")
@@ -72,8 +72,36 @@ def _model(run: dict, warnings: list[str]):
         return None
 
 
+def _meta_json(table: dict, key: str, default: str):
+    """A JSON value of the log's metadata; a damaged one is bad input, not a crash."""
+    try:
+        return json.loads(table.get(key, default))
+    except (json.JSONDecodeError, TypeError):
+        raise HavSimError(f"log metadata: {key}: got {validate.show(table.get(key))} "
+                          "(allowed: the JSON that hav-sim run wrote; the log was edited or damaged)") from None
+
+
+def _meta_float(table: dict, key: str, default: str) -> float:
+    """A number of the log's metadata, finite."""
+    try:
+        value = float(table.get(key, default))
+    except (TypeError, ValueError):
+        value = table.get(key)
+    return validate.finite(f"log metadata: {key}", value, "a finite number, as hav-sim run wrote it")
+
+
+def _finite_samples(log, path) -> None:
+    """Refuse a log with NaN or infinite samples: every metric of it would be NaN."""
+    for name, x in log.channels.items():
+        bad = ~np.isfinite(x)
+        if bad.any():
+            t = log.time_s[name][int(np.argmax(bad))]
+            raise HavSimError(f"log {path}: channel {name} has {int(bad.sum())} NaN or infinite samples (first "
+                              f"at t = {t:g} s) (allowed: finite samples only; the log was damaged or edited)")
+
+
 def _substructures(run: dict) -> dict[str, list[str]]:
-    subs = json.loads(run.get("substructures", "{}"))
+    subs = _meta_json(run, "substructures", "{}")
     ordered = {k: subs[k] for k in SUBSTRUCTURE_ORDER if k in subs}
     ordered.update({k: v for k, v in subs.items() if k not in ordered})
     return ordered
@@ -96,7 +124,7 @@ def frf_estimates(log: mcap_log.Log, sel: np.ndarray, band, resolution_hz: float
     ref = ("grip_acc_z" if location == "h" else "drive_acc_z") if fixture else "drive_acc_z"
     force = "support_force_z" if fixture else "driving_point_force_z"
     _need(log, [ref, force], "the DPMI")
-    contacts = [c for c in json.loads(log.metadata["hav_sim.run"].get("contacts", "{}"))]
+    contacts = [c for c in _meta_json(log.metadata["hav_sim.run"], "contacts", "{}")]
     forces = [force] + ([f"{c}_force_z" for c in contacts] if not fixture and len(contacts) > 1 else [])
     if fixture:
         forces.append("driving_point_force_z")
@@ -147,12 +175,14 @@ def analyze(path: str | Path, band_hz=(2.5, 1000.0), resolution_hz: float = 1.0,
     run = log.metadata.get("hav_sim.run")
     if not run or "drive_acc_z" not in log.channels:
         raise HavSimError(f"log {path}: not a hav-sim run log (no hav_sim.run metadata or drive channels)")
+    _finite_samples(log, path)
     fs = log.sample_rate_hz
-    f_lo, f_hi = (float(b) for b in band_hz)
-    if not 0 < f_lo < f_hi <= fs / 2:
+    f_lo, f_hi = (validate.finite("--band", float(b), "finite frequencies in Hz") for b in band_hz)
+    if not 0 < f_lo < f_hi:
+        raise HavSimError(f"--band: got {f_lo:g} {f_hi:g} (allowed: 0 < F1 < F2, in Hz)")
+    if not f_hi <= fs / 2:
         raise HavSimError(f"--band: {f_lo:g}-{f_hi:g} Hz is outside the logged range 0 < f <= {fs / 2:g} Hz")
-    if not resolution_hz > 0:
-        raise HavSimError("--resolution: must be a positive frequency in Hz")
+    validate.positive("--resolution", resolution_hz, "Hz")
     fixture = run.get("drive") == "fixture_z"
     if location not in (None, "b", "h"):
         raise HavSimError("--location: must be 'b' (fixture) or 'h' (handle)")
@@ -162,7 +192,7 @@ def analyze(path: str | Path, band_hz=(2.5, 1000.0), resolution_hz: float = 1.0,
     warnings = list(log.warnings)
     if not log.complete:
         warnings.append("the log is incomplete (interrupted or truncated); analysed up to its last complete chunk")
-    settle = float(run.get("settle_s", "0"))
+    settle = _meta_float(run, "settle_s", "0")
     sel = _window(log, settle)
     tool = log.metadata.get("hav_sim.tool")
     t = log.time_s["drive_acc_z"][sel]
@@ -188,7 +218,7 @@ def analyze(path: str | Path, band_hz=(2.5, 1000.0), resolution_hz: float = 1.0,
     result = {
         "log": str(path), "scenario": run.get("scenario_name", ""), "complete": log.complete, "warnings": warnings,
         "parameters": "; ".join(f"{role}: {Path(v['file']).name} ({v['source'].get('table', '')})"
-                                for role, v in json.loads(run.get("parameters", "{}")).items()),
+                                for role, v in _meta_json(run, "parameters", "{}").items()),
         "band_hz": [f_lo, f_hi], "window_s": [float(t[0]), float(t[-1] + 1 / fs)], "resolution_hz": resolution_hz,
         "location": location if fixture else "handle", "a_rms": a_rms, "a_hw": a_hw, "frf": frf,
         "excitation_psd": {"frequency_hz": f_p.tolist(), "psd": g_grip.tolist(), "psd_weighted": g_grip_w.tolist()},
@@ -197,9 +227,9 @@ def analyze(path: str | Path, band_hz=(2.5, 1000.0), resolution_hz: float = 1.0,
     }
     if tool is not None:
         # A free-running tool: what the run found out about its own operation.
-        result["tool"] = {"blow_statistics": json.loads(tool.get("blow_statistics", "{}")),
-                          "energy_ledger_j": json.loads(tool.get("energy_ledger_j", "{}"))}
-        warnings.extend(json.loads(tool.get("warnings", "[]")))
+        result["tool"] = {"blow_statistics": _meta_json(tool, "blow_statistics", "{}"),
+                          "energy_ledger_j": _meta_json(tool, "energy_ledger_j", "{}")}
+        warnings.extend(_meta_json(tool, "warnings", "[]"))
     if exposure_hours is not None:
         if not exposure_hours > 0:
             raise HavSimError("--exposure-hours: must be a positive number of hours")
@@ -222,7 +252,7 @@ def analyze(path: str | Path, band_hz=(2.5, 1000.0), resolution_hz: float = 1.0,
 
 
 def _vpa(result, log, run, sel, fl, A, band, centers, resolution_hz, model, warnings) -> None:
-    dampers = json.loads(run.get("dampers", "{}"))
+    dampers = _meta_json(run, "dampers", "{}")
     subs = _substructures(run)
     if not subs or not dampers:
         warnings.append("the log declares no substructures or dampers; VPA is left out")
@@ -238,7 +268,7 @@ def _vpa(result, log, run, sel, fl, A, band, centers, resolution_hz, model, warn
     line_power = {t: dampers[t] * np.abs(V[i]) ** 2 / 2.0 for i, t in enumerate(names)}
     per_sub = _by_substructure(line_power, subs)
     result["vpa_time_mw"] = _mw({k: v[in_band].sum() for k, v in per_sub.items()})
-    random = json.loads(run.get("excitation", "{}")).get("kind") in RANDOM_KINDS
+    random = _meta_json(run, "excitation", "{}").get("kind") in RANDOM_KINDS
     # Each line of a Gaussian random signal carries an exponentially distributed power
     # (std = mean), so the ensemble standard deviation of a band sum is sqrt(sum p_k^2).
     result["vpa_time_uncertainty_mw"] = _mw({k: np.sqrt((v[in_band] ** 2).sum()) if random else 0.0

@@ -9,14 +9,17 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import math
 import os
+import signal
 import sys
 import traceback
+import warnings
 from pathlib import Path
 
 import numpy as np
 
-from hav_sim import __version__, assembly, biodynamics, linear, modal, models, params
+from hav_sim import __version__, assembly, biodynamics, linear, modal, models, outputs, params, validate
 from hav_sim.errors import HavSimError
 
 
@@ -78,6 +81,7 @@ def build_parser() -> argparse.ArgumentParser:
     cancel.add_argument("--bare", metavar="LOG", help="handle inertia cancellation by a bare-handle run log")
     p.add_argument("--exposure-hours", type=float, metavar="H", help="daily exposure time for A(8) and the EU verdict")
     p.add_argument("--report", metavar="DIR", help="write report.md, summary.json and figures to DIR")
+    p.add_argument("--force", action="store_true", help="overwrite an existing report in DIR")
     p.add_argument("--no-model", action="store_true", help="skip the model's frequency-domain results")
     p.add_argument("--json", action="store_true", help="print the JSON summary")
 
@@ -149,6 +153,29 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _null_non_finite(obj, where: str, bad: list[str]):
+    """``obj`` with every NaN or infinity replaced by None; their paths go to ``bad``."""
+    if isinstance(obj, float) and not math.isfinite(obj):
+        bad.append(where or "value")
+        return None
+    if isinstance(obj, dict):
+        return {k: _null_non_finite(v, f"{where}.{k}" if where else str(k), bad) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_null_non_finite(v, f"{where}[{i}]", bad) for i, v in enumerate(obj)]
+    return obj
+
+
+def _print_json(doc, **kwargs) -> None:
+    """Print strict JSON: NaN and Infinity are not JSON, so they become null, with a warning."""
+    bad: list[str] = []
+    clean = _null_non_finite(doc, "", bad)
+    if bad:
+        shown = ", ".join(bad[:5]) + (f" and {len(bad) - 5} more" if len(bad) > 5 else "")
+        print(f"hav-sim: warning: {len(bad)} values are not finite numbers and are printed as null: {shown}",
+              file=sys.stderr)
+    print(json.dumps(clean, allow_nan=False, **kwargs))
+
+
 def _parameter_set(args) -> params.ParameterSet | None:
     if args.model in models.HOLDER_MODELS:
         raise HavSimError(f"model: {args.model!r} is a holder, not a hand-arm model; use 'hav-sim handle' "
@@ -188,7 +215,7 @@ def cmd_modes(args) -> int:
                 for m in result
             ],
         }
-        print(json.dumps(doc, indent=2))
+        _print_json(doc, indent=2)
         return 0
     print(f"{asm.name} — {', '.join(ps.label for ps in asm.parameter_sets.values()) or 'MJCF defaults'}")
     print(f"{'natural (Hz)':>13} {'damped (Hz)':>12} {'zeta':>7}  dominant")
@@ -215,12 +242,11 @@ def frf_document(asm: assembly.Assembly, freqs: np.ndarray) -> dict:
 def cmd_frf(args) -> int:
     if not 0 < args.fmin < args.fmax:
         raise HavSimError(f"--fmin/--fmax: need 0 < fmin < fmax, got {args.fmin:g} and {args.fmax:g}")
-    if args.points < 2:
-        raise HavSimError("--points: need at least 2")
+    validate.count("--points", args.points, 2, validate.MAX_FRF_POINTS)
     asm = assembly.handle_driven(args.model, _parameter_set(args))
     doc = frf_document(asm, np.geomspace(args.fmin, args.fmax, args.points))
     if args.json:
-        print(json.dumps(doc))
+        _print_json(doc)
         return 0
     columns = {"dpmi": doc["dpmi"]}
     columns.update({k: v for k, v in doc.items() if k.startswith("dpmi_")})
@@ -308,7 +334,7 @@ def cmd_handle(args) -> int:
             raise HavSimError("--design: needs --fmax HZ")
         doc = handle_design(args.fmax, args.error, args.preset)
         if args.json:
-            print(json.dumps(doc, indent=2))
+            _print_json(doc, indent=2)
         else:
             print(f"to measure up to {doc['fmax_hz']:g} Hz within {100 * doc['error']:g} %: handle f_n >= "
                   f"{doc['fn_base_hz']:.0f} Hz with base acceleration ({doc['ratio_base']:.2f} f_max), "
@@ -317,7 +343,7 @@ def cmd_handle(args) -> int:
         return 0
     doc = handle_document(args.fn, args.preset)
     if args.json:
-        print(json.dumps(doc, indent=2))
+        _print_json(doc, indent=2)
         return 0
     print(f"handle {doc['preset']}: f_n = {doc['fn_hz']:.1f} Hz, second mode {doc['second_mode_hz']:.1f} Hz")
     print(f"  k_h = {doc['k_h'] / 1e3:.0f} kN/m, c_h = {doc['c_h']:.2f} N s/m")
@@ -331,9 +357,7 @@ def cmd_run(args) -> int:
     scn = scenario.load(args.scenario).with_overrides(
         duration_s=args.duration, settle_s=args.settle, seed=args.seed, integrator=args.integrator,
         timestep_s=args.timestep)
-    out = Path(args.output) if args.output else pipeline.default_output(scn)
-    if out.exists() and not args.force:
-        raise HavSimError(f"output: {out} exists; use --force to overwrite")
+    out = outputs.check_target(args.output if args.output else pipeline.default_output(scn), args.force)
     bar = None
     if not args.no_progress:
         from tqdm import tqdm
@@ -347,11 +371,15 @@ def cmd_run(args) -> int:
 
     try:
         summary = pipeline.run_scenario(scn, out, force=args.force, progress=progress if bar else None)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
+        from hav_sim import mcap_log
+
         if bar:
             bar.close()
-        print(f"hav-sim: interrupted; the log up to there is in {out}, marked incomplete", file=sys.stderr)
-        return 130
+        why = str(exc) if isinstance(exc, Terminated) else "interrupted"
+        print(f"hav-sim: {why}; the log up to there is in {mcap_log.final_path(out)}, marked incomplete",
+              file=sys.stderr)
+        return 128 + exc.signum if isinstance(exc, Terminated) else 130
     finally:
         if bar:
             bar.close()
@@ -381,23 +409,59 @@ def _vpa_table(result: dict) -> str:
     return "\n".join(lines)
 
 
+REPORT_SUFFIXES = (".md", ".json", ".png", ".svg", ".pdf")
+
+
+def _report_folder(path: str, force: bool) -> Path:
+    """Check a --report folder before any work: a report already there needs --force."""
+    folder = outputs.check_target(path, force, "--report", folder=True)
+    if folder.is_dir() and not force:
+        there = sorted(p.name for p in folder.iterdir() if p.suffix in REPORT_SUFFIXES and not p.name.startswith("."))
+        if there:
+            raise HavSimError(f"--report: {folder} already holds {', '.join(there[:3])}"
+                              f"{' ...' if len(there) > 3 else ''}; use --force to overwrite")
+    return folder
+
+
+def _publish_report(folder: Path, write) -> None:
+    """Run ``write(tmp)`` into a hidden folder inside ``folder``, then move each file in.
+
+    Each file replaces its old version by one rename, so a failure part-way leaves the
+    previous report's files whole, and a second writer of the same folder is refused.
+    """
+    import shutil
+    import tempfile
+
+    with outputs.OutputLock(folder / "report", "--report"):
+        tmp = Path(tempfile.mkdtemp(prefix=".report-", dir=folder))
+        try:
+            write(tmp)
+            for f in sorted(tmp.iterdir()):
+                os.replace(f, folder / f.name)
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
 def cmd_analyze(args) -> int:
     from hav_sim import analysis
 
+    if args.cancel_mass is not None:
+        validate.positive("--cancel-mass", args.cancel_mass, "kg")
+    folder = _report_folder(args.report, args.force) if args.report else None
     result = analysis.analyze(args.log, args.band, args.resolution, args.location, args.cancel_mass, args.bare,
                               args.exposure_hours, model=not args.no_model)
-    if args.report:
+    if folder is not None:
         from hav_sim import plots, report
 
-        figures = plots.make_figures(result, Path(args.report))
-        path = report.write_report(result, Path(args.report), figures)
+        _publish_report(folder, lambda tmp: report.write_report(result, tmp, plots.make_figures(result, tmp)))
         if not args.json:
-            print(f"wrote {path}")
+            print(f"wrote {folder / 'report.md'}")
     if args.json:
-        print(json.dumps(_summary(result)))
+        _print_json(_summary(result))
         return 0
     for w in result["warnings"]:
-        print(f"warning: {w}", file=sys.stderr)
+        if w not in _WARNED:
+            print(f"warning: {w}", file=sys.stderr)
     print(f"{result['scenario']}: a_rms = {result['a_rms']:.4g} m/s^2, a_hw = {result['a_hw']:.4g} m/s^2, "
           f"band {result['band_hz'][0]:g}-{result['band_hz'][1]:g} Hz, window {result['window_s'][0]:g}-"
           f"{result['window_s'][1]:g} s")
@@ -417,9 +481,7 @@ def cmd_vpa(args) -> int:
 
     scn = scenario.load(args.scenario).with_overrides(duration_s=args.duration, settle_s=args.settle, seed=args.seed)
     with tempfile.TemporaryDirectory() as tmp:
-        out = Path(args.output) if args.output else Path(tmp) / "vpa.mcap"
-        if out.exists() and not args.force:
-            raise HavSimError(f"output: {out} exists; use --force to overwrite")
+        out = outputs.check_target(args.output if args.output else Path(tmp) / "vpa.mcap", args.force)
         pipeline.run_scenario(scn, out, force=args.force)
         result = analysis.analyze(out, args.band)
     if "vpa_frequency_mw" not in result:
@@ -428,7 +490,7 @@ def cmd_vpa(args) -> int:
            "difference_pct": result["difference_pct"], "time_uncertainty_mw": result["vpa_time_uncertainty_mw"],
            "band_hz": result["band_hz"], "window_s": result["window_s"], "a_hw": result["a_hw"], "a_rms": result["a_rms"]}
     if args.json:
-        print(json.dumps(doc))
+        _print_json(doc)
         return 0
     print(f"{scn.name}: VPA over {doc['band_hz'][0]:g}-{doc['band_hz'][1]:g} Hz, analysis window "
           f"{doc['window_s'][0]:g}-{doc['window_s'][1]:g} s, a_hw = {doc['a_hw']:.4g} m/s^2")
@@ -445,14 +507,12 @@ def cmd_exposure(args) -> int:
             a, h = (float(x) for x in text.split(":"))
         except ValueError:
             raise HavSimError(f"tasks: {text!r} is not AHV:HOURS, e.g. 4.6:2") from None
-        if a < 0 or h <= 0:
-            raise HavSimError(f"tasks: {text!r}: need a_hv >= 0 m/s^2 and hours > 0")
         tasks.append((a, h))
     a8 = weighting.daily_exposure(tasks)
     doc = {"tasks": [{"a_hv_m_s2": a, "hours": h, "a8_m_s2": weighting.daily_exposure([(a, h)])} for a, h in tasks],
            "a8_m_s2": a8, "verdict": weighting.eu_verdict(a8)}
     if args.json:
-        print(json.dumps(doc))
+        _print_json(doc)
     else:
         print(f"A(8) = {a8:.3g} m/s^2: {doc['verdict']}")
     return 0
@@ -474,7 +534,7 @@ def cmd_sensitivity(args) -> int:
     doc["variation_effects"] = sensitivity.variation_effects(args.model, ps, freqs)
     doc["model"], doc["parameters"] = name, ps.path.name
     if args.json:
-        print(json.dumps(doc))
+        _print_json(doc)
         return 0
     print(f"{name} ({ps.path.name}): max |S| over the masses' responses, {args.fmin:g}-{args.fmax:g} Hz, "
           f"{100 * args.step:g} % change")
@@ -501,6 +561,9 @@ def _pairs(text: str | None, what: str) -> dict[str, float]:
 def cmd_fit(args) -> int:
     from hav_sim import identify
 
+    if args.output:
+        outputs.check_target(args.output, args.force, "--output")
+    folder = _report_folder(args.report, args.force) if args.report else None
     targets = identify.read_targets(args.targets)
     path = models.model_file(args.model)
     name = args.model if args.model in models.HAND_ARM_MODELS else path.stem
@@ -527,41 +590,44 @@ def cmd_fit(args) -> int:
            "variants": {v: {"cost": r.cost, "rms_error": r.rms_error} for v, r in results.items()},
            "modes": [{"natural_hz": m.natural_hz, "damped_hz": m.damped_hz, "damping_ratio": m.damping_ratio,
                       "dominant_dof": m.dominant_dof} for m in ev_modes]}
-    if args.report:
-        from hav_sim import plots
-
-        rep = Path(args.report)
-        rep.mkdir(parents=True, exist_ok=True)
-        fitted = identify.fitted_responses(args.model, start, result.values, targets)
-        keys = [k for k in targets.magnitude if k in fitted]
-        fig = plots.fit_figure(targets.frequency_hz, {k: targets.magnitude[k] for k in keys},
-                               {k: abs(fitted[k]) for k in keys}, f"{name}: fit ({result.variant}) of {Path(args.targets).name}")
-        fig.savefig(rep / "fit.png", dpi=120)
-        lines = [f"# hav-sim fit: {name}", "", f"targets: `{args.targets}`, variant {result.variant}, "
-                 f"{args.starts} starts, eta {args.eta:g}, cost {result.cost:.6g}", "",
-                 "| response | rms relative error |", "|---|---|"]
-        lines += [f"| {k} | {100 * v:.2f} % |" for k, v in result.rms_error.items()]
-        if len(results) > 1:
-            keys_all = list(result.rms_error)
-            lines += ["", "Comparison of the error functions (rms relative error of each response):", "",
-                      "| variant | " + " | ".join(keys_all) + " |", "|---|" + "---|" * len(keys_all)]
-            lines += [f"| {v} | " + " | ".join(f"{100 * r.rms_error[k]:.1f} %" for k in keys_all) + " |"
-                      for v, r in results.items()]
-        lines += ["", "| parameter | value (SI) |", "|---|---|"] + [f"| {k} | {v:.6g} |" for k, v in result.values.items()]
-        if ev_modes:
-            lines += ["", "| natural (Hz) | damped (Hz) | zeta | dominant |", "|---|---|---|---|"]
-            lines += [f"| {m.natural_hz:.2f} | {'over-damped' if m.damped_hz is None else f'{m.damped_hz:.2f}'} | "
-                      f"{m.damping_ratio:.3f} | {m.dominant_dof} |" for m in ev_modes]
-        lines += ["", "![targets vs fit](fit.png)", ""]
-        (rep / "report.md").write_text("\n".join(lines))
+    if folder is not None:
+        _publish_report(folder, lambda tmp: _fit_report(tmp, args, name, start, targets, result, results, ev_modes))
     if args.json:
-        print(json.dumps(doc))
+        _print_json(doc)
         return 0
     print(f"{name}: fit ({result.variant}) cost {result.cost:.6g}; rms relative errors: "
           + ", ".join(f"{k} {100 * v:.2f} %" for k, v in result.rms_error.items()))
     if args.output:
         print(f"wrote {args.output}")
     return 0
+
+
+def _fit_report(rep: Path, args, name, start, targets, result, results, ev_modes) -> None:
+    """report.md and fit.png of a fit."""
+    from hav_sim import identify, plots
+
+    fitted = identify.fitted_responses(args.model, start, result.values, targets)
+    keys = [k for k in targets.magnitude if k in fitted]
+    fig = plots.fit_figure(targets.frequency_hz, {k: targets.magnitude[k] for k in keys},
+                           {k: abs(fitted[k]) for k in keys}, f"{name}: fit ({result.variant}) of {Path(args.targets).name}")
+    fig.savefig(rep / "fit.png", dpi=120)
+    lines = [f"# hav-sim fit: {name}", "", f"targets: `{args.targets}`, variant {result.variant}, "
+             f"{args.starts} starts, eta {args.eta:g}, cost {result.cost:.6g}", "",
+             "| response | rms relative error |", "|---|---|"]
+    lines += [f"| {k} | {100 * v:.2f} % |" for k, v in result.rms_error.items()]
+    if len(results) > 1:
+        keys_all = list(result.rms_error)
+        lines += ["", "Comparison of the error functions (rms relative error of each response):", "",
+                  "| variant | " + " | ".join(keys_all) + " |", "|---|" + "---|" * len(keys_all)]
+        lines += [f"| {v} | " + " | ".join(f"{100 * r.rms_error[k]:.1f} %" for k in keys_all) + " |"
+                  for v, r in results.items()]
+    lines += ["", "| parameter | value (SI) |", "|---|---|"] + [f"| {k} | {v:.6g} |" for k, v in result.values.items()]
+    if ev_modes:
+        lines += ["", "| natural (Hz) | damped (Hz) | zeta | dominant |", "|---|---|---|---|"]
+        lines += [f"| {m.natural_hz:.2f} | {'over-damped' if m.damped_hz is None else f'{m.damped_hz:.2f}'} | "
+                  f"{m.damping_ratio:.3f} | {m.dominant_dof} |" for m in ev_modes]
+    lines += ["", "![targets vs fit](fit.png)", ""]
+    (rep / "report.md").write_text("\n".join(lines))
 
 
 def cmd_sweep(args) -> int:
@@ -589,14 +655,60 @@ COMMANDS = {"sweep": cmd_sweep, "fit": cmd_fit, "sensitivity": cmd_sensitivity, 
             "vpa": cmd_vpa, "exposure": cmd_exposure}
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM or SIGHUP (kill, timeout, a closed terminal, a container stop).
+
+    A KeyboardInterrupt, so that it unwinds exactly like Ctrl-C: every open log is closed
+    with its footer and marked incomplete on the way out.
+    """
+
+    def __init__(self, signum: int):
+        super().__init__(f"stopped by {signal.Signals(signum).name}")
+        self.signum = signum
+
+
+def _on_signal(signum, frame) -> None:
+    for sig in _SIGNALS:  # a second signal must not interrupt the log's closing
+        signal.signal(sig, signal.SIG_IGN)
+    raise Terminated(signum)
+
+
+_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
+_WARNED: list[str] = []
+
+
+def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    # Python's default shows the source line; a user needs the message, once.
+    text = " ".join(str(message).split())
+    if text not in _WARNED:
+        _WARNED.append(text)
+        print(f"hav-sim: warning: {text}", file=sys.stderr)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``hav-sim`` console script."""
+    previous = {sig: signal.signal(sig, _on_signal) for sig in _SIGNALS}
+    _WARNED.clear()
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("default")
+            warnings.showwarning = _one_line_warning
+            return _main(argv)
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def _main(argv: list[str] | None) -> int:
     try:
         args = build_parser().parse_args(argv)
         return COMMANDS[args.command](args)
     except HavSimError as exc:
         print(f"hav-sim: error: {exc}", file=sys.stderr)
         return 2
+    except Terminated as exc:
+        print(f"hav-sim: {exc}", file=sys.stderr)
+        return 128 + exc.signum
     except KeyboardInterrupt:
         print("hav-sim: interrupted", file=sys.stderr)
         return 130

@@ -29,12 +29,23 @@ A hand-arm model also has a body ``grip`` with a slide joint ``grip_z``: the han
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
 
 from hav_sim.errors import HavSimError
+
+
+def _mujoco_warning(message: str) -> None:
+    # MuJoCo's default handler prints to stdout and appends to MUJOCO_LOG.TXT in the
+    # working folder; a library must do neither. Python's warnings carry it instead,
+    # and the CLI prints those as one line.
+    warnings.warn(f"MuJoCo: {' '.join(str(message).split())}", RuntimeWarning, stacklevel=2)
+
+
+mujoco.set_mju_user_warning(_mujoco_warning)
 
 GRIP_BODY = "grip"
 GRIP_JOINT = "grip_z"

@@ -34,6 +34,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from hav_sim import validate
 from hav_sim.errors import HavSimError
 from hav_sim.weighting import w_h
 
@@ -54,43 +55,9 @@ _CHUNK_ELEMENTS = 1 << 18  # direct summation: bound on the (samples x component
 # --------------------------------------------------------------------------- validation
 
 
-def _show(value: Any) -> str:
-    """A short one-line rendering of a bad value (numpy reprs span lines)."""
-    text = " ".join(repr(value).split())
-    return text if len(text) <= 60 else text[:57] + "..."
-
-
-def _is_real(value: Any) -> bool:
-    # bool is an int subclass, but True m/s^2 is a typo, not a number
-    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
-
-
-def _finite(name: str, value: Any, allowed: str = "a finite number") -> float:
-    if not _is_real(value) or not math.isfinite(float(value)):
-        raise HavSimError(f"{name}: got {_show(value)} (allowed: {allowed})")
-    return float(value)
-
-
-def _positive(name: str, value: Any, unit: str = "") -> float:
-    allowed = f"a finite number > 0{' ' + unit if unit else ''}"
-    x = _finite(name, value, allowed)
-    if x <= 0:
-        raise HavSimError(f"{name}: got {_show(value)} (allowed: {allowed})")
-    return x
-
-
-def _nonnegative(name: str, value: Any, unit: str = "") -> float:
-    allowed = f"a finite number >= 0{' ' + unit if unit else ''}"
-    x = _finite(name, value, allowed)
-    if x < 0:
-        raise HavSimError(f"{name}: got {_show(value)} (allowed: {allowed})")
-    return x
-
-
-def _count(name: str, value: Any, minimum: int) -> int:
-    if not isinstance(value, (int, np.integer)) or isinstance(value, (bool, np.bool_)) or value < minimum:
-        raise HavSimError(f"{name}: got {_show(value)} (allowed: an integer >= {minimum})")
-    return int(value)
+# The shared helpers (hav_sim.validate), under the names this module has always used.
+_show, _is_real, _finite, _positive, _nonnegative, _count = (
+    validate.show, validate.is_real, validate.finite, validate.positive, validate.nonnegative, validate.count)
 
 
 def _seed(value: Any) -> int:

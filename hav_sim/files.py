@@ -6,6 +6,7 @@ import tomllib
 from pathlib import Path
 
 from hav_sim.errors import HavSimError
+from hav_sim.validate import read_text
 
 
 def read_toml(path: str | Path, what: str) -> tuple[dict, str]:
@@ -19,15 +20,10 @@ def read_toml(path: str | Path, what: str) -> tuple[dict, str]:
     Raises
     ------
     HavSimError
-        If the file is missing or unreadable, or is not valid TOML.
+        If the file is missing or unreadable, too large, not UTF-8, or not valid TOML.
     """
     path = Path(path)
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise HavSimError(f"{what}: file {str(path)!r} does not exist") from None
-    except OSError as exc:
-        raise HavSimError(f"{what}: cannot read {str(path)!r}: {exc.strerror}") from None
+    text = read_text(path, what)
     return parse_toml(text, path.name), text
 
 

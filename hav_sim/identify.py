@@ -29,7 +29,7 @@ import mujoco
 import numpy as np
 from scipy.optimize import least_squares
 
-from hav_sim import assembly, biodynamics, conventions, linear, modal, models, params
+from hav_sim import assembly, biodynamics, conventions, linear, modal, models, outputs, params
 from hav_sim.errors import HavSimError
 
 VARIANTS = ("combined", "dpmi", "transmissibility")
@@ -261,8 +261,7 @@ def fit(model: str, targets: Targets, start: params.ParameterSet, variant: str =
 
 def write_parameter_file(result: FitResult, model: str, path: Path, targets: Targets, force: bool = False) -> Path:
     """Write the fitted set as a parameter file every other command can use."""
-    if path.exists() and not force:
-        raise HavSimError(f"output: {path} exists; use --force to overwrite")
+    outputs.check_target(path, force)
     spec = mujoco.MjSpec.from_file(str(models.model_file(model)))
     ann = conventions.parse(spec)
     kinds = params.target_quantities(spec, ann)
@@ -275,8 +274,7 @@ def write_parameter_file(result: FitResult, model: str, path: Path, targets: Tar
              "[selection]", f'model = "{name}"', f'basis = "{result.variant}"', "", "[parameters]"]
     for s, v in result.values.items():
         lines.append(f'{s} = "{v:.10g} {unit[kinds[ann.params[s][0]]]}"')
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text("\n".join(lines) + "\n")
+    outputs.write_text(path, "\n".join(lines) + "\n", force)
     return path
 
 

@@ -23,6 +23,7 @@ up to its last complete chunk, with a warning.
 
 from __future__ import annotations
 
+import os
 import io
 import json
 import math
@@ -44,7 +45,7 @@ from mcap.records import Attachment, Channel as McapChannel, Chunk, Message, Mes
 from mcap.stream_reader import StreamReader, get_chunk_data_stream
 from mcap.writer import CompressionType, IndexType, Writer
 
-from hav_sim import __version__
+from hav_sim import __version__, outputs
 from hav_sim.errors import HavSimError
 
 PREVIEW_TOPIC = "/hav/preview"
@@ -494,6 +495,7 @@ class LogWriter:
                  metadata: dict[str, str], attachments=(), preview=(), preview_decimation: int = 10,
                  frames=(), force: bool = False, compression: str = "lz4"):
         self.path = Path(path)
+        self._requested = self.path
         if compression not in COMPRESSIONS:
             raise HavSimError(f"compression: must be one of {', '.join(COMPRESSIONS)}, got {compression!r}")
         self.compression = COMPRESSIONS[compression]
@@ -520,6 +522,8 @@ class LogWriter:
             self._channel_ids = self._register_channels()
         except BaseException:
             self._file.close()  # nothing useful was written; do not keep the handle
+            os.unlink(self._tmp)
+            self._lock.release()
             raise
         self._closed = False
         self._sequence = dict.fromkeys(self._channel_ids.values(), 0)
@@ -539,18 +543,33 @@ class LogWriter:
         return out
 
     def _open(self, force: bool) -> BinaryIO:
-        """Create the folder and open the file (exclusive unless ``force``)."""
-        if self.path.exists() and not force:
-            raise HavSimError(f"output: {self.path} exists; use --force to overwrite")
-        if self.path.is_dir():
-            raise HavSimError(f"output: {self.path} is a folder")
+        """Lock the output and open its temporary file (the final name appears at close)."""
+        outputs.check_target(self.path, force)
+        self._force = force
+        self._lock = outputs.OutputLock(self.path).acquire()
+        self._tmp = outputs.temporary(self.path)
         try:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            return open(self.path, "wb" if force else "xb")
-        except FileExistsError:
-            raise HavSimError(f"output: {self.path} exists; use --force to overwrite") from None
+            return open(self._tmp, "xb")
         except OSError as exc:
+            self._lock.release()
             raise HavSimError(f"output: cannot write {self.path}: {exc.strerror}") from None
+
+    def _place(self, complete: bool) -> None:
+        """Move the closed temporary file to its final name, and unlock.
+
+        An incomplete log (interrupted, or a diverged run) does not replace an existing
+        file: it goes to ``partial_path(path)`` so the previous good log survives.
+        """
+        try:
+            if complete or not self.path.exists():
+                outputs.commit(self._tmp, self.path, self._force or not complete)
+            else:
+                target = partial_path(self.path)
+                os.replace(self._tmp, target)
+                self.path = target
+            _FINAL[self._requested] = self.path
+        finally:
+            self._lock.release()
 
     def _start(self, run: dict[str, str], files: list[tuple[str, str, bytes]]) -> Writer:
         """Start the MCAP writer and write the run metadata and the attachments."""
@@ -812,6 +831,7 @@ class LogWriter:
             self._writer.finish()
         finally:
             self._file.close()
+            self._place(complete)
 
     def __enter__(self) -> LogWriter:
         """Return the writer itself."""
@@ -824,6 +844,20 @@ class LogWriter:
         else:
             self.close(complete=False, reason=_one_line(exc))
         return False  # re-raise
+
+
+_FINAL: dict[Path, Path] = {}  # requested output -> where its last writer left the file
+
+
+def partial_path(path: str | Path) -> Path:
+    """Where an incomplete log goes when ``path`` already holds a log: ``<stem>.incomplete<suffix>``."""
+    path = Path(path)
+    return path.with_name(f"{path.stem}.incomplete{path.suffix}")
+
+
+def final_path(path: str | Path) -> Path:
+    """Where the last LogWriter of ``path`` in this process left its file (``path`` itself if none)."""
+    return _FINAL.get(Path(path), Path(path))
 
 
 def _components(values: dict, keys: str, default: float | None, **special: float) -> dict[str, float]:

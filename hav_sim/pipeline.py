@@ -291,7 +291,7 @@ def run_scenario(scn: Scenario, out: Path, force: bool = False, progress=None) -
                 energy = block.data["/hav/energy"][-1]
         except HavSimError as exc:
             writer.close(complete=False, reason=str(exc))
-            raise HavSimError(f"{exc}; the log up to there is in {out}, marked incomplete") from None
+            raise HavSimError(f"{exc}; the log up to there is in {writer.path}, marked incomplete") from None
         writer.close(complete=True)
     # Residual of the energy ledger relative to the energy put in (last sample).
     closure = float(energy[4] / energy[3]) if energy is not None and energy[3] != 0 else None
@@ -415,7 +415,7 @@ def run_tool(scn: Scenario, out: Path, force: bool = False, progress=None) -> Ru
                 written = len(state.blows)
         except HavSimError as exc:
             writer.close(complete=False, reason=str(exc))
-            raise HavSimError(f"{exc}; the log up to there is in {out}, marked incomplete") from None
+            raise HavSimError(f"{exc}; the log up to there is in {writer.path}, marked incomplete") from None
         stats = blow_statistics(state.blows, sim.settle_s, tm.crank_hz)
         warnings = _tool_warnings(stats, state, tm)
         writer.add_metadata("hav_sim.tool", {

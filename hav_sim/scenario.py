@@ -13,11 +13,12 @@ Checks that need the assembled model (the timestep's stability limit) are made b
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from hav_sim import models, params
+from hav_sim import models, params, validate
 from hav_sim.errors import HavSimError
 from hav_sim.files import parse_toml, read_toml
 
@@ -91,6 +92,10 @@ class Scenario:
         given = {k: v for k, v in changes.items() if v is not None}
         if not given:
             return self
+        fixed = self.excitation.get("seed")
+        if "seed" in given and fixed is not None and given["seed"] != fixed:
+            raise HavSimError(f"--seed: the scenario fixes excitation.seed = {fixed}, which the excitation would "
+                              f"use instead of {given['seed']} (allowed: --seed {fixed}, or remove excitation.seed)")
         sim = _simulation({**self.simulation.__dict__, **given}, "command line")
         return replace(self, simulation=sim, overrides={**self.overrides, **given})
 
@@ -98,7 +103,8 @@ class Scenario:
 _TYPES = {float: (int, float), int: (int,), str: (str,), bool: (bool,)}
 
 
-def _get(table: dict, key: str, kind: type, where: str, default=None, choices=None, positive=False, minimum=None):
+def _get(table: dict, key: str, kind: type, where: str, default=None, choices=None, positive=False, minimum=None,
+         maximum=None):
     if key not in table:
         return default
     value = table[key]
@@ -107,13 +113,16 @@ def _get(table: dict, key: str, kind: type, where: str, default=None, choices=No
     if not isinstance(value, _TYPES[kind]):
         raise HavSimError(f"{where}.{key}: expected {kind.__name__}, got {type(value).__name__} {value!r}")
     if kind is float:
-        value = float(value)
+        # NaN passes every comparison below unnoticed, and inf is never a usable setting.
+        value = validate.finite(f"{where}.{key}", value)
     if choices is not None and value not in choices:
         raise HavSimError(f"{where}.{key}: {value!r} is not allowed; choose one of {', '.join(choices)}")
     if positive and not value > 0:
         raise HavSimError(f"{where}.{key}: must be > 0, got {value!r}")
     if minimum is not None and value < minimum:
         raise HavSimError(f"{where}.{key}: must be >= {minimum}, got {value!r}")
+    if maximum is not None and value > maximum:
+        raise HavSimError(f"{where}.{key}: must be <= {maximum:g}, got {value!r}")
     return value
 
 
@@ -183,20 +192,26 @@ def _timestep(t: dict, where: str, default: float | str) -> float | str:
         return "auto"
     if isinstance(t.get("timestep_s"), str):
         raise HavSimError(f"{where}.timestep_s: {t['timestep_s']!r} is not allowed; give \"auto\" or a time in s")
-    return _get(t, "timestep_s", float, where, default, positive=True)
+    h = _get(t, "timestep_s", float, where, default, positive=True)
+    if isinstance(h, float) and h < validate.MIN_TIMESTEP_S:
+        raise HavSimError(f"{where}.timestep_s: must be >= {validate.MIN_TIMESTEP_S:g} s, got {h!r}")
+    return h
 
 
 def _simulation(t: dict, where: str = "simulation") -> SimulationConfig:
     _check_keys(t, set(SimulationConfig.__dataclass_fields__), where)
     d = SimulationConfig()
     sim = SimulationConfig(
-        duration_s=_get(t, "duration_s", float, where, d.duration_s, positive=True),
+        duration_s=_get(t, "duration_s", float, where, d.duration_s, positive=True, maximum=validate.MAX_DURATION_S),
         settle_s=_get(t, "settle_s", float, where, d.settle_s, minimum=0.0),
         seed=_get(t, "seed", int, where, d.seed, minimum=0),
         integrator=_get(t, "integrator", str, where, d.integrator, choices=INTEGRATORS),
         timestep_s=_timestep(t, where, d.timestep_s),
-        output_rate_hz=_get(t, "output_rate_hz", float, where, d.output_rate_hz, positive=True),
+        output_rate_hz=_get(t, "output_rate_hz", float, where, d.output_rate_hz, positive=True,
+                            maximum=validate.MAX_OUTPUT_RATE_HZ),
     )
+    validate.run_size(sim.duration_s, sim.output_rate_hz, None if sim.timestep_s == "auto" else sim.timestep_s,
+                      where)
     if sim.settle_s >= sim.duration_s:
         raise HavSimError(f"{where}.settle_s: must be shorter than duration_s = {sim.duration_s:g} s, "
                           f"got {sim.settle_s:g} s")
@@ -217,7 +232,8 @@ def _log(t: dict, sim: SimulationConfig) -> LogConfig:
         compression=_get(t, "compression", str, w, d.compression, choices=COMPRESSIONS),
         preview_rate_hz=_get(t, "preview_rate_hz", float, w, d.preview_rate_hz, positive=True),
         pose_rate_hz=_get(t, "pose_rate_hz", float, w, d.pose_rate_hz, positive=True),
-        pose_amplification=_get(t, "pose_amplification", float, w, d.pose_amplification, positive=True),
+        pose_amplification=_get(t, "pose_amplification", float, w, d.pose_amplification, positive=True,
+                                maximum=1e6),
     )
     for key in ("preview_rate_hz", "pose_rate_hz"):
         rate = getattr(log, key)
@@ -266,6 +282,31 @@ def _excitation(t: Any, sim: SimulationConfig) -> dict:
     return dict(t)
 
 
+def _name(doc: dict, path: Path | None) -> str:
+    """The scenario name, which names its default log: it must not leave logs/."""
+    if "name" in doc:
+        return validate.name("scenario.name", _get(doc, "name", str, "scenario"))
+    stem = re.sub(r"[^A-Za-z0-9._+-]", "_", path.stem if path else "scenario").lstrip("._-+")
+    return stem[:validate.MAX_NAME_CHARS] or "scenario"
+
+
+def _seed_in_one_place(doc: dict, sim: SimulationConfig) -> SimulationConfig:
+    """An ``[excitation]`` seed is the run's seed, so the metadata records the seed the data used.
+
+    Two different seeds (``simulation.seed`` and ``excitation.seed``) are an error: one
+    of them would be silently ignored.
+    """
+    exc = doc.get("excitation")
+    if not isinstance(exc, dict) or "seed" not in exc:
+        return sim
+    seed = validate.count("excitation.seed", exc["seed"], 0)
+    given = doc.get("simulation", {})
+    if isinstance(given, dict) and "seed" in given and given["seed"] != seed:
+        raise HavSimError(f"excitation.seed: {seed} conflicts with simulation.seed = {given['seed']!r} "
+                          "(allowed: the seed in one of the two tables, or the same value in both)")
+    return replace(sim, seed=seed)
+
+
 def parse(text: str, path: Path | None = None) -> Scenario:
     """Parse and validate scenario text.
 
@@ -289,8 +330,8 @@ def parse(text: str, path: Path | None = None) -> Scenario:
         raise HavSimError('scenario.tool: [tool] needs model.drive = "tool"')
     elif "excitation" not in doc:
         raise HavSimError("scenario.excitation: missing table [excitation]")
-    sim = _simulation(doc.get("simulation", {}))
-    name = _get(doc, "name", str, "scenario", path.stem if path else "scenario")
+    sim = _seed_in_one_place(doc, _simulation(doc.get("simulation", {})))
+    name = _name(doc, path)
     return Scenario(
         name=name,
         path=path,

@@ -1,0 +1,145 @@
+"""One validation layer: finite numbers, documented upper bounds, safe names, bounded reads.
+
+Every check raises :class:`HavSimError` worded ``"<field>: got <value> (allowed: <what>)"``.
+The bounds are stated in the README ("Limits and safety"); they are checked before
+anything is allocated, so a request for terabytes fails at once instead of in the
+allocator or the OOM killer.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hav_sim.errors import HavSimError
+
+MAX_DURATION_S = 3600.0  # simulated time of one run
+MIN_TIMESTEP_S = 1e-7
+MAX_OUTPUT_RATE_HZ = 1e6
+MAX_STEPS = 2_000_000_000  # integration steps of one run (duration / timestep)
+#: Peak memory per output sample: the excitation and its derived signals are held at the
+#: output rate for the whole run (about 16 float64 arrays).
+BYTES_PER_OUTPUT_SAMPLE = 128
+MAX_MEMORY_BYTES = 4 * 2**30
+MAX_FRF_POINTS = 100_000
+MAX_TEXT_FILE_BYTES = 8 * 2**20  # scenario, sweep, parameter and target text files
+MAX_NAME_CHARS = 100
+MAX_A_HV_M_S2 = 1e4
+MAX_EXPOSURE_HOURS = 24.0
+
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._+-]*")
+
+
+def show(value: Any) -> str:
+    """A short one-line rendering of a bad value (numpy reprs span lines)."""
+    text = " ".join(repr(value).split())
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def is_real(value: Any) -> bool:
+    """A real number, not a boolean (True m/s^2 is a typo, not a number)."""
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
+
+
+def fail(name: str, value: Any, allowed: str) -> HavSimError:
+    """The one wording of a rejected value."""
+    return HavSimError(f"{name}: got {show(value)} (allowed: {allowed})")
+
+
+def finite(name: str, value: Any, allowed: str = "a finite number") -> float:
+    if not is_real(value) or not math.isfinite(float(value)):
+        raise fail(name, value, allowed)
+    return float(value)
+
+
+def positive(name: str, value: Any, unit: str = "", maximum: float | None = None) -> float:
+    allowed = f"a finite number > 0{' ' + unit if unit else ''}"
+    if maximum is not None:
+        allowed += f" and <= {maximum:g}{' ' + unit if unit else ''}"
+    x = finite(name, value, allowed)
+    if x <= 0 or (maximum is not None and x > maximum):
+        raise fail(name, value, allowed)
+    return x
+
+
+def nonnegative(name: str, value: Any, unit: str = "", maximum: float | None = None) -> float:
+    allowed = f"a finite number >= 0{' ' + unit if unit else ''}"
+    if maximum is not None:
+        allowed += f" and <= {maximum:g}{' ' + unit if unit else ''}"
+    x = finite(name, value, allowed)
+    if x < 0 or (maximum is not None and x > maximum):
+        raise fail(name, value, allowed)
+    return x
+
+
+def count(name: str, value: Any, minimum: int, maximum: int | None = None) -> int:
+    allowed = f"an integer >= {minimum}" + (f" and <= {maximum}" if maximum is not None else "")
+    if (not isinstance(value, (int, np.integer)) or isinstance(value, (bool, np.bool_)) or value < minimum
+            or (maximum is not None and value > maximum)):
+        raise fail(name, value, allowed)
+    return int(value)
+
+
+def run_size(duration_s: float, output_rate_hz: float, timestep_s: float | None, where: str) -> None:
+    """Bound a run's step count and memory before anything is allocated.
+
+    ``timestep_s`` is None while it is still "auto"; call again once it is chosen.
+    """
+    samples = duration_s * output_rate_hz
+    need = samples * BYTES_PER_OUTPUT_SAMPLE
+    if need > MAX_MEMORY_BYTES:
+        raise HavSimError(
+            f"{where}.duration_s, output_rate_hz: {duration_s:g} s at {output_rate_hz:g} Hz needs about "
+            f"{need / 2**30:.3g} GiB (allowed: at most {MAX_MEMORY_BYTES / 2**30:g} GiB, i.e. duration_s * "
+            f"output_rate_hz <= {MAX_MEMORY_BYTES // BYTES_PER_OUTPUT_SAMPLE:d} samples)")
+    if timestep_s is not None and duration_s / timestep_s > MAX_STEPS:
+        raise HavSimError(
+            f"{where}.timestep_s: {timestep_s:g} s over {duration_s:g} s is {duration_s / timestep_s:.3g} steps "
+            f"(allowed: at most {MAX_STEPS:.3g} steps; shorten duration_s or lengthen the timestep)")
+
+
+def name(field: str, value: Any) -> str:
+    """A name used in file names: letters, digits and ._+- only, so it cannot leave its folder."""
+    if not isinstance(value, str) or len(value) > MAX_NAME_CHARS or not _NAME.fullmatch(value):
+        raise fail(field, value, f"1 to {MAX_NAME_CHARS} letters, digits and . _ + - , starting with a "
+                                 "letter or digit (it names the output file)")
+    return value
+
+
+def output_path(field: str, path: str | Path) -> Path:
+    """An output path given on the command line: non-empty, no control characters."""
+    text = str(path)
+    if not text.strip() or any(ord(c) < 32 or ord(c) == 127 for c in text):
+        raise fail(field, text, "a non-empty path without control characters")
+    return Path(text)
+
+
+def read_text(path: str | Path, what: str, limit: int = MAX_TEXT_FILE_BYTES) -> str:
+    """A UTF-8 text file, read no further than ``limit`` bytes (``/dev/zero`` never ends).
+
+    Raises
+    ------
+    HavSimError
+        If the file is missing, unreadable, too large, or not UTF-8 text.
+    """
+    path = Path(path)
+    try:
+        with open(path, "rb") as f:
+            data = f.read(limit + 1)
+    except FileNotFoundError:
+        raise HavSimError(f"{what}: file {str(path)!r} does not exist") from None
+    except IsADirectoryError:
+        raise HavSimError(f"{what}: {str(path)!r} is a folder, not a file") from None
+    except OSError as exc:
+        raise HavSimError(f"{what}: cannot read {str(path)!r}: {exc.strerror}") from None
+    if len(data) > limit:
+        raise HavSimError(f"{what}: {str(path)!r} is larger than {limit / 2**20:g} MiB (allowed: a text file "
+                          f"of at most {limit / 2**20:g} MiB)")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise HavSimError(f"{what}: {str(path)!r} is not UTF-8 text (byte {exc.start}); save it as UTF-8") from None
