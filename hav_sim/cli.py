@@ -140,6 +140,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "its workers must see the output folder)")
     p.add_argument("--scheduler-timeout", type=float, default=10.0, metavar="S",
                    help="how long to try to reach --scheduler, s (default 10)")
+    p.add_argument("--force", action="store_true",
+                   help="rerun, in the output folder, the cases whose stored results belong to a different sweep")
 
     p = sub.add_parser("handle", help="bare instrumented handle on the shaker fixture: k_h, c_h, modes, f_L")
     p.add_argument("--fn", type=float, metavar="HZ", help="handle natural frequency, Hz (default: the preset's)")
@@ -635,7 +637,7 @@ def cmd_sweep(args) -> int:
 
     from hav_sim import sweep
 
-    out = Path(args.output) if args.output else Path("logs") / Path(args.sweep).stem
+    out = validate.output_path("sweep -o", args.output) if args.output else Path("logs") / Path(args.sweep).stem
     bar = tqdm(desc="cases", unit="case", file=sys.stderr)
 
     def progress(done, total):
@@ -644,7 +646,7 @@ def cmd_sweep(args) -> int:
 
     try:
         table = sweep.run(args.sweep, out, args.workers, progress, executor=args.executor, scheduler=args.scheduler,
-                          scheduler_timeout_s=args.scheduler_timeout)
+                          scheduler_timeout_s=args.scheduler_timeout, force=args.force)
     finally:
         bar.close()
     print(f"wrote {table}, {table.parent / 'summary.json'}")

@@ -23,6 +23,8 @@ distributed: a ``LocalCluster`` of ``workers`` processes, or the running schedul
 from __future__ import annotations
 
 import csv
+import hashlib
+import io
 import itertools
 import json
 import os
@@ -32,12 +34,14 @@ from pathlib import Path
 import numpy as np
 import tomli_w
 
+from hav_sim import __version__, outputs
 from hav_sim import scenario as scenario_mod
 from hav_sim.errors import HavSimError
 from hav_sim.files import read_toml
 
 _SECTIONS = ("model", "excitation", "simulation", "log")
 EXECUTORS = ("processes", "dask")
+RESULT_FILES = ("results.csv", "summary.json", "vpa_vs_ahw.png")
 SCHEDULER_TIMEOUT_S = 10.0
 
 
@@ -81,12 +85,66 @@ def load(path: str | Path) -> tuple[Path, dict, list[dict[str, object]]]:
 
     for i, case in enumerate(cases):
         try:
-            pipeline.hand_parameters(scenario_for(base, base_doc, case, _case_name(i)))
+            scn = scenario_for(base, base_doc, case, _case_name(i))
+            pipeline.hand_parameters(scn)
+            _check_excitation(scn)
         except HavSimError as exc:
             if str(exc).startswith("sweep "):
                 raise
             raise HavSimError(f"sweep {_case_name(i)}: {exc}") from None
     return base, base_doc, cases
+
+
+def _check_excitation(scn: scenario_mod.Scenario) -> None:
+    """Build a case's excitation, which checks its values, before any case runs."""
+    from hav_sim import excitation
+
+    if scn.model.drive == "tool":
+        return
+    cfg = dict(scn.excitation)
+    if "path" in cfg and scn.path is not None and not Path(cfg["path"]).is_absolute():
+        cfg["path"] = str(scn.path.parent / cfg["path"])
+    if cfg.get("type") in ("sweep", "chipping_hammer"):
+        cfg.setdefault("sample_rate_hz", scn.simulation.output_rate_hz)
+    sim = scn.simulation
+    excitation.from_config(cfg, sim.duration_s - sim.settle_s, sim.seed)
+
+
+def case_identity(base_doc: dict, case: dict) -> str:
+    """What makes a result that case's: the base scenario, the case's values, the hav-sim version.
+
+    Stored with each row, so a rerun into the same folder can tell its own finished
+    cases from another sweep's.
+    """
+    doc = {"base": base_doc, "case": case, "hav_sim": __version__}
+    return hashlib.sha256(json.dumps(doc, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def _stored_identity(path: Path) -> str | None:
+    """The identity a finished row was stored with (None if unreadable or from before identities)."""
+    try:
+        return json.loads(path.read_text()).get("case_id")
+    except (OSError, ValueError, AttributeError):
+        return None
+
+
+def _plan(out: Path, ids: list[str], force: bool) -> list[int]:
+    """The cases to run; refuses, without ``force``, a folder holding another sweep's results."""
+    todo, foreign = [], []
+    for i, case_id in enumerate(ids):
+        path = out / f"{_case_name(i)}.json"
+        if not path.exists():
+            todo.append(i)
+        elif _stored_identity(path) != case_id:
+            todo.append(i)
+            foreign.append(_case_name(i))
+    ours = len(ids) - len(todo)
+    if not force and (foreign or (ours == 0 and outputs.existing_outputs(out, RESULT_FILES))):
+        what = (f"results of a different sweep (in {', '.join(foreign[:3])}{' ...' if len(foreign) > 3 else ''})"
+                if foreign else "another sweep's results.csv or summary.json")
+        raise HavSimError(f"sweep -o: {out} holds {what}; use --force to rerun the changed cases there, "
+                          "or choose another output folder")
+    return todo
 
 
 def _case_name(i: int) -> str:
@@ -115,7 +173,8 @@ def run_case(base: Path, base_doc: dict, case: dict, index: int, out_dir: Path) 
     log = out_dir / f"{name}.mcap"
     pipeline.run_scenario(scn, log, force=True)
     r = analysis.analyze(log)
-    row = {"case": name, **{k: v for k, v in case.items()}, "a_rms": r["a_rms"], "a_hw": r["a_hw"]}
+    row = {"case": name, "case_id": case_identity(base_doc, case), **{k: v for k, v in case.items()},
+           "a_rms": r["a_rms"], "a_hw": r["a_hw"]}
     for domain in ("time", "frequency"):
         for k, v in r.get(f"vpa_{domain}_mw", {}).items():
             row[f"vpa_{domain}_{k}_mw"] = v
@@ -133,7 +192,7 @@ def run_case(base: Path, base_doc: dict, case: dict, index: int, out_dir: Path) 
 
 def run(sweep_path: str | Path, out_dir: str | Path, workers: int = 1, progress=None,
         executor: str = "processes", scheduler: str | None = None,
-        scheduler_timeout_s: float = SCHEDULER_TIMEOUT_S) -> Path:
+        scheduler_timeout_s: float = SCHEDULER_TIMEOUT_S, force: bool = False) -> Path:
     """Run every unfinished case of a sweep; write the table and the summary.
 
     Parameters
@@ -149,6 +208,9 @@ def run(sweep_path: str | Path, out_dir: str | Path, workers: int = 1, progress=
         Address of a running Dask scheduler (``tcp://host:port``); implies ``dask``.
     scheduler_timeout_s : float
         How long to try to reach that scheduler.
+    force : bool
+        Rerun, in ``out_dir``, the cases whose stored identity differs from this
+        sweep's (without it, such a folder is refused).
 
     Returns
     -------
@@ -167,28 +229,35 @@ def run(sweep_path: str | Path, out_dir: str | Path, workers: int = 1, progress=
         raise HavSimError(f"--executor: {executor!r} is not allowed; choose one of {', '.join(EXECUTORS)}")
     if scheduler is not None:
         executor = "dask"
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    todo = [i for i in range(len(cases)) if not (out / f"{_case_name(i)}.json").exists()]
-    if progress:
-        progress(len(cases) - len(todo), len(cases))
-    tasks = [(base, base_doc, cases[i], i, out) for i in todo]
+    out = outputs.check_target(out_dir, force, "sweep -o", folder=True)
+    ids = [case_identity(base_doc, case) for case in cases]
+    with outputs.OutputLock(out / "sweep", "sweep -o"):
+        todo = _plan(out, ids, force)
+        if progress:
+            progress(len(cases) - len(todo), len(cases))
+        _run_cases([(base, base_doc, cases[i], i, out) for i in todo], workers, executor, scheduler,
+                   scheduler_timeout_s, progress, len(cases))
+        table = write_table(out, ids)
+        write_summary(out, table)
+    return table
+
+
+def _run_cases(tasks: list[tuple], workers: int, executor: str, scheduler: str | None, timeout_s: float,
+               progress, total: int) -> None:
+    """Run the cases on the chosen executor."""
     if executor == "dask":
-        _run_dask(tasks, workers, scheduler, scheduler_timeout_s, progress, len(cases))
+        _run_dask(tasks, workers, scheduler, timeout_s, progress, total)
     elif workers == 1:
         for task in tasks:
             run_case(*task)
             if progress:
-                progress(None, len(cases))
+                progress(None, total)
     else:
         with ProcessPoolExecutor(max_workers=workers) as pool:
             for fut in as_completed([pool.submit(run_case, *task) for task in tasks]):
                 fut.result()
                 if progress:
-                    progress(None, len(cases))
-    table = write_table(out, len(cases))
-    write_summary(out, table)
-    return table
+                    progress(None, total)
 
 
 def _run_dask(tasks: list[tuple], workers: int, scheduler: str | None, timeout_s: float, progress, total: int) -> None:
@@ -249,21 +318,26 @@ def write_summary(out: Path, table: Path) -> Path:
     summary["thesis"] = {k: {"a": a, "b": b} for k, (a, b) in plots.THESIS_VPA_LAWS.items()}
     if pts:
         fig = plots.vpa_vs_ahw_figure(x, y, fit, title=f"{out.name}: total VPA vs a_hw ({len(pts)} cases)")
-        fig.savefig(out / "vpa_vs_ahw.png", dpi=120)
+        with outputs.atomic(out / "vpa_vs_ahw.png", force=True) as tmp:
+            fig.savefig(tmp, dpi=120, format="png")
         fig.clear()
-    path = out / "summary.json"
-    path.write_text(json.dumps(summary, indent=2))
-    return path
+    return outputs.write_text(out / "summary.json", json.dumps(summary, indent=2, allow_nan=False), force=True)
 
 
-def write_table(out: Path, n_cases: int) -> Path:
-    """Collect the finished rows into ``results.csv`` (case order)."""
-    rows = [json.loads((out / f"{_case_name(i)}.json").read_text()) for i in range(n_cases)
-            if (out / f"{_case_name(i)}.json").exists()]
+def write_table(out: Path, ids: list[str]) -> Path:
+    """Collect this sweep's finished rows into ``results.csv`` (case order).
+
+    ``ids`` are the cases' identities (:func:`case_identity`): a row stored with another
+    identity is another sweep's and is never listed.
+    """
+    rows = []
+    for i, case_id in enumerate(ids):
+        path = out / f"{_case_name(i)}.json"
+        if path.exists() and _stored_identity(path) == case_id:
+            rows.append(json.loads(path.read_text()))
     columns = list(dict.fromkeys(k for row in rows for k in row))
-    path = out / "results.csv"
-    with open(path, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=columns)
-        w.writeheader()
-        w.writerows(rows)
-    return path
+    text = io.StringIO(newline="")
+    w = csv.DictWriter(text, fieldnames=columns)
+    w.writeheader()
+    w.writerows(rows)
+    return outputs.write_text(out / "results.csv", text.getvalue(), force=True)
