@@ -90,6 +90,22 @@ def _meta_float(table: dict, key: str, default: str) -> float:
     return validate.finite(f"log metadata: {key}", value, "a finite number, as hav-sim run wrote it")
 
 
+DEFAULT_RESOLUTION_HZ = 1.0
+
+
+def _resolution(given: float | None, n: int, fs: float, warnings: list[str]) -> float:
+    """The given resolution, or 1 Hz, coarsened (with a warning) when the window is shorter than 1 s."""
+    if given is not None:
+        return given
+    finest = fs / n
+    if finest <= DEFAULT_RESOLUTION_HZ:
+        return DEFAULT_RESOLUTION_HZ
+    coarse = float(np.ceil(finest))
+    warnings.append(f"the analysed window is {n / fs:g} s, shorter than 1 / {DEFAULT_RESOLUTION_HZ:g} Hz; "
+                    f"FRFs and spectra use a resolution of {coarse:g} Hz")
+    return coarse
+
+
 def _finite_samples(log, path) -> None:
     """Refuse a log with NaN or infinite samples: every metric of it would be NaN."""
     for name, x in log.channels.items():
@@ -158,7 +174,7 @@ def frf_estimates(log: mcap_log.Log, sel: np.ndarray, band, resolution_hz: float
     return out
 
 
-def analyze(path: str | Path, band_hz=(2.5, 1000.0), resolution_hz: float = 1.0, location: str | None = None,
+def analyze(path: str | Path, band_hz=(2.5, 1000.0), resolution_hz: float | None = None, location: str | None = None,
             cancel_mass_kg: float | None = None, bare_path: str | Path | None = None,
             exposure_hours: float | None = None, model: bool = True) -> dict:
     """Analyse a virtual shaker log; returns the JSON-serializable result (README, "Analysis").
@@ -182,7 +198,8 @@ def analyze(path: str | Path, band_hz=(2.5, 1000.0), resolution_hz: float = 1.0,
         raise HavSimError(f"--band: got {f_lo:g} {f_hi:g} (allowed: 0 < F1 < F2, in Hz)")
     if not f_hi <= fs / 2:
         raise HavSimError(f"--band: {f_lo:g}-{f_hi:g} Hz is outside the logged range 0 < f <= {fs / 2:g} Hz")
-    validate.positive("--resolution", resolution_hz, "Hz")
+    if resolution_hz is not None:
+        validate.positive("--resolution", resolution_hz, "Hz")
     fixture = run.get("drive") == "fixture_z"
     if location not in (None, "b", "h"):
         raise HavSimError("--location: must be 'b' (fixture) or 'h' (handle)")
@@ -194,6 +211,7 @@ def analyze(path: str | Path, band_hz=(2.5, 1000.0), resolution_hz: float = 1.0,
         warnings.append("the log is incomplete (interrupted or truncated); analysed up to its last complete chunk")
     settle = _meta_float(run, "settle_s", "0")
     sel = _window(log, settle)
+    resolution_hz = _resolution(resolution_hz, int(sel.sum()), fs, warnings)
     tool = log.metadata.get("hav_sim.tool")
     t = log.time_s["drive_acc_z"][sel]
     bare = mcap_log.read_log(bare_path) if bare_path else None

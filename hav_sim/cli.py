@@ -73,8 +73,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("log", help="MCAP log written by 'hav-sim run'")
     p.add_argument("--band", type=float, nargs=2, default=(2.5, 1000.0), metavar=("F1", "F2"),
                    help="band for overall values and FRFs, Hz (default 2.5 1000)")
-    p.add_argument("--resolution", type=float, default=1.0, metavar="HZ",
-                   help="Welch frequency resolution for FRFs and spectra, Hz (default 1)")
+    p.add_argument("--resolution", type=float, default=None, metavar="HZ",
+                   help="Welch frequency resolution for FRFs and spectra, Hz (default 1, coarser for a window "
+                        "shorter than 1 s)")
     p.add_argument("--location", choices=("b", "h"), help="fixture-driven logs: refer to the fixture (b) or handle (h)")
     cancel = p.add_mutually_exclusive_group()
     cancel.add_argument("--cancel-mass", type=float, metavar="KG", help="handle inertia cancellation by a stated mass (Eq. 2.9)")
@@ -280,8 +281,7 @@ def handle_document(fn_hz: float | None = None, preset: str | None = None) -> di
             raise HavSimError(f"--preset: unknown handle {preset!r}; choose one of {', '.join(names)}")
         ps = params.load(folder / f"{preset}.toml")
     if fn_hz is not None:
-        if not fn_hz > 0:
-            raise HavSimError(f"--fn: must be a positive frequency in Hz, got {fn_hz:g}")
+        validate.positive("--fn", fn_hz, "Hz", validate.MAX_HANDLE_FN_HZ)
         ps.values["f_n"] = params.Quantity(fn_hz, "frequency", f"{fn_hz:g} Hz")
     asm = assembly.fixture_driven(None, fixture_parameters=ps)
     lin = linear.linearize(asm.model, asm.driven)
@@ -359,7 +359,7 @@ def cmd_run(args) -> int:
     scn = scenario.load(args.scenario).with_overrides(
         duration_s=args.duration, settle_s=args.settle, seed=args.seed, integrator=args.integrator,
         timestep_s=args.timestep)
-    out = outputs.check_target(args.output if args.output else pipeline.default_output(scn), args.force)
+    out = outputs.check_target(args.output if args.output is not None else pipeline.default_output(scn), args.force)
     bar = None
     if not args.no_progress:
         from tqdm import tqdm
@@ -393,6 +393,13 @@ def cmd_run(args) -> int:
         print(line)
     if summary.energy_closure is not None:
         print(f"energy ledger residual: {100 * summary.energy_closure:+.3f} % of the input energy")
+        if not abs(summary.energy_closure) <= ENERGY_RESIDUAL_LIMIT:
+            # The ledger checks the integration itself: a residual this large means the
+            # model or timestep is outside what the integrator resolves.
+            print(f"hav-sim: warning: the energy ledger residual {100 * summary.energy_closure:+.3g} % exceeds "
+                  f"{100 * ENERGY_RESIDUAL_LIMIT:g} %: the results of {summary.path} are not trustworthy; "
+                  "check the model's parameters (e.g. model.handle_fn_hz) or give a smaller timestep", file=sys.stderr)
+            return 3
     return 0
 
 
@@ -411,6 +418,7 @@ def _vpa_table(result: dict) -> str:
     return "\n".join(lines)
 
 
+ENERGY_RESIDUAL_LIMIT = 0.05
 REPORT_SUFFIXES = (".md", ".json", ".png", ".svg", ".pdf")
 
 
@@ -449,7 +457,7 @@ def cmd_analyze(args) -> int:
 
     if args.cancel_mass is not None:
         validate.positive("--cancel-mass", args.cancel_mass, "kg")
-    folder = _report_folder(args.report, args.force) if args.report else None
+    folder = _report_folder(args.report, args.force) if args.report is not None else None
     result = analysis.analyze(args.log, args.band, args.resolution, args.location, args.cancel_mass, args.bare,
                               args.exposure_hours, model=not args.no_model)
     if folder is not None:
@@ -483,7 +491,7 @@ def cmd_vpa(args) -> int:
 
     scn = scenario.load(args.scenario).with_overrides(duration_s=args.duration, settle_s=args.settle, seed=args.seed)
     with tempfile.TemporaryDirectory() as tmp:
-        out = outputs.check_target(args.output if args.output else Path(tmp) / "vpa.mcap", args.force)
+        out = outputs.check_target(args.output if args.output is not None else Path(tmp) / "vpa.mcap", args.force)
         pipeline.run_scenario(scn, out, force=args.force)
         result = analysis.analyze(out, args.band)
     if "vpa_frequency_mw" not in result:
@@ -563,9 +571,9 @@ def _pairs(text: str | None, what: str) -> dict[str, float]:
 def cmd_fit(args) -> int:
     from hav_sim import identify
 
-    if args.output:
+    if args.output is not None:
         outputs.check_target(args.output, args.force, "--output")
-    folder = _report_folder(args.report, args.force) if args.report else None
+    folder = _report_folder(args.report, args.force) if args.report is not None else None
     targets = identify.read_targets(args.targets)
     path = models.model_file(args.model)
     name = args.model if args.model in models.HAND_ARM_MODELS else path.stem
@@ -637,7 +645,7 @@ def cmd_sweep(args) -> int:
 
     from hav_sim import sweep
 
-    out = validate.output_path("sweep -o", args.output) if args.output else Path("logs") / Path(args.sweep).stem
+    out = validate.output_path("sweep -o", args.output) if args.output is not None else Path("logs") / Path(args.sweep).stem
     bar = tqdm(desc="cases", unit="case", file=sys.stderr)
 
     def progress(done, total):
@@ -670,12 +678,14 @@ class Terminated(KeyboardInterrupt):
 
 
 def _on_signal(signum, frame) -> None:
+    from hav_sim import mcap_log
+
     for sig in _SIGNALS:  # a second signal must not interrupt the log's closing
         signal.signal(sig, signal.SIG_IGN)
-    raise Terminated(signum)
+    mcap_log.interrupt(KeyboardInterrupt() if signum == signal.SIGINT else Terminated(signum))
 
 
-_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
+_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 _WARNED: list[str] = []
 
 

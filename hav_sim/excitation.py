@@ -210,6 +210,8 @@ class Excitation:
         n = _count("n", n, 1)
         offset = _finite("offset", offset, "a finite time in s")
         n_period = self._fft_length(dt)
+        # z, v, a on the grid, and the FFT's spectrum and period: bounded before allocating.
+        validate.grid_memory(n, dt, 72 * n + (48 * n_period if n_period else 0))
         if n_period is not None:
             self._check_nyquist(dt)
             return self._motion_fft(n_period, n, offset)

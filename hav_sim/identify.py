@@ -21,6 +21,7 @@ its linearization, as everywhere else.
 from __future__ import annotations
 
 import csv
+import io
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,7 +30,7 @@ import mujoco
 import numpy as np
 from scipy.optimize import least_squares
 
-from hav_sim import assembly, biodynamics, conventions, linear, modal, models, outputs, params
+from hav_sim import assembly, biodynamics, conventions, linear, modal, models, outputs, params, validate
 from hav_sim.errors import HavSimError
 
 VARIANTS = ("combined", "dpmi", "transmissibility")
@@ -53,9 +54,27 @@ def _check(t: Targets, where: str) -> Targets:
         for k, v in table.items():
             if v.shape != f.shape or not np.all(np.isfinite(v)):
                 raise HavSimError(f"{where}: {k} {kind} has NaN, infinite or missing values")
+    for k, v in t.magnitude.items():
+        if np.any(v <= 0):
+            # the fit compares log magnitudes: zero or negative would be log of nothing
+            raise HavSimError(f"{where}: {k}_magnitude has a value {float(v[v <= 0][0]):g} "
+                              "(allowed: magnitudes > 0)")
     if "dpmi" not in t.magnitude and not any(k != "dpmi" for k in t.magnitude):
         raise HavSimError(f"{where}: no target responses (columns like dpmi_magnitude, wrist_z_magnitude)")
     return t
+
+
+MAX_TARGET_BYTES = 64 * 2**20
+
+
+def _check_weights(weights: dict[str, float], keys: list[str]) -> dict[str, float]:
+    """Weights name a target response (or its phase, ``KEY:phase``) and are finite, >= 0."""
+    allowed = [*keys, *(f"{k}:phase" for k in keys)]
+    for key, w in weights.items():
+        if key not in allowed:
+            raise HavSimError(f"--weights: {key!r} is not a response of the targets (allowed: {', '.join(allowed)})")
+        validate.nonnegative(f"--weights: {key}", w)
+    return weights
 
 
 def read_targets(path: str | Path) -> Targets:
@@ -76,8 +95,7 @@ def read_targets(path: str | Path) -> Targets:
     if not path.is_file():
         raise HavSimError(f"targets: {path} does not exist")
     if path.suffix.lower() == ".csv":
-        with open(path, newline="") as f:
-            rows = list(csv.reader(f))
+        rows = list(csv.reader(io.StringIO(validate.read_text(path, "targets", MAX_TARGET_BYTES), newline="")))
         if len(rows) < 2 or "frequency_hz" not in rows[0]:
             raise HavSimError(f"targets {path.name}: missing column frequency_hz (and <response>_magnitude columns)")
         header = rows[0]
@@ -194,6 +212,10 @@ def fit(model: str, targets: Targets, start: params.ParameterSet, variant: str =
     asm = assembly.handle_driven(model, start)
     ann = conventions.parse(mujoco.MjSpec.from_file(str(models.model_file(model))))
     values0 = params.resolve(start, ann)
+    unknown = [s for s in fixed if s not in ann.params]
+    if unknown:
+        raise HavSimError(f"--fixed: {unknown[0]!r} is not a parameter of model {model!r} "
+                          f"(allowed: {', '.join(ann.params)})")
     symbols = [s for s in ann.params if s not in fixed]
     ev = _Evaluator(asm, ann, targets)
     model_keys = set(ev.responses({k: q.value for k, q in values0.items()}))
@@ -202,7 +224,7 @@ def fit(model: str, targets: Targets, start: params.ParameterSet, variant: str =
            or (k != "dpmi" and variant != "dpmi")}
     if not use:
         raise HavSimError(f"targets: none of the responses {sorted(targets.magnitude)} is used by variant {variant!r}")
-    weights = weights or {}
+    weights = _check_weights(weights or {}, keys)
     limits = _mass_limits(eta)
     base = {k: q.value for k, q in values0.items()}
 

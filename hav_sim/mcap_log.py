@@ -24,6 +24,7 @@ up to its last complete chunk, with a warning.
 from __future__ import annotations
 
 import os
+import functools
 import io
 import json
 import math
@@ -459,6 +460,41 @@ def _float_array(what: str, value: Any, shape: tuple[int | None, ...]) -> np.nda
 # ---------------------------------------------------------------- writer
 
 
+class _Deferral:
+    """An interrupt that arrives while a record is half written waits until it is whole.
+
+    Raising inside the MCAP writer (between a chunk's bytes and its index) would leave
+    a footer that indexes records that are not there; doctor rejects such a file.
+    """
+
+    depth = 0
+    pending: BaseException | None = None
+
+
+def interrupt(exc: BaseException) -> None:
+    """Raise ``exc`` now, or as soon as the log record being written is complete (signal handlers)."""
+    if _Deferral.depth:
+        _Deferral.pending = exc
+        return
+    raise exc
+
+
+def _whole_records(method):
+    """Run a LogWriter method with interrupts deferred to its end."""
+    @functools.wraps(method)
+    def wrapper(self, *args, **kwargs):
+        _Deferral.depth += 1
+        try:
+            return method(self, *args, **kwargs)
+        finally:
+            _Deferral.depth -= 1
+            if _Deferral.depth == 0 and _Deferral.pending is not None:
+                exc, _Deferral.pending = _Deferral.pending, None
+                if method.__name__ != "close":  # closing already ends the run
+                    raise exc
+    return wrapper
+
+
 class LogWriter:
     """Write a run's sensor log to an MCAP file.
 
@@ -543,11 +579,16 @@ class LogWriter:
         return out
 
     def _open(self, force: bool) -> BinaryIO:
-        """Lock the output and open its temporary file (the final name appears at close)."""
+        """Lock the output and open the file to write.
+
+        A new log is written in place, so even a SIGKILL leaves a readable prefix under
+        its name. A log that replaces an existing one (``force``) is written under a
+        temporary name and renamed at close, so the old one survives until then.
+        """
         outputs.check_target(self.path, force)
         self._force = force
         self._lock = outputs.OutputLock(self.path).acquire()
-        self._tmp = outputs.temporary(self.path)
+        self._tmp = outputs.temporary(self.path) if self.path.exists() else self.path
         try:
             return open(self._tmp, "xb")
         except OSError as exc:
@@ -561,7 +602,9 @@ class LogWriter:
         file: it goes to ``partial_path(path)`` so the previous good log survives.
         """
         try:
-            if complete or not self.path.exists():
+            if self._tmp == self.path:
+                pass  # written in place
+            elif complete or not self.path.exists():
                 outputs.commit(self._tmp, self.path, self._force or not complete)
             else:
                 target = partial_path(self.path)
@@ -636,6 +679,7 @@ class LogWriter:
         if self._closed:
             raise HavSimError(f"log: {self.path} is closed")
 
+    @_whole_records
     def write_block(self, t0_s: float, blocks: dict[str, np.ndarray]) -> None:
         """Write one block of samples per group: one message per topic.
 
@@ -700,6 +744,7 @@ class LogWriter:
         for j, t_ns in enumerate(times_ns):
             self._add(PREVIEW_TOPIC, t_ns, buffer[j * size:(j + 1) * size])
 
+    @_whole_records
     def write_poses(self, t_s: np.ndarray, positions: np.ndarray, quaternions: np.ndarray) -> None:
         """Write frame poses on ``/tf``, one ``foxglove.FrameTransforms`` per time.
 
@@ -729,6 +774,7 @@ class LogWriter:
                           for frame, p, q in zip(self.frames, p_row, q_row)]
             self._add(TF_TOPIC, t_ns, _json_bytes({"transforms": transforms}))
 
+    @_whole_records
     def write_event(self, topic: str, schema: dict, t_s: float, record: dict) -> None:
         """One JSON message on an event topic (e.g. ``/hav/blows``), registered on first use.
 
@@ -750,11 +796,13 @@ class LogWriter:
             self._sequence[self._channel_ids[topic]] = 0
         self._add(topic, t_ns, _json_bytes(record))
 
+    @_whole_records
     def add_metadata(self, name: str, data: dict[str, str]) -> None:
         """A further metadata record (results known only at the end of a run)."""
         self._check_open()
         self._writer.add_metadata(name, _check_str_dict(f"metadata {name}", data))
 
+    @_whole_records
     def set_scene(self, primitives: list[dict]) -> None:
         """Write the static scene once, at t = 0, as a ``foxglove.SceneUpdate`` on ``/scene``.
 
@@ -810,6 +858,7 @@ class LogWriter:
 
     # -- closing
 
+    @_whole_records
     def close(self, complete: bool = True, reason: str = "") -> None:
         """Write the ``hav_sim.status`` metadata and the summary, and close the file.
 
@@ -1125,6 +1174,7 @@ def _assemble(path: Path, contents: _Contents, keep=None) -> Log:
             log.units[name] = topic.units.get(name, "")
         rates.add(topic.sample_rate_hz)
     log.sample_rate_hz = min(rates)
+    _common_extent(log)
     if len(rates) > 1:
         log.warnings.append(f"input: {path}: topics have different sample rates {sorted(rates)}")
     status = contents.metadata.get(STATUS_METADATA)
@@ -1138,6 +1188,15 @@ def _assemble(path: Path, contents: _Contents, keep=None) -> Log:
     for message in log.warnings:
         warnings.warn(message, stacklevel=3)  # point at read_log's caller
     return log
+
+
+def _common_extent(log: Log) -> None:
+    """Cut every channel to the samples all topics hold (a cut file ends topics at different chunks)."""
+    starts = {float(t[0]) if t.size else 0.0 for t in log.time_s.values()}
+    n = min(v.size for v in log.channels.values())
+    if len(starts) == 1 and any(v.size != n for v in log.channels.values()):
+        for name in log.channels:
+            log.channels[name], log.time_s[name] = log.channels[name][:n], log.time_s[name][:n]
 
 
 def _extent(log: Log) -> str:

@@ -27,7 +27,7 @@ from pathlib import Path
 
 import mujoco
 
-from hav_sim import handle
+from hav_sim import handle, validate
 from hav_sim.conventions import Annotations, Target
 from hav_sim.errors import HavSimError
 from hav_sim.files import read_toml
@@ -58,6 +58,7 @@ UNITS: dict[str, tuple[str, float]] = {
 }
 
 BASES = ("dpmi", "transmissibility", "combined")
+STAGES = ("before_sensitivity", "after_sensitivity")
 _SELECTION_KEYS = {"model", "basis", "stage", "grip_n", "push_n", "default", "inherits"}
 # Fixture files may give the handle's natural frequency and damping ratio in place of
 # the link stiffness and damping; they are converted with the corrected Eq. 2.7.
@@ -127,6 +128,18 @@ def parse_quantity(where: str, text: object) -> Quantity:
     return Quantity(number * factor, quantity, text)
 
 
+def _check_selection_words(path: Path, sel: dict, doc: dict) -> None:
+    """The non-numeric selection keys and [source]: TOML types, not Python truthiness."""
+    if "default" in sel and not isinstance(sel["default"], bool):
+        raise validate.fail(f"{path.name}: selection.default", sel["default"], "true or false (a TOML boolean)")
+    if "stage" in sel and sel["stage"] not in STAGES:
+        raise validate.fail(f"{path.name}: selection.stage", sel["stage"], ", ".join(STAGES))
+    if "inherits" in sel and not isinstance(sel["inherits"], str):
+        raise validate.fail(f"{path.name}: selection.inherits", sel["inherits"], "a parameter file name")
+    if not isinstance(doc.get("source", {}), dict):
+        raise validate.fail(f"{path.name}: source", doc["source"], "a table, e.g. [source] table = \"Table 4.4\"")
+
+
 def load(path: str | Path, _chain: tuple[Path, ...] = ()) -> ParameterSet:
     """Read a parameter file, following ``inherits``.
 
@@ -151,8 +164,9 @@ def load(path: str | Path, _chain: tuple[Path, ...] = ()) -> ParameterSet:
     if sel.get("basis") is not None and sel["basis"] not in BASES:
         raise HavSimError(f"{path.name}: selection.basis must be one of {', '.join(BASES)}")
     for key in ("grip_n", "push_n"):
-        if key in sel and (isinstance(sel[key], bool) or not isinstance(sel[key], (int, float)) or sel[key] < 0):
-            raise HavSimError(f"{path.name}: selection.{key} must be a non-negative number of newtons")
+        if key in sel:
+            validate.nonnegative(f"{path.name}: selection.{key}", sel[key], "N")
+    _check_selection_words(path, sel, doc)
     raw = doc.get("parameters", {})
     if not isinstance(raw, dict):
         raise HavSimError(f"{path.name}: [parameters] must be a table")

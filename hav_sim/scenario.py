@@ -166,7 +166,7 @@ def _model(t: dict, base: Path | None) -> ModelConfig:
             raise HavSimError("model.params: give either a parameter file or fit/grip_n/push_n/stage, not both")
     drive = _get(t, "drive", str, w, "handle", choices=DRIVES)
     handle = _get(t, "handle", str, w)
-    fn = _get(t, "handle_fn_hz", float, w, positive=True)
+    fn = _get(t, "handle_fn_hz", float, w, minimum=validate.MIN_HANDLE_FN_HZ, maximum=validate.MAX_HANDLE_FN_HZ)
     equalize = _get(t, "equalize", bool, w, False)
     if drive != "fixture" and (handle is not None or fn is not None or equalize):
         raise HavSimError("model.handle, model.handle_fn_hz and model.equalize need model.drive = \"fixture\"")

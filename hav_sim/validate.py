@@ -29,6 +29,8 @@ MAX_FRF_POINTS = 100_000
 MAX_TEXT_FILE_BYTES = 8 * 2**20  # scenario, sweep, parameter and target text files
 MAX_NAME_CHARS = 100
 MAX_A_HV_M_S2 = 1e4
+MIN_HANDLE_FN_HZ = 1.0
+MAX_HANDLE_FN_HZ = 1e5
 MAX_EXPOSURE_HOURS = 24.0
 
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._+-]*")
@@ -57,7 +59,7 @@ def finite(name: str, value: Any, allowed: str = "a finite number") -> float:
 
 
 def positive(name: str, value: Any, unit: str = "", maximum: float | None = None) -> float:
-    allowed = f"a finite number > 0{' ' + unit if unit else ''}"
+    allowed = f"a positive finite number{' of ' + unit if unit else ''}"
     if maximum is not None:
         allowed += f" and <= {maximum:g}{' ' + unit if unit else ''}"
     x = finite(name, value, allowed)
@@ -100,6 +102,15 @@ def run_size(duration_s: float, output_rate_hz: float, timestep_s: float | None,
         raise HavSimError(
             f"{where}.timestep_s: {timestep_s:g} s over {duration_s:g} s is {duration_s / timestep_s:.3g} steps "
             f"(allowed: at most {MAX_STEPS:.3g} steps; shorten duration_s or lengthen the timestep)")
+
+
+def grid_memory(n_steps: int, dt_s: float, need_bytes: float) -> None:
+    """Bound the drive motion held on the integration grid (``n_steps`` steps of ``dt_s``)."""
+    if n_steps > MAX_STEPS or need_bytes > MAX_MEMORY_BYTES:
+        raise HavSimError(
+            f"simulation.timestep_s: {n_steps:.3g} steps of {dt_s:.3g} s need about {need_bytes / 2**30:.3g} GiB "
+            f"for the drive motion (allowed: at most {MAX_STEPS:.3g} steps and {MAX_MEMORY_BYTES / 2**30:g} GiB; "
+            "a very stiff model makes the auto timestep tiny: check its stiffness values, or shorten duration_s)")
 
 
 def name(field: str, value: Any) -> str:
