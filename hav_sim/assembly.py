@@ -67,9 +67,42 @@ class Assembly:
     parameter_sets: dict = field(default_factory=dict)
     values: dict = field(default_factory=dict)
 
+    def __post_init__(self) -> None:
+        _check_values(self)
+
     def xml(self) -> str:
         """The assembled model as MJCF (MuJoCo's writer; numbers to 6 digits)."""
         return self.spec.to_xml()
+
+
+def _check_values(asm: "Assembly") -> None:
+    """Values every analysis relies on, checked once for every model, shipped or user-made.
+
+    A negative spring or damper makes the model unstable (modes then report a negative
+    damping ratio, the FRF is that of an unstable system); a hinge ``grip_z`` or a grip
+    on a moving body is not a handle the analyses can prescribe.
+    """
+    m = asm.model
+    for t in range(m.ntendon):
+        for what, value in (("stiffness", m.tendon_stiffness[t]), ("damping", m.tendon_damping[t])):
+            if not np.all(np.isfinite(value)) or np.any(value < 0):
+                name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_TENDON, t)
+                raise HavSimError(f"model {asm.name}: tendon {name!r} {what} = {float(np.ravel(value)[0]):g} "
+                                  "(allowed: a finite value >= 0)")
+    if (asm.annotations.contacts or asm.driven) and "z" not in asm.annotations.axes:
+        raise HavSimError(f"model {asm.name}: no hav:axis:z (allowed: a model with <numeric name=\"hav:axis:z\" "
+                          "data=\"X Y Z\"/> in <custom>; see README, Model conventions)")
+    jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, conventions.GRIP_JOINT)
+    if asm.driven == conventions.GRIP_JOINT and jid >= 0:
+        if m.jnt_type[jid] != mujoco.mjtJoint.mjJNT_SLIDE:
+            raise HavSimError(f"model {asm.name}: joint {conventions.GRIP_JOINT!r} must be a slide joint "
+                              "(allowed: type=\"slide\", the handle's translation)")
+        body = int(m.body_parentid[m.jnt_bodyid[jid]])
+        while body > 0:
+            if m.body_dofnum[body] > 0:
+                raise HavSimError(f"model {asm.name}: body 'grip' must not be inside a moving body "
+                                  f"({mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, body)!r} has joints)")
+            body = int(m.body_parentid[body])
 
 
 def _read_xml(path: Path) -> ET.Element:
@@ -206,7 +239,11 @@ def _compile(spec: mujoco.MjSpec, where: str) -> mujoco.MjModel:
     try:
         return spec.compile()
     except ValueError as exc:
-        raise HavSimError(f"model {where}: MuJoCo rejected it: {str(exc).splitlines()[0]}") from None
+        why = str(exc).splitlines()[0]
+        if "mass" in why:  # MuJoCo's message names no body
+            light = [b.name for b in spec.bodies if b.name and b.mass <= 0]
+            why += f" (bodies with mass <= 0: {', '.join(light)})" if light else ""
+        raise HavSimError(f"model {where}: MuJoCo rejected it: {why}") from None
 
 
 def _apply(spec, ps, ann, role, sets, values):

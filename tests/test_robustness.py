@@ -366,7 +366,42 @@ def test_sweep_validates_every_case_before_running_any(tmp_path):
     assert not (tmp_path / "out" / "case_0000.json").exists()
 
 
+# ---------------------------------------------------------------- class 12: user MJCF values
+
+BENT_XML = (ROOT / "models_mjcf" / "bent_arm" / "bent_arm.xml").read_text()
+
+
+@pytest.mark.parametrize("edit, words", [
+    (('name="finger_pad" class="arm_spring" stiffness="94714"', 'name="finger_pad" class="arm_spring" stiffness="-94714"'),
+     "tendon 'finger_pad' stiffness = -94714"),
+    (('stiffness="94714" damping="103.14"', 'stiffness="94714" damping="-103.14"'), "tendon 'finger_pad' damping"),
+    (('<joint name="grip_z" class="arm_slide"/>', '<joint name="grip_z" type="hinge" axis="0 1 0"/>'),
+     "must be a slide joint"),
+])
+def test_user_mjcf_values_are_checked_for_every_command(tmp_path, capsys, edit, words):
+    """Class 12: a negative tendon stiffness or a hinge grip_z gave modes with zeta < 0 or NaN."""
+    assert edit[0] in BENT_XML
+    (tmp_path / "m.xml").write_text(BENT_XML.replace(*edit))
+    for command in ("modes", "frf"):
+        rc, out, err = _cli(capsys, command, str(tmp_path / "m.xml"), "--json")
+        assert rc == 2 and out == ""
+        _one_line_error(err, words)
+
+
 # ---------------------------------------------------------------- class 13: internal errors
+
+
+def test_user_mjcf_without_annotations_is_one_line_error(tmp_path, capsys):
+    """Class 13: a user MJCF without hav: annotations died with KeyError 'z' in run."""
+    import re
+
+    (tmp_path / "m.xml").write_text(re.sub(r"<custom>.*?</custom>", "", BENT_XML, flags=re.S))
+    text = SHORT.replace('hand_arm = "bent_arm"', f'hand_arm = "{tmp_path / "m.xml"}"')
+    text = "\n".join(line for line in text.splitlines() if not line.startswith(("fit =", "grip_n =", "push_n =")))
+    (tmp_path / "s.toml").write_text(text)
+    rc, _, err = _cli(capsys, "run", str(tmp_path / "s.toml"), "-o", str(tmp_path / "r.mcap"), "--no-progress")
+    assert rc == 2
+    _one_line_error(err, "hav:axis:z")
 
 
 def test_non_utf8_files_are_one_line_errors(tmp_path, capsys):
