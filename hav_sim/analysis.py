@@ -59,17 +59,48 @@ def _window(log: mcap_log.Log, settle_s: float) -> np.ndarray:
     return sel
 
 
-def _model(run: dict, warnings: list[str]):
-    """The assembly the log was made with, rebuilt from its own scenario text."""
+def _model(run: dict, warnings: list[str], attachments: dict[str, bytes] | None = None):
+    """The assembly the log was made with, rebuilt from its own scenario text.
+
+    The metadata is only a description of the run; the attached ``model.xml`` is the
+    model that made the data. If the two do not linearize alike, the frequency-domain
+    results would describe another model, so they are left out, with a warning.
+    """
     from hav_sim import pipeline, scenario  # the simulation stack, only when a model is needed
 
     path = Path(run["scenario_path"]) if run.get("scenario_path") else None
     try:
         scn = scenario.parse(run["scenario_toml"], path if path and path.exists() else None)
-        return pipeline.analysis_assembly(scn)
+        asm = pipeline.analysis_assembly(scn)
     except (HavSimError, KeyError) as exc:
         warnings.append(f"the model could not be rebuilt from the log ({exc}); model results are left out")
         return None
+    mismatch = _attached_model_mismatch(asm, (attachments or {}).get("model.xml"), scn.model.drive)
+    if mismatch:
+        warnings.append(f"the log's metadata does not describe the model that made its data ({mismatch}); "
+                        "model results are left out")
+        return None
+    return asm
+
+
+def _attached_model_mismatch(asm, xml: bytes | None, drive: str) -> str:
+    """Why the attached model.xml and the rebuilt assembly differ ('' if they agree or cannot be compared)."""
+    import mujoco
+
+    from hav_sim import linear
+
+    if xml is None or drive == "tool":  # a tool log attaches the coupled model, not the hand-arm alone
+        return ""
+    try:
+        attached = mujoco.MjModel.from_xml_string(xml.decode())
+        a, b = linear.linearize(attached, asm.driven), linear.linearize(asm.model, asm.driven)
+    except (ValueError, HavSimError, UnicodeDecodeError) as exc:
+        return f"the attached model.xml does not compile: {' '.join(str(exc).split())[:80]}"
+    for name, x, y in (("M", a.M, b.M), ("C", a.C, b.C), ("K", a.K, b.K)):
+        # model.xml is written with 6 significant digits
+        if x.shape != y.shape or np.max(np.abs(x - y)) > 1e-4 * max(np.max(np.abs(y)), 1e-300):
+            return f"its {name} matrix differs from the attached model.xml's"
+    return ""
 
 
 def _meta_json(table: dict, key: str, default: str):
@@ -309,7 +340,7 @@ def _vpa(result, log, run, sel, fl, A, band, centers, resolution_hz, model, warn
               "time_mw": {k: (1e3 * metrics.band_sums(fl, v, lo, hi)).tolist()
                           for k, v in per_sub.items() if k != "total"}}
 
-    asm = _model(run, warnings) if model else None
+    asm = _model(run, warnings, log.attachments) if model else None
     if asm is not None:
         lines = fl[in_band]
         model_lines = vpa.power_density(asm, lines, 1.0)

@@ -84,11 +84,13 @@ def _check_values(asm: "Assembly") -> None:
     """
     m = asm.model
     for t in range(m.ntendon):
+        name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_TENDON, t)
         for what, value in (("stiffness", m.tendon_stiffness[t]), ("damping", m.tendon_damping[t])):
-            if not np.all(np.isfinite(value)) or np.any(value < 0):
-                name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_TENDON, t)
+            negative = np.any(value < 0) and name not in asm.annotations.negative_allowed
+            if not np.all(np.isfinite(value)) or negative:
                 raise HavSimError(f"model {asm.name}: tendon {name!r} {what} = {float(np.ravel(value)[0]):g} "
-                                  "(allowed: a finite value >= 0)")
+                                  "(allowed: a finite value >= 0, or a negative one for a tendon the model "
+                                  "lists in <text name=\"hav:negative\"/>)")
     if (asm.annotations.contacts or asm.driven) and "z" not in asm.annotations.axes:
         raise HavSimError(f"model {asm.name}: no hav:axis:z (allowed: a model with <numeric name=\"hav:axis:z\" "
                           "data=\"X Y Z\"/> in <custom>; see README, Model conventions)")

@@ -19,6 +19,9 @@ your own model"):
     Also ``numeric NAME INDEX QUANTITY``: one value of a custom numeric (the tool
     elements of :mod:`hav_sim.tool`), with the quantity its unit must have.
     Where a parameter-file symbol goes in the model.
+``<text name="hav:negative" data="TENDON ..."/>``
+    Tendons whose stiffness or damping may be negative (a deliberately unstable
+    model); every other tendon's must be >= 0.
 ``<text name="hav:moving_frame" data="JOINT ..."/>``
     Slide joints that the time-domain simulation steps relative to the drive (the
     shaker's moving frame) rather than in absolute coordinates: bodies tied to the
@@ -79,6 +82,7 @@ class Annotations:
     substructures: dict[str, tuple[str, ...]] = field(default_factory=dict)
     params: dict[str, tuple[Target, ...]] = field(default_factory=dict)
     moving_frame: tuple[str, ...] = ()
+    negative_allowed: tuple[str, ...] = ()
 
 
 def _words(name: str, data: str, low: int, high: int | None = None) -> list[str]:
@@ -109,6 +113,9 @@ def parse(spec: mujoco.MjSpec) -> Annotations:
             continue
         if text.name == "hav:moving_frame":
             ann.moving_frame += tuple(text.data.split())
+            continue
+        if text.name == "hav:negative":
+            ann.negative_allowed += tuple(text.data.split())
             continue
         if text.name in TOOL_TEXTS or text.name.startswith("hav:vent:"):
             continue
@@ -146,6 +153,6 @@ def parse(spec: mujoco.MjSpec) -> Annotations:
         else:
             raise HavSimError(
                 f"model custom text {text.name!r}: unknown kind {kind!r}; "
-                "allowed: contact, output, force, substructure, param, and hav:moving_frame"
+                "allowed: contact, output, force, substructure, param, and hav:moving_frame, hav:negative"
             )
     return ann

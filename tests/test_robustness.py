@@ -455,6 +455,27 @@ def test_report_naming_an_existing_file_fails_before_the_analysis(tmp_path, shor
     _one_line_error(err, "--report", "is a file")
 
 
+# ---------------------------------------------------------------- class 14: metadata against data
+
+
+def test_metadata_that_does_not_match_the_attached_model_is_flagged(tmp_path, monkeypatch, short_log):
+    """Class 14: a scenario text edited to extended_arm gave a frequency-domain VPA of another model."""
+    assert "vpa_frequency_mw" in analysis.analyze(short_log)
+    real = pipeline._metadata
+
+    def edited(prep):
+        meta = real(prep)
+        meta["scenario_toml"] = meta["scenario_toml"].replace('hand_arm = "bent_arm"', 'hand_arm = "extended_arm"')
+        return meta
+
+    monkeypatch.setattr(pipeline, "_metadata", edited)
+    (tmp_path / "s.toml").write_text(SHORT)
+    pipeline.run_scenario(scenario.load(tmp_path / "s.toml"), tmp_path / "edited.mcap")
+    r = analysis.analyze(tmp_path / "edited.mcap")
+    assert "vpa_frequency_mw" not in r and "vpa_time_mw" in r
+    assert any("does not describe the model that made its data" in w for w in r["warnings"])
+
+
 # ---------------------------------------------------------------- class 15: misleading messages
 
 

@@ -120,7 +120,9 @@ def test_diverging_simulation_is_stopped_and_marked(tmp_path):
     """A user model with a negative spring grows without bound: a one-line error, an incomplete log."""
     src = (ROOT / "models_mjcf" / "iso10068" / "iso10068.xml").read_text()
     model = tmp_path / "unstable.xml"
-    model.write_text(src.replace('stiffness="2495"', 'stiffness="-20000"'))
+    # The model declares the negative spring: undeclared, it is refused before the run.
+    model.write_text(src.replace('stiffness="2495"', 'stiffness="-20000"')
+                     .replace("<custom>", '<custom>\n    <text name="hav:negative" data="arm_earth"/>', 1))
     scn_path = tmp_path / "unstable.toml"
     scn_path.write_text(f"""
 [model]
