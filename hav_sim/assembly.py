@@ -220,14 +220,14 @@ def _spec_from_tree(root: ET.Element, where: str) -> mujoco.MjSpec:
     try:
         return mujoco.MjSpec.from_string(ET.tostring(root, encoding="unicode"))
     except ValueError as exc:
-        raise HavSimError(f"model {where}: MuJoCo rejected it: {str(exc).splitlines()[0]}") from None
+        raise HavSimError(f"model {where}: MuJoCo rejected it: {_mujoco_message(exc)}") from None
 
 
 def _annotations(path: Path) -> conventions.Annotations:
     try:
         spec = mujoco.MjSpec.from_file(str(path))
     except ValueError as exc:
-        raise HavSimError(f"model {path.name}: MuJoCo rejected it: {str(exc).splitlines()[0]}") from None
+        raise HavSimError(f"model {path.name}: MuJoCo rejected it: {_mujoco_message(exc)}") from None
     return conventions.parse(spec)
 
 
@@ -241,11 +241,12 @@ def _compile(spec: mujoco.MjSpec, where: str) -> mujoco.MjModel:
     try:
         return spec.compile()
     except ValueError as exc:
-        why = str(exc).splitlines()[0]
-        if "mass" in why:  # MuJoCo's message names no body
-            light = [b.name for b in spec.bodies if b.name and b.mass <= 0]
-            why += f" (bodies with mass <= 0: {', '.join(light)})" if light else ""
-        raise HavSimError(f"model {where}: MuJoCo rejected it: {why}") from None
+        raise HavSimError(f"model {where}: MuJoCo rejected it: {_mujoco_message(exc)}") from None
+
+
+def _mujoco_message(exc: ValueError) -> str:
+    """MuJoCo's error on one line, with the element it names (its second line)."""
+    return " ".join(str(exc).split())
 
 
 def _apply(spec, ps, ann, role, sets, values):

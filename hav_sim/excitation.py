@@ -101,7 +101,9 @@ def _one_target(required: bool, **targets: Any) -> tuple[str, float] | None:
     if not given:
         return None
     (key, value), = given.items()
-    return key, _positive(key, value, "m/s^2")
+    # Far above any tool (a few hundred m/s^2): such a level overflows the simulation,
+    # which would then blame its timestep.
+    return key, _positive(key, value, "m/s^2", validate.MAX_A_HV_M_S2)
 
 
 def _jsonable(value: Any) -> Any:
@@ -504,8 +506,9 @@ def multisine(duration_s: float, band_hz: tuple[float, float] = (2.5, 1000.0), *
     periods = duration / period
     if abs(periods - round(periods)) > INTEGER_PERIOD_RTOL * periods or round(periods) < 1:
         raise HavSimError(
-            f"duration_s: {duration:g} s is {periods:.10g} periods of 1/resolution_hz = {period:g} s "
-            f"(allowed: an integer number of periods)")
+            f"resolution_hz: got {resolution:g} Hz, whose period {period:g} s does not fit a whole number of times "
+            f"into the {duration:g} s excitation (simulation.duration_s - settle_s) (allowed: a multiple of "
+            f"{1 / duration:g} Hz)")
     f = _grid_lines(period, band) * resolution
     if phases == "schroeder":
         phi = schroeder_phases(f.size)

@@ -273,7 +273,10 @@ def target_quantities(spec: mujoco.MjSpec, ann: Annotations) -> dict[Target, str
     HavSimError
         If a target names an element the model lacks.
     """
-    model = spec.compile()  # MjSpec does not list a tendon's joints in Python; the compiled model does.
+    try:
+        model = spec.compile()  # MjSpec does not list a tendon's joints in Python; the compiled model does.
+    except ValueError as exc:
+        raise HavSimError(f"model: MuJoCo rejected it: {' '.join(str(exc).split())}") from None
     hinge = int(mujoco.mjtJoint.mjJNT_HINGE)
     out: dict[Target, str] = {}
     for targets in ann.params.values():

@@ -485,6 +485,31 @@ def test_nan_settle_names_settle_s():
         scenario.parse(BASE.replace("settle_s = 2.0", "settle_s = nan"))
 
 
+@pytest.mark.parametrize("edit, words", [
+    (("a_hw = 5.25", "a_hw = 1e300"), "excitation.a_hw: got 1e+300"),
+    (('type = "random"\nband_hz = [2.5, 2500.0]\na_hw = 5.25', 'type = "multisine"\nband_hz = [2.5, 1000.0]\n'
+      'resolution_hz = 3e-9\na_hw = 5.25'), "excitation.resolution_hz: got 3e-09 Hz"),
+])
+def test_excitation_messages_name_the_right_key(tmp_path, capsys, edit, words):
+    """Class 15: a_hw = 1e300 said 'reduce simulation.timestep_s'; resolution_hz named excitation.duration_s."""
+    assert edit[0] in SHORT
+    (tmp_path / "s.toml").write_text(SHORT.replace(*edit))
+    rc, _, err = _cli(capsys, "run", str(tmp_path / "s.toml"), "-o", str(tmp_path / "r.mcap"), "--no-progress")
+    assert rc == 2 and "duration_s:" not in err and "timestep" not in err
+    _one_line_error(err, words)
+    assert not (tmp_path / "r.mcap").exists()
+
+
+def test_mujoco_mass_error_names_the_body(tmp_path, capsys):
+    """Class 15: MuJoCo's 'mass and inertia of moving bodies' error named no body."""
+    old = '<inertial pos="0 0 0" mass="0.11" diaginertia="1e-5 1e-5 1e-5"/>'
+    assert old in BENT_XML
+    (tmp_path / "m.xml").write_text(BENT_XML.replace(old, '<inertial pos="0 0 0" mass="0" diaginertia="0 0 0"/>'))
+    rc, _, err = _cli(capsys, "modes", str(tmp_path / "m.xml"))
+    assert rc == 2
+    _one_line_error(err, "mass and inertia", "finger_bone")
+
+
 def test_reversed_band_says_so(short_log, capsys):
     """Class 15: --band 500 100 said 'outside the logged range'."""
     rc, _, err = _cli(capsys, "analyze", str(short_log), "--band", "500", "100")
