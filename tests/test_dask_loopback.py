@@ -26,7 +26,7 @@ SWEEP = f"""
 scenario = "{ROOT / 'scenarios' / 'shaker_bent_arm.toml'}"
 [grid]
 "excitation.a_hw" = [2.0, 3.0, 4.0, 5.0]
-"simulation.duration_s" = [1.5]
+"simulation.duration_s" = [1.0]
 "simulation.settle_s" = [0.5]
 """
 
@@ -76,9 +76,9 @@ def test_sweep_survives_a_killed_worker(tmp_path):
         assert run.poll() is None, "the sweep finished before a worker could be killed"
         os.kill(procs[1].pid, signal.SIGKILL)  # the first worker, mid-sweep
         procs[1].wait()
+        local = sweep.run(tmp_path / "s.toml", tmp_path / "local", workers=1)  # meanwhile
         _, err = run.communicate(timeout=120)
         assert run.returncode == 0, err
-        local = sweep.run(tmp_path / "s.toml", tmp_path / "local", workers=1)
         assert _rows(out / "results.csv") == _rows(local)
         assert len(_rows(local)) == 4
     finally:
