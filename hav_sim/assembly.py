@@ -69,9 +69,44 @@ class Assembly:
     #: Tendons that came from the hand-arm model, in its file order (a tool's push preloads them).
     hand_tendons: tuple[str, ...] = ()
 
+    def __post_init__(self) -> None:
+        _check_values(self)
+
     def xml(self) -> str:
         """The assembled model as MJCF (MuJoCo's writer; numbers to 6 digits)."""
         return self.spec.to_xml()
+
+
+def _check_values(asm: "Assembly") -> None:
+    """Values every analysis relies on, checked once for every model, shipped or user-made.
+
+    A negative spring or damper makes the model unstable (modes then report a negative
+    damping ratio, the FRF is that of an unstable system); a hinge ``grip_z`` or a grip
+    on a moving body is not a handle the analyses can prescribe.
+    """
+    m = asm.model
+    for t in range(m.ntendon):
+        name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_TENDON, t)
+        for what, value in (("stiffness", m.tendon_stiffness[t]), ("damping", m.tendon_damping[t])):
+            negative = np.any(value < 0) and name not in asm.annotations.negative_allowed
+            if not np.all(np.isfinite(value)) or negative:
+                raise HavSimError(f"model {asm.name}: tendon {name!r} {what} = {float(np.ravel(value)[0]):g} "
+                                  "(allowed: a finite value >= 0, or a negative one for a tendon the model "
+                                  "lists in <text name=\"hav:negative\"/>)")
+    if (asm.annotations.contacts or asm.driven) and "z" not in asm.annotations.axes:
+        raise HavSimError(f"model {asm.name}: no hav:axis:z (allowed: a model with <numeric name=\"hav:axis:z\" "
+                          "data=\"X Y Z\"/> in <custom>; see README, Model conventions)")
+    jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, conventions.GRIP_JOINT)
+    if asm.driven == conventions.GRIP_JOINT and jid >= 0:
+        if m.jnt_type[jid] != mujoco.mjtJoint.mjJNT_SLIDE:
+            raise HavSimError(f"model {asm.name}: joint {conventions.GRIP_JOINT!r} must be a slide joint "
+                              "(allowed: type=\"slide\", the handle's translation)")
+        body = int(m.body_parentid[m.jnt_bodyid[jid]])
+        while body > 0:
+            if m.body_dofnum[body] > 0:
+                raise HavSimError(f"model {asm.name}: body 'grip' must not be inside a moving body "
+                                  f"({mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, body)!r} has joints)")
+            body = int(m.body_parentid[body])
 
 
 def _read_xml(path: Path) -> ET.Element:
@@ -187,14 +222,14 @@ def _spec_from_tree(root: ET.Element, where: str) -> mujoco.MjSpec:
     try:
         return mujoco.MjSpec.from_string(ET.tostring(root, encoding="unicode"))
     except ValueError as exc:
-        raise HavSimError(f"model {where}: MuJoCo rejected it: {str(exc).splitlines()[0]}") from None
+        raise HavSimError(f"model {where}: MuJoCo rejected it: {_mujoco_message(exc)}") from None
 
 
 def _annotations(path: Path) -> conventions.Annotations:
     try:
         spec = mujoco.MjSpec.from_file(str(path))
     except ValueError as exc:
-        raise HavSimError(f"model {path.name}: MuJoCo rejected it: {str(exc).splitlines()[0]}") from None
+        raise HavSimError(f"model {path.name}: MuJoCo rejected it: {_mujoco_message(exc)}") from None
     return conventions.parse(spec)
 
 
@@ -208,7 +243,12 @@ def _compile(spec: mujoco.MjSpec, where: str) -> mujoco.MjModel:
     try:
         return spec.compile()
     except ValueError as exc:
-        raise HavSimError(f"model {where}: MuJoCo rejected it: {str(exc).splitlines()[0]}") from None
+        raise HavSimError(f"model {where}: MuJoCo rejected it: {_mujoco_message(exc)}") from None
+
+
+def _mujoco_message(exc: ValueError) -> str:
+    """MuJoCo's error on one line, with the element it names (its second line)."""
+    return " ".join(str(exc).split())
 
 
 def _apply(spec, ps, ann, role, sets, values):

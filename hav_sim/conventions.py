@@ -19,6 +19,9 @@ your own model"):
     Also ``numeric NAME INDEX QUANTITY``: one value of a custom numeric (the tool
     elements of :mod:`hav_sim.tool`), with the quantity its unit must have.
     Where a parameter-file symbol goes in the model.
+``<text name="hav:negative" data="TENDON ..."/>``
+    Tendons whose stiffness or damping may be negative (a deliberately unstable
+    model); every other tendon's must be >= 0.
 ``<text name="hav:moving_frame" data="JOINT ..."/>``
     Slide joints that the time-domain simulation steps relative to the drive (the
     shaker's moving frame) rather than in absolute coordinates: bodies tied to the
@@ -29,12 +32,23 @@ A hand-arm model also has a body ``grip`` with a slide joint ``grip_z``: the han
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
 
 from hav_sim.errors import HavSimError
+
+
+def _mujoco_warning(message: str) -> None:
+    # MuJoCo's default handler prints to stdout and appends to MUJOCO_LOG.TXT in the
+    # working folder; a library must do neither. Python's warnings carry it instead,
+    # and the CLI prints those as one line.
+    warnings.warn(f"MuJoCo: {' '.join(str(message).split())}", RuntimeWarning, stacklevel=2)
+
+
+mujoco.set_mju_user_warning(_mujoco_warning)
 
 GRIP_BODY = "grip"
 GRIP_JOINT = "grip_z"
@@ -68,6 +82,7 @@ class Annotations:
     substructures: dict[str, tuple[str, ...]] = field(default_factory=dict)
     params: dict[str, tuple[Target, ...]] = field(default_factory=dict)
     moving_frame: tuple[str, ...] = ()
+    negative_allowed: tuple[str, ...] = ()
 
 
 def _words(name: str, data: str, low: int, high: int | None = None) -> list[str]:
@@ -98,6 +113,9 @@ def parse(spec: mujoco.MjSpec) -> Annotations:
             continue
         if text.name == "hav:moving_frame":
             ann.moving_frame += tuple(text.data.split())
+            continue
+        if text.name == "hav:negative":
+            ann.negative_allowed += tuple(text.data.split())
             continue
         if text.name in TOOL_TEXTS or text.name.startswith("hav:vent:"):
             continue
@@ -135,6 +153,6 @@ def parse(spec: mujoco.MjSpec) -> Annotations:
         else:
             raise HavSimError(
                 f"model custom text {text.name!r}: unknown kind {kind!r}; "
-                "allowed: contact, output, force, substructure, param, and hav:moving_frame"
+                "allowed: contact, output, force, substructure, param, and hav:moving_frame, hav:negative"
             )
     return ann

@@ -34,6 +34,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from hav_sim import validate
 from hav_sim.errors import HavSimError
 from hav_sim.weighting import w_h
 
@@ -54,43 +55,9 @@ _CHUNK_ELEMENTS = 1 << 18  # direct summation: bound on the (samples x component
 # --------------------------------------------------------------------------- validation
 
 
-def _show(value: Any) -> str:
-    """A short one-line rendering of a bad value (numpy reprs span lines)."""
-    text = " ".join(repr(value).split())
-    return text if len(text) <= 60 else text[:57] + "..."
-
-
-def _is_real(value: Any) -> bool:
-    # bool is an int subclass, but True m/s^2 is a typo, not a number
-    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
-
-
-def _finite(name: str, value: Any, allowed: str = "a finite number") -> float:
-    if not _is_real(value) or not math.isfinite(float(value)):
-        raise HavSimError(f"{name}: got {_show(value)} (allowed: {allowed})")
-    return float(value)
-
-
-def _positive(name: str, value: Any, unit: str = "") -> float:
-    allowed = f"a finite number > 0{' ' + unit if unit else ''}"
-    x = _finite(name, value, allowed)
-    if x <= 0:
-        raise HavSimError(f"{name}: got {_show(value)} (allowed: {allowed})")
-    return x
-
-
-def _nonnegative(name: str, value: Any, unit: str = "") -> float:
-    allowed = f"a finite number >= 0{' ' + unit if unit else ''}"
-    x = _finite(name, value, allowed)
-    if x < 0:
-        raise HavSimError(f"{name}: got {_show(value)} (allowed: {allowed})")
-    return x
-
-
-def _count(name: str, value: Any, minimum: int) -> int:
-    if not isinstance(value, (int, np.integer)) or isinstance(value, (bool, np.bool_)) or value < minimum:
-        raise HavSimError(f"{name}: got {_show(value)} (allowed: an integer >= {minimum})")
-    return int(value)
+# The shared helpers (hav_sim.validate), under the names this module has always used.
+_show, _is_real, _finite, _positive, _nonnegative, _count = (
+    validate.show, validate.is_real, validate.finite, validate.positive, validate.nonnegative, validate.count)
 
 
 def _seed(value: Any) -> int:
@@ -134,7 +101,9 @@ def _one_target(required: bool, **targets: Any) -> tuple[str, float] | None:
     if not given:
         return None
     (key, value), = given.items()
-    return key, _positive(key, value, "m/s^2")
+    # Far above any tool (a few hundred m/s^2): such a level overflows the simulation,
+    # which would then blame its timestep.
+    return key, _positive(key, value, "m/s^2", validate.MAX_A_HV_M_S2)
 
 
 def _jsonable(value: Any) -> Any:
@@ -243,6 +212,8 @@ class Excitation:
         n = _count("n", n, 1)
         offset = _finite("offset", offset, "a finite time in s")
         n_period = self._fft_length(dt)
+        # z, v, a on the grid, and the FFT's spectrum and period: bounded before allocating.
+        validate.grid_memory(n, dt, 72 * n + (48 * n_period if n_period else 0))
         if n_period is not None:
             self._check_nyquist(dt)
             return self._motion_fft(n_period, n, offset)
@@ -535,8 +506,9 @@ def multisine(duration_s: float, band_hz: tuple[float, float] = (2.5, 1000.0), *
     periods = duration / period
     if abs(periods - round(periods)) > INTEGER_PERIOD_RTOL * periods or round(periods) < 1:
         raise HavSimError(
-            f"duration_s: {duration:g} s is {periods:.10g} periods of 1/resolution_hz = {period:g} s "
-            f"(allowed: an integer number of periods)")
+            f"resolution_hz: got {resolution:g} Hz, whose period {period:g} s does not fit a whole number of times "
+            f"into the {duration:g} s excitation (simulation.duration_s - settle_s) (allowed: a multiple of "
+            f"{1 / duration:g} Hz)")
     f = _grid_lines(period, band) * resolution
     if phases == "schroeder":
         phi = schroeder_phases(f.size)

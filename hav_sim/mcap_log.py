@@ -23,6 +23,8 @@ up to its last complete chunk, with a warning.
 
 from __future__ import annotations
 
+import os
+import functools
 import io
 import json
 import math
@@ -44,7 +46,7 @@ from mcap.records import Attachment, Channel as McapChannel, Chunk, Message, Mes
 from mcap.stream_reader import StreamReader, get_chunk_data_stream
 from mcap.writer import CompressionType, IndexType, Writer
 
-from hav_sim import __version__
+from hav_sim import __version__, outputs
 from hav_sim.channels import Channel
 from hav_sim.errors import HavSimError
 
@@ -440,6 +442,41 @@ def _float_array(what: str, value: Any, shape: tuple[int | None, ...]) -> np.nda
 # ---------------------------------------------------------------- writer
 
 
+class _Deferral:
+    """An interrupt that arrives while a record is half written waits until it is whole.
+
+    Raising inside the MCAP writer (between a chunk's bytes and its index) would leave
+    a footer that indexes records that are not there; doctor rejects such a file.
+    """
+
+    depth = 0
+    pending: BaseException | None = None
+
+
+def interrupt(exc: BaseException) -> None:
+    """Raise ``exc`` now, or as soon as the log record being written is complete (signal handlers)."""
+    if _Deferral.depth:
+        _Deferral.pending = exc
+        return
+    raise exc
+
+
+def _whole_records(method):
+    """Run a LogWriter method with interrupts deferred to its end."""
+    @functools.wraps(method)
+    def wrapper(self, *args, **kwargs):
+        _Deferral.depth += 1
+        try:
+            return method(self, *args, **kwargs)
+        finally:
+            _Deferral.depth -= 1
+            if _Deferral.depth == 0 and _Deferral.pending is not None:
+                exc, _Deferral.pending = _Deferral.pending, None
+                if method.__name__ != "close":  # closing already ends the run
+                    raise exc
+    return wrapper
+
+
 class LogWriter:
     """Write a run's sensor log to an MCAP file.
 
@@ -476,6 +513,7 @@ class LogWriter:
                  metadata: dict[str, str], attachments=(), preview=(), preview_decimation: int = 10,
                  frames=(), force: bool = False, compression: str = "lz4"):
         self.path = Path(path)
+        self._requested = self.path
         if compression not in COMPRESSIONS:
             raise HavSimError(f"compression: must be one of {', '.join(COMPRESSIONS)}, got {compression!r}")
         self.compression = COMPRESSIONS[compression]
@@ -502,6 +540,8 @@ class LogWriter:
             self._channel_ids = self._register_channels()
         except BaseException:
             self._file.close()  # nothing useful was written; do not keep the handle
+            os.unlink(self._tmp)
+            self._lock.release()
             raise
         self._closed = False
         self._sequence = dict.fromkeys(self._channel_ids.values(), 0)
@@ -521,18 +561,40 @@ class LogWriter:
         return out
 
     def _open(self, force: bool) -> BinaryIO:
-        """Create the folder and open the file (exclusive unless ``force``)."""
-        if self.path.exists() and not force:
-            raise HavSimError(f"output: {self.path} exists; use --force to overwrite")
-        if self.path.is_dir():
-            raise HavSimError(f"output: {self.path} is a folder")
+        """Lock the output and open the file to write.
+
+        A new log is written in place, so even a SIGKILL leaves a readable prefix under
+        its name. A log that replaces an existing one (``force``) is written under a
+        temporary name and renamed at close, so the old one survives until then.
+        """
+        outputs.check_target(self.path, force)
+        self._force = force
+        self._lock = outputs.OutputLock(self.path).acquire()
+        self._tmp = outputs.temporary(self.path) if self.path.exists() else self.path
         try:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            return open(self.path, "wb" if force else "xb")
-        except FileExistsError:
-            raise HavSimError(f"output: {self.path} exists; use --force to overwrite") from None
+            return open(self._tmp, "xb")
         except OSError as exc:
+            self._lock.release()
             raise HavSimError(f"output: cannot write {self.path}: {exc.strerror}") from None
+
+    def _place(self, complete: bool) -> None:
+        """Move the closed temporary file to its final name, and unlock.
+
+        An incomplete log (interrupted, or a diverged run) does not replace an existing
+        file: it goes to ``partial_path(path)`` so the previous good log survives.
+        """
+        try:
+            if self._tmp == self.path:
+                pass  # written in place
+            elif complete or not self.path.exists():
+                outputs.commit(self._tmp, self.path, self._force or not complete)
+            else:
+                target = partial_path(self.path)
+                os.replace(self._tmp, target)
+                self.path = target
+            _FINAL[self._requested] = self.path
+        finally:
+            self._lock.release()
 
     def _start(self, run: dict[str, str], files: list[tuple[str, str, bytes]]) -> Writer:
         """Start the MCAP writer and write the run metadata and the attachments."""
@@ -599,6 +661,7 @@ class LogWriter:
         if self._closed:
             raise HavSimError(f"log: {self.path} is closed")
 
+    @_whole_records
     def write_block(self, t0_s: float, blocks: dict[str, np.ndarray]) -> None:
         """Write one block of samples per group: one message per topic.
 
@@ -663,6 +726,7 @@ class LogWriter:
         for j, t_ns in enumerate(times_ns):
             self._add(PREVIEW_TOPIC, t_ns, buffer[j * size:(j + 1) * size])
 
+    @_whole_records
     def write_poses(self, t_s: np.ndarray, positions: np.ndarray, quaternions: np.ndarray) -> None:
         """Write frame poses on ``/tf``, one ``foxglove.FrameTransforms`` per time.
 
@@ -692,6 +756,7 @@ class LogWriter:
                           for frame, p, q in zip(self.frames, p_row, q_row)]
             self._add(TF_TOPIC, t_ns, _json_bytes({"transforms": transforms}))
 
+    @_whole_records
     def write_event(self, topic: str, schema: dict, t_s: float, record: dict) -> None:
         """One JSON message on an event topic (e.g. ``/hav/blows``), registered on first use.
 
@@ -713,11 +778,13 @@ class LogWriter:
             self._sequence[self._channel_ids[topic]] = 0
         self._add(topic, t_ns, _json_bytes(record))
 
+    @_whole_records
     def add_metadata(self, name: str, data: dict[str, str]) -> None:
         """A further metadata record (results known only at the end of a run)."""
         self._check_open()
         self._writer.add_metadata(name, _check_str_dict(f"metadata {name}", data))
 
+    @_whole_records
     def set_scene(self, primitives: list[dict]) -> None:
         """Write the static scene once, at t = 0, as a ``foxglove.SceneUpdate`` on ``/scene``.
 
@@ -773,6 +840,7 @@ class LogWriter:
 
     # -- closing
 
+    @_whole_records
     def close(self, complete: bool = True, reason: str = "") -> None:
         """Write the ``hav_sim.status`` metadata and the summary, and close the file.
 
@@ -794,6 +862,7 @@ class LogWriter:
             self._writer.finish()
         finally:
             self._file.close()
+            self._place(complete)
 
     def __enter__(self) -> LogWriter:
         """Return the writer itself."""
@@ -806,6 +875,20 @@ class LogWriter:
         else:
             self.close(complete=False, reason=_one_line(exc))
         return False  # re-raise
+
+
+_FINAL: dict[Path, Path] = {}  # requested output -> where its last writer left the file
+
+
+def partial_path(path: str | Path) -> Path:
+    """Where an incomplete log goes when ``path`` already holds a log: ``<stem>.incomplete<suffix>``."""
+    path = Path(path)
+    return path.with_name(f"{path.stem}.incomplete{path.suffix}")
+
+
+def final_path(path: str | Path) -> Path:
+    """Where the last LogWriter of ``path`` in this process left its file (``path`` itself if none)."""
+    return _FINAL.get(Path(path), Path(path))
 
 
 def _components(values: dict, keys: str, default: float | None, **special: float) -> dict[str, float]:
@@ -1073,6 +1156,7 @@ def _assemble(path: Path, contents: _Contents, keep=None) -> Log:
             log.units[name] = topic.units.get(name, "")
         rates.add(topic.sample_rate_hz)
     log.sample_rate_hz = min(rates)
+    _common_extent(log)
     if len(rates) > 1:
         log.warnings.append(f"input: {path}: topics have different sample rates {sorted(rates)}")
     status = contents.metadata.get(STATUS_METADATA)
@@ -1086,6 +1170,15 @@ def _assemble(path: Path, contents: _Contents, keep=None) -> Log:
     for message in log.warnings:
         warnings.warn(message, stacklevel=3)  # point at read_log's caller
     return log
+
+
+def _common_extent(log: Log) -> None:
+    """Cut every channel to the samples all topics hold (a cut file ends topics at different chunks)."""
+    starts = {float(t[0]) if t.size else 0.0 for t in log.time_s.values()}
+    n = min(v.size for v in log.channels.values())
+    if len(starts) == 1 and any(v.size != n for v in log.channels.values()):
+        for name in log.channels:
+            log.channels[name], log.time_s[name] = log.channels[name][:n], log.time_s[name][:n]
 
 
 def _extent(log: Log) -> str:

@@ -312,7 +312,7 @@ def run_scenario(scn: Scenario, out: Path, force: bool = False, progress=None) -
                     tool_log.block(block)
         except HavSimError as exc:
             writer.close(complete=False, reason=str(exc))
-            raise HavSimError(f"{exc}; the log up to there is in {out}, marked incomplete") from None
+            raise HavSimError(f"{exc}; the log up to there is in {writer.path}, marked incomplete") from None
         lines = tool_log.finish() if tool_log else []
         writer.close(complete=True)
     # Residual of the energy ledger relative to the energy put in (last sample).
