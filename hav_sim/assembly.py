@@ -190,12 +190,9 @@ def _spec_from_tree(root: ET.Element, where: str) -> mujoco.MjSpec:
         raise HavSimError(f"model {where}: MuJoCo rejected it: {str(exc).splitlines()[0]}") from None
 
 
-def _annotations(path: Path) -> conventions.Annotations:
-    try:
-        spec = mujoco.MjSpec.from_file(str(path))
-    except ValueError as exc:
-        raise HavSimError(f"model {path.name}: MuJoCo rejected it: {str(exc).splitlines()[0]}") from None
-    return conventions.parse(spec)
+def _annotations(root: ET.Element, where: str) -> conventions.Annotations:
+    """The annotations of a model file, from the tree already read (each file is read once)."""
+    return conventions.parse(_spec_from_tree(root, where))
 
 
 def _default_params(path: Path, model_name: str, chosen: params.ParameterSet | None):
@@ -231,7 +228,7 @@ def handle_driven(hand_arm: str | Path, parameters: params.ParameterSet | None =
     path = models.model_file(hand_arm)
     root = _read_xml(path)
     _find_grip(root, path.name)
-    ann_src = _annotations(path)
+    ann_src = _annotations(root, path.name)
     name = root.get("model", path.stem)
     ps = _default_params(path, name, parameters)
     _strip_params(root)
@@ -288,7 +285,7 @@ def _held(holder: str | Path, role: str, holder_parameters, hand_arm, parameters
     """A holder model (fixture or tool), optionally coupled to a hand-arm model at ``grip``."""
     fpath = models.model_file(holder)
     holder_root = _read_xml(fpath)
-    ann_holder = _annotations(fpath)
+    ann_holder = _annotations(holder_root, fpath.name)
     fps = _default_params(fpath, holder_root.get("model", fpath.stem), holder_parameters)
     sets, values = {}, {}
     if hand_arm is None:
@@ -296,7 +293,7 @@ def _held(holder: str | Path, role: str, holder_parameters, hand_arm, parameters
     else:
         hpath = models.model_file(hand_arm)
         hand = _read_xml(hpath)
-        ann_hand = _annotations(hpath)
+        ann_hand = _annotations(hand, hpath.name)
         hps = _default_params(hpath, hand.get("model", hpath.stem), parameters)
         root = couple_xml(holder_root, hand, fpath.name, hpath.name)
     name = root.get("model", fpath.stem)
