@@ -1,4 +1,11 @@
-"""Time-domain simulation of an assembly under a prescribed base motion.
+"""The one time-domain engine: every assembly is stepped here.
+
+A prescribed base motion (handle- or fixture-driven), a free-running tool with its
+compiled force elements (:mod:`hav_sim.coupled`), and both at once are configurations of
+one stepped model (:func:`prepare`), one stepper (:class:`Stepper`, ``mujoco.rollout`` in
+C, block by block) and one run loop (:func:`run`) with one set of channels. The tool's
+forces and ledger run inside MuJoCo as compiled callbacks; nothing here runs Python per
+step.
 
 How the drive is made exact
 ---------------------------
