@@ -12,7 +12,6 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
-from scipy.optimize import brentq
 
 from hav_sim import conventions, linear
 from hav_sim.assembly import Assembly
@@ -166,4 +165,6 @@ def limiting_frequency(asm: Assembly, reference: str, tolerance: float = 0.05,
         raise HavSimError(f"|APMS| stays within {tolerance:.0%} up to {f_max:g} Hz")
     i = above[0]
     lo = grid[i - 1] if i > 0 else f_ref
+    from scipy.optimize import brentq  # scipy.optimize is slow to import; only this search needs it
+
     return float(brentq(excess, lo, grid[i], xtol=1e-6))

@@ -18,7 +18,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import eig, eigh
-from scipy.optimize import linear_sum_assignment
 
 from hav_sim.linear import LinearModel
 
@@ -78,7 +77,7 @@ def modes(lin: LinearModel) -> list[Mode]:
     zeta = np.zeros(n)
     if pairs:
         cost = -np.array([[_mac(phi[:, m], disp[:, p]) for p in pairs] for m in range(n)])
-        rows, cols = linear_sum_assignment(cost)
+        rows, cols = _assign(cost)
         for m, c in zip(rows, cols):
             lam_p = lam[pairs[c]]
             damped[m] = abs(lam_p.imag) / (2 * np.pi)
@@ -88,7 +87,7 @@ def modes(lin: LinearModel) -> list[Mode]:
         # Two slots per over-damped mode for its two real roots.
         slots = [m for m in over for _ in (0, 1)]
         cost = -np.array([[_mac(phi[:, m], disp[:, r].real) for r in reals] for m in slots])
-        rows, cols = linear_sum_assignment(cost)
+        rows, cols = _assign(cost)
         roots = {m: [] for m in over}
         for s, c in zip(rows, cols):
             roots[slots[s]].append(lam[reals[c]].real)
@@ -101,3 +100,10 @@ def modes(lin: LinearModel) -> list[Mode]:
         out.append(Mode(float(wn[m] / (2 * np.pi)), damped[m], float(zeta[m]), shape,
                         names[int(np.argmax(np.abs(shape)))]))
     return sorted(out, key=lambda md: -md.natural_hz)
+
+
+def _assign(cost):
+    """Optimal one-to-one assignment (scipy.optimize, imported here: it is slow to import)."""
+    from scipy.optimize import linear_sum_assignment
+
+    return linear_sum_assignment(cost)

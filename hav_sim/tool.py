@@ -41,7 +41,6 @@ from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
-from scipy import optimize
 
 from hav_sim.errors import HavSimError
 
@@ -88,17 +87,39 @@ def gas_energy(dl, area: float, length0: float, p0: float, n: float, charge=None
 
 
 def _rebound_balance(e: float, chi: float) -> float:
-    """G(e, chi) / chi^2 for chi < 0.5, zero at the restitution of ``chi``.
+    """G(e, chi) / chi^2, zero at the restitution e of hysteresis factor chi.
 
-    G = ln(1 + chi) - ln(1 - chi e) - chi (1 + e) = sum_k>=2 chi^k (e^k - (-1)^k) / k;
-    the series divided by chi^2 stays well conditioned as chi -> 0, where the logarithms
-    cancel to rounding.
+    G = ln(1 + chi) - ln(1 - chi e) - chi (1 + e) = sum_k>=2 chi^k (e^k - (-1)^k) / k; for
+    chi < 0.5 the series divided by chi^2 stays well conditioned as chi -> 0, where the
+    logarithms cancel to rounding. G rises monotonically in e, and in chi it falls from 0
+    and then rises: each has one root.
     """
+    if chi >= 0.5:
+        return (math.log1p(chi) - math.log1p(-chi * e) - chi * (1.0 + e)) / (chi * chi)
     total, power = 0.0, 1.0
     for k in range(2, 80):
         total += power * (e**k - (-1.0) ** k) / k
         power *= chi
     return total
+
+
+def _bisect(f, lo: float, hi: float) -> float:
+    """The root of f between lo and hi, where f changes sign, to rounding.
+
+    Bisection on closed forms is exact enough and fast here, and keeps scipy.optimize
+    (a large share of a run's start-up) out of the run path.
+    """
+    f_lo = f(lo)
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if mid in (lo, hi):
+            break
+        f_mid = f(mid)
+        if (f_mid < 0.0) == (f_lo < 0.0):
+            lo, f_lo = mid, f_mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
 
 
 def restitution(chi: float) -> float:
@@ -117,28 +138,28 @@ def restitution(chi: float) -> float:
     if chi == 0.0:
         return 1.0
     if chi < 0.5:
-        return float(optimize.brentq(_rebound_balance, 0.0, 1.0, args=(chi,), xtol=1e-16, rtol=1e-15))
+        return _bisect(lambda e: _rebound_balance(e, chi), 0.0, 1.0)
     # With u = 1 - chi e the balance reads u - ln u = 1 + chi - ln(1 + chi); solved for
     # ln u, which stays representable when e approaches 1 / chi (u -> exp(-chi)).
     c = 1.0 + chi - math.log1p(chi)
-    w = optimize.brentq(lambda w: math.exp(w) - w - c, -c - 1.0, 0.0, xtol=1e-16, rtol=1e-15)
-    return float(-math.expm1(w) / chi)
+    w = _bisect(lambda w: math.exp(w) - w - c, -c - 1.0, 0.0)
+    return -math.expm1(w) / chi
 
 
 def hysteresis_factor(e: float) -> float:
     """chi that gives restitution ``e`` (inverts :func:`restitution`).
 
     The form is Hunt & Crossley's (1975), as used by Flores et al. (2011, Multibody
-    Syst. Dyn. 25, 357), with chi solved exactly for a linear contact spring. The
-    dissipative term grows from zero with the depth, so the force is continuous at
-    the onset, unlike a Kelvin-Voigt dashpot, whose jump c v_in costs an explicit
-    integrator its accuracy.
+    Syst. Dyn. 25, 357), with chi solved exactly for a linear contact spring: the root in
+    chi of the same closed-form balance. The dissipative term grows from zero with the
+    depth, so the force is continuous at the onset, unlike a Kelvin-Voigt dashpot, whose
+    jump c v_in costs an explicit integrator its accuracy.
     """
     if not 0.05 <= e <= 1.0:
         raise HavSimError(f"restitution coefficient must be in [0.05, 1], got {e!r}")
     if e == 1.0:
         return 0.0
-    return float(optimize.brentq(lambda chi: restitution(chi) - e, 0.0, 200.0, xtol=1e-12))
+    return _bisect(lambda chi: _rebound_balance(e, chi), 0.0, (1.0 - 1e-12) / e)
 
 
 @dataclass
