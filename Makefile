@@ -1,17 +1,20 @@
 # Two commands do all the setup on a fresh machine (README, Quick start):
 #   make run    — create .venv, install hav-sim, run the virtual shaker on the default scenario
 #   make test   — create .venv, install hav-sim with test extras, run the test-suite
+# The install takes its exact versions from requirements/lock.txt; `make lock` refreshes it.
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test install clean
+.PHONY: run test install clean lock
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml requirements/lock.txt
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test]'
+	# setuptools always adds an information note to an editable install of a flat layout
+	PYTHONWARNINGS="ignore:Editable installation" \
+		$(BIN)/python -m pip install --quiet -c requirements/lock.txt -e '.[test]'
 	touch $(STAMP)
 
 install: $(STAMP)
@@ -21,6 +24,16 @@ run: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
+
+# Resolve the newest versions pyproject.toml allows in a throw-away venv and pin them.
+lock:
+	rm -rf .lock-venv
+	$(PYTHON) -m venv .lock-venv
+	.lock-venv/bin/python -m pip install --quiet --upgrade pip
+	.lock-venv/bin/python -m pip install --quiet '.[test]'
+	{ grep '^#' requirements/lock.txt; .lock-venv/bin/python -m pip freeze --exclude hav-sim; } > requirements/lock.new
+	mv requirements/lock.new requirements/lock.txt
+	rm -rf .lock-venv
 
 clean:
 	rm -rf $(VENV) build *.egg-info

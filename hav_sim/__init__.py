@@ -1,12 +1,37 @@
 """hav-sim: multibody time- and frequency-domain simulation of the human hand-arm system.
 
-Data flow: scenario -> assembled model (:mod:`hav_sim.assembly`) -> excitation ->
-simulation -> log -> analysis (:mod:`hav_sim.linear`, :mod:`hav_sim.modal`,
-:mod:`hav_sim.biodynamics`, :mod:`hav_sim.vpa`) -> report (:mod:`hav_sim.cli`).
+Python API (:mod:`hav_sim.api`): ``import hav_sim as hs``, then :func:`hs.load_model`,
+:func:`hs.run`, :func:`hs.read_log` and :func:`hs.analyze`.
+
+Data flow: scenario -> assembled model -> excitation -> simulation -> log -> analysis ->
+report. The modules sit in layers; a module imports only from its own layer or lower
+ones, and no two modules import each other (``tests/test_hygiene.py`` checks this list):
+
+1. base: errors, files, checks, conventions, handle, models, params, weighting, metrics, linear, modal
+2. scenario: scenario
+3. assembled model: assembly, biodynamics, vpa, fixture, sensitivity, identify
+4. excitation: signal, percussion, excitation
+5. simulation: tool, simulate, coupled
+6. log: mcap_log, pipeline
+7. analysis: analysis
+8. report: report, plots
+9. interface: api, sweep, cli
 """
 
 __version__ = "0.1.0"
 
 from hav_sim.errors import HavSimError  # noqa: E402
 
-__all__ = ["HavSimError", "__version__"]
+_API = ("Matrices", "Model", "analyze", "load_model", "read_log", "run")
+
+__all__ = ["HavSimError", "__version__", *_API]
+
+
+def __getattr__(name: str):
+    # The API pulls in MuJoCo and SciPy; load it on first use so that `import hav_sim`
+    # (and the light CLI commands) stay quick and the low layers never import it.
+    if name in _API:
+        from hav_sim import api
+
+        return getattr(api, name)
+    raise AttributeError(f"module 'hav_sim' has no attribute {name!r}")

@@ -31,17 +31,11 @@ from pathlib import Path
 import numpy as np
 
 from hav_sim import biodynamics, mcap_log, metrics, vpa, weighting
+from hav_sim.biodynamics import mag_phase as _mag_phase
 from hav_sim.errors import HavSimError
 
 SUBSTRUCTURE_ORDER = ("fingers", "palm", "hand_back", "wrist", "elbow", "shoulder", "trunk")
 RANDOM_KINDS = ("random", "psd_table")
-
-
-def _mag_phase(x: np.ndarray, coherence: np.ndarray | None = None) -> dict:
-    out = {"magnitude": np.abs(x).tolist(), "phase_deg": np.degrees(np.angle(x)).tolist()}
-    if coherence is not None:
-        out["coherence"] = coherence.tolist()
-    return out
 
 
 def _need(log: mcap_log.Log, names, what: str) -> None:

@@ -72,6 +72,12 @@ class Assembly:
         return self.spec.to_xml()
 
 
+def parameter_sources(asm: Assembly) -> dict[str, dict]:
+    """Role -> the file, thesis table and column of each parameter set applied."""
+    return {role: {"file": ps.path.name, "table": ps.source.get("table"), "column": ps.source.get("column")}
+            for role, ps in asm.parameter_sets.items()}
+
+
 def _read_xml(path: Path) -> ET.Element:
     try:
         return ET.parse(path).getroot()

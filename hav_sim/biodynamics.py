@@ -15,7 +15,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from hav_sim import conventions, linear
-from hav_sim.assembly import Assembly
+from hav_sim.assembly import Assembly, parameter_sources
 from hav_sim.errors import HavSimError
 
 
@@ -167,3 +167,41 @@ def limiting_frequency(asm: Assembly, reference: str, tolerance: float = 0.05,
     i = above[0]
     lo = grid[i - 1] if i > 0 else f_ref
     return float(brentq(excess, lo, grid[i], xtol=1e-6))
+
+
+def mag_phase(x: np.ndarray, coherence: np.ndarray | None = None) -> dict:
+    """A complex response as JSON lists: ``magnitude``, ``phase_deg`` (and ``coherence``)."""
+    out = {"magnitude": np.abs(x).tolist(), "phase_deg": np.degrees(np.angle(x)).tolist()}
+    if coherence is not None:
+        out["coherence"] = np.asarray(coherence).tolist()
+    return out
+
+
+def frf_document(asm: Assembly, freqs: np.ndarray) -> dict:
+    """The ``hav-sim frf --json`` document of a handle-driven assembly.
+
+    Parameters
+    ----------
+    asm : Assembly
+        Handle-driven (:func:`hav_sim.assembly.handle_driven`).
+    freqs : ndarray
+        Frequencies, Hz.
+
+    Returns
+    -------
+    dict
+        ``model``, ``parameters``, ``frequency_hz``, ``dpmi`` (and ``dpmi_<contact>`` for
+        a model with several contacts), ``apparent_mass`` and ``transmissibility``
+        (output -> curve); each curve as :func:`mag_phase`.
+    """
+    freqs = np.asarray(freqs, dtype=float)
+    r = respond(asm, freqs)
+    doc = {"model": asm.name, "parameters": parameter_sources(asm), "frequency_hz": freqs.tolist(),
+           "dpmi": mag_phase(dpmi(asm, r))}
+    contacts = list(asm.annotations.contacts)
+    if len(contacts) > 1:
+        for c in contacts:
+            doc[f"dpmi_{c}"] = mag_phase(dpmi(asm, r, c))
+    doc["apparent_mass"] = mag_phase(apparent_mass(asm, r))
+    doc["transmissibility"] = {k: mag_phase(v) for k, v in transmissibility(asm, r).items()}
+    return doc

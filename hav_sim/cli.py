@@ -16,8 +16,12 @@ from pathlib import Path
 
 import numpy as np
 
-from hav_sim import __version__, assembly, biodynamics, linear, modal, models, params
+from hav_sim import __version__, assembly, linear, modal, models, params
+from hav_sim.assembly import parameter_sources as _source
+from hav_sim.biodynamics import frf_document
 from hav_sim.errors import HavSimError
+from hav_sim.fixture import handle_design, handle_document
+from hav_sim.report import vpa_text as _vpa_table
 
 
 class _Parser(argparse.ArgumentParser):
@@ -162,17 +166,6 @@ def _parameter_set(args) -> params.ParameterSet | None:
     return params.select(models.params_dir(path), name, args.fit, args.grip, args.push, args.stage)
 
 
-def _source(asm: assembly.Assembly) -> dict:
-    out = {}
-    for role, ps in asm.parameter_sets.items():
-        out[role] = {"file": ps.path.name, "table": ps.source.get("table"), "column": ps.source.get("column")}
-    return out
-
-
-def _mag_phase(x: np.ndarray) -> dict:
-    return {"magnitude": np.abs(x).tolist(), "phase_deg": np.degrees(np.angle(x)).tolist()}
-
-
 def cmd_modes(args) -> int:
     asm = assembly.handle_driven(args.model, _parameter_set(args))
     lin = linear.linearize(asm.model, asm.driven)
@@ -196,20 +189,6 @@ def cmd_modes(args) -> int:
         damped = f"{m.damped_hz:12.2f}" if m.damped_hz is not None else f"{'over-damped':>12}"
         print(f"{m.natural_hz:13.2f} {damped} {m.damping_ratio:7.3f}  {m.dominant_dof}")
     return 0
-
-
-def frf_document(asm: assembly.Assembly, freqs: np.ndarray) -> dict:
-    """The ``hav-sim frf --json`` document for a handle-driven assembly."""
-    r = biodynamics.respond(asm, freqs)
-    doc = {"model": asm.name, "parameters": _source(asm), "frequency_hz": freqs.tolist(),
-           "dpmi": _mag_phase(biodynamics.dpmi(asm, r))}
-    contacts = list(asm.annotations.contacts)
-    if len(contacts) > 1:
-        for c in contacts:
-            doc[f"dpmi_{c}"] = _mag_phase(biodynamics.dpmi(asm, r, c))
-    doc["apparent_mass"] = _mag_phase(biodynamics.apparent_mass(asm, r))
-    doc["transmissibility"] = {k: _mag_phase(v) for k, v in biodynamics.transmissibility(asm, r).items()}
-    return doc
 
 
 def cmd_frf(args) -> int:
@@ -239,67 +218,6 @@ def cmd_frf(args) -> int:
     for i in range(0, len(doc["frequency_hz"]), step):
         print(f"{doc['frequency_hz'][i]:9.2f} " + " ".join(f"{columns[n]['magnitude'][i]:13.4g}" for n in names))
     return 0
-
-
-def handle_document(fn_hz: float | None = None, preset: str | None = None) -> dict:
-    """The ``hav-sim handle --json`` document: link parameters, modes and f_L."""
-    folder = models.params_dir(models.model_file("shaker_fixture"))
-    if preset is None:
-        ps = params.select(folder, "shaker_fixture")
-    else:
-        names = sorted(p.stem for p in folder.glob("*.toml"))
-        if preset not in names:
-            raise HavSimError(f"--preset: unknown handle {preset!r}; choose one of {', '.join(names)}")
-        ps = params.load(folder / f"{preset}.toml")
-    if fn_hz is not None:
-        if not fn_hz > 0:
-            raise HavSimError(f"--fn: must be a positive frequency in Hz, got {fn_hz:g}")
-        ps.values["f_n"] = params.Quantity(fn_hz, "frequency", f"{fn_hz:g} Hz")
-    asm = assembly.fixture_driven(None, fixture_parameters=ps)
-    lin = linear.linearize(asm.model, asm.driven)
-    modes = modal.modes(lin)
-    v = asm.values["fixture"]
-    return {
-        "fn_hz": modes[-1].natural_hz,
-        "second_mode_hz": modes[0].natural_hz,
-        "k_h": v["k_h"],
-        "c_h": v["c_h"],
-        "fl_base_hz": biodynamics.limiting_frequency(asm, "b"),
-        "fl_handle_hz": biodynamics.limiting_frequency(asm, "h"),
-        "preset": ps.path.stem,
-    }
-
-
-def handle_design(f_max: float, error: float = 0.05, preset: str | None = None) -> dict:
-    """Handle natural frequency whose limiting frequency f_L (APMS error ``error``) is ``f_max``.
-
-    Solved on the model itself, for base ('b', fixture accelerometer) and handle ('h',
-    cap accelerometer) measurement: f_L grows in proportion to f_n, so a root search on
-    f_n brackets it quickly. Table 2.4's measured guideline (f_n = 5.4 f_max and
-    2.6 f_max at 5 %) is reported beside it.
-    """
-    from scipy.optimize import brentq
-
-    if not f_max > 0:
-        raise HavSimError(f"--fmax: must be a positive frequency in Hz, got {f_max:g}")
-    if not 0 < error < 1:
-        raise HavSimError(f"--error: must lie between 0 and 1, got {error:g}")
-    folder = models.params_dir(models.model_file("shaker_fixture"))
-    base_ps = params.select(folder, "shaker_fixture") if preset is None else params.load(folder / f"{preset}.toml")
-
-    def f_l(fn: float, ref: str) -> float:
-        ps = params.load(base_ps.path)
-        ps.values["f_n"] = params.Quantity(fn, "frequency", f"{fn:g} Hz")
-        asm = assembly.fixture_driven(None, fixture_parameters=ps)
-        return biodynamics.limiting_frequency(asm, ref, tolerance=error, f_max=40.0 * f_max)
-
-    out = {"fmax_hz": f_max, "error": error, "preset": base_ps.path.stem}
-    for ref, key in (("b", "base"), ("h", "handle")):
-        fn = brentq(lambda x: f_l(x, ref) - f_max, 1.05 * f_max, 20.0 * f_max, xtol=1e-3)
-        out[f"fn_{key}_hz"] = fn
-        out[f"ratio_{key}"] = fn / f_max
-    out["table_2_4_measured_ratio"] = {"base": 5.4, "handle": 2.6}
-    return out
 
 
 def cmd_handle(args) -> int:
@@ -369,16 +287,6 @@ def cmd_run(args) -> int:
 def _summary(result: dict) -> dict:
     keys = ("a_rms", "a_hw", "band_hz", "vpa_time_mw", "vpa_frequency_mw", "vpa_dpmi_mw", "frf", "tool")
     return {k: result[k] for k in keys if k in result} | {"complete": result["complete"], "warnings": result["warnings"]}
-
-
-def _vpa_table(result: dict) -> str:
-    t, u = result.get("vpa_time_mw", {}), result.get("vpa_time_uncertainty_mw", {})
-    fd = result.get("vpa_frequency_mw", {})
-    lines = [f"{'substructure':<12} {'time (mW)':>12} {'+-1 sigma':>10} {'frequency (mW)':>15} {'diff':>9}"]
-    for k in t:
-        diff = f"{100 * (t[k] / fd[k] - 1):+8.3f}%" if fd.get(k) else ""
-        lines.append(f"{k:<12} {t[k]:12.3f} {u.get(k, 0):10.3f} {fd.get(k, float('nan')):15.3f} {diff:>9}")
-    return "\n".join(lines)
 
 
 def cmd_analyze(args) -> int:

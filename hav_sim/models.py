@@ -4,11 +4,15 @@ A model is a folder ``models_mjcf/<name>/`` holding ``<name>.xml`` and a ``param
 folder of parameter files (see :mod:`hav_sim.params`). A user model is any MJCF file
 that follows the conventions in the README ("Adding your own model"); its parameter
 files, if any, sit in a ``params/`` folder beside it.
+
+``models_mjcf/`` is the top-level folder of the checkout; an installed wheel carries it
+as the package data ``hav_sim/models_mjcf``.
 """
 
 from __future__ import annotations
 
 import os
+from importlib import resources
 from pathlib import Path
 
 from hav_sim.errors import HavSimError
@@ -26,6 +30,10 @@ def models_dir() -> Path:
     env = os.environ.get("HAV_SIM_MODELS")
     if env:
         return Path(env)
+    packaged = resources.files("hav_sim") / "models_mjcf"
+    # MuJoCo reads models by file name, so only a folder on disk will do (not a zip entry)
+    if isinstance(packaged, Path) and packaged.is_dir():
+        return packaged
     return Path(__file__).resolve().parent.parent / "models_mjcf"
 
 

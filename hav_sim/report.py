@@ -171,20 +171,50 @@ def vpa_table(result: dict[str, Any]) -> str:
         no VPA values at all.
     """
     time = result.get("vpa_time_mw") or {}
-    sigma = result.get("vpa_time_uncertainty_mw") or {}
     freq = result.get("vpa_frequency_mw") or {}
     dpmi_total = result.get("vpa_dpmi_mw")
     if not time and not freq and dpmi_total is None:
         return "_No VPA values in this result._"
     lines = ["| substructure | time domain (mW) | frequency domain (mW) | difference (%) |",
              "|---|---:|---:|---:|"]
-    for name in substructure_order(time, freq):
-        lines.append(_vpa_row(substructure_label(name), time.get(name), sigma.get(name), freq.get(name)))
-    if "total" in time or "total" in freq:
-        lines.append(_vpa_row("**total**", time.get("total"), sigma.get("total"), freq.get("total")))
+    for name, row in _vpa_values(result):
+        label = {"total": "**total**"}.get(name, substructure_label(name))
+        lines.append(_vpa_row(label, *row))
     if dpmi_total is not None:
         lines.append(_vpa_row("total from estimated DPMI (Eq. 1.3)", dpmi_total, None, freq.get("total")))
     return "\n".join(lines)
+
+
+def _vpa_values(result: dict[str, Any]) -> list[tuple[str, tuple[Any, Any, Any]]]:
+    """(substructure, (time, sigma, frequency)) in canonical order, ``total`` last if present."""
+    time = result.get("vpa_time_mw") or {}
+    sigma = result.get("vpa_time_uncertainty_mw") or {}
+    freq = result.get("vpa_frequency_mw") or {}
+    names = substructure_order(time, freq) + (["total"] if "total" in time or "total" in freq else [])
+    return [(n, (time.get(n), sigma.get(n), freq.get(n))) for n in names]
+
+
+def vpa_text(result: dict[str, Any]) -> str:
+    """The VPA per substructure as a plain-text table for the terminal (mW, same rows as :func:`vpa_table`).
+
+    Examples
+    --------
+    >>> print(vpa_text({"vpa_time_mw": {"palm": 2.0, "total": 2.0}, "vpa_frequency_mw": {"palm": 1.0, "total": 1.0}}))
+    substructure    time (mW)  +-1 sigma frequency (mW)      diff
+    palm                2.000          —          1.000   +100.0%
+    total               2.000          —          1.000   +100.0%
+    """
+    lines = [f"{'substructure':<12} {'time (mW)':>12} {'+-1 sigma':>10} {'frequency (mW)':>14} {'diff':>9}"]
+    for name, (t, s, f) in _vpa_values(result):
+        pct = percent_difference(t, f)
+        cells = [_fixed(t, 12), _fixed(s, 10), _fixed(f, 14), _DASH.rjust(9) if pct is None else f"{pct:+8.1f}%"]
+        lines.append(f"{name:<12} " + " ".join(cells))
+    return "\n".join(lines)
+
+
+def _fixed(value: Any, width: int) -> str:
+    v = _finite(value)
+    return (_DASH if v is None else f"{v:.3f}").rjust(width)
 
 
 # --------------------------------------------------------------------------- summary.json

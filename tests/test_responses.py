@@ -16,7 +16,7 @@ import pytest
 import reference_equations as ref
 from conftest import parameter_files, run_cli, si_values
 from hav_sim import assembly, biodynamics, params
-from hav_sim.cli import frf_document
+from hav_sim.biodynamics import frf_document
 
 FREQS = np.geomspace(2.5, 1000.0, 60)
 RTOL = 1e-8

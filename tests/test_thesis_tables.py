@@ -16,7 +16,7 @@ import pytest
 
 import reference_equations as ref
 from hav_sim import assembly, linear, modal
-from hav_sim.cli import handle_document
+from hav_sim.fixture import handle_document
 
 
 @pytest.mark.parametrize("fn, fl", sorted(ref.TABLE_2_6_F_L.items()))

@@ -11,7 +11,7 @@ the compiled MuJoCo models. Deviations are printed, not tuned away (MODEL_NOTES)
 from __future__ import annotations
 
 from hav_sim import assembly, linear, modal, vpa, weighting
-from hav_sim.cli import handle_document
+from hav_sim.fixture import handle_document
 
 TABLE_2_6 = {900: (200, 475), 1305: (290, 685), 2000: (445, 1045), 4000: (875, 2100)}
 TABLE_3_3 = {"2-DOF motion-excited": [(87.32, 0.67), (4.81, 0.77)],

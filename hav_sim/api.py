@@ -1,0 +1,450 @@
+"""The Python API of hav-sim: models, runs, logs and their analysis from a notebook.
+
+Import it as the package itself::
+
+    import hav_sim as hs
+
+* :func:`load_model` -- a hand-arm model on a prescribed handle, as :class:`Model`, whose
+  :meth:`~Model.modes`, :meth:`~Model.frf`, :meth:`~Model.vpa` and :meth:`~Model.matrices`
+  are the frequency-domain results of ``hav-sim modes`` / ``frf`` / ``vpa``;
+* :func:`run` -- simulate a scenario file and log it to MCAP (``hav-sim run``);
+* :func:`read_log` -- the log's channels as numpy arrays with their units;
+* :func:`analyze` -- FRFs, VPA and ISO 5349-1 values of a log (``hav-sim analyze``), with
+  the numeric results as numpy arrays.
+
+Every function raises :class:`hav_sim.HavSimError` with a one-line message naming the
+field on bad input, as the command line does.
+
+Examples
+--------
+>>> import hav_sim as hs
+>>> arm = hs.load_model("bent_arm", grip_n=30, push_n=50)
+>>> arm.name
+'bent_arm'
+>>> [(m.dominant_dof, round(m.natural_hz, 1)) for m in arm.modes()][:2]
+[('finger_z', 152.7), ('upper_arm_pitch', 71.6)]
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from hav_sim import assembly, biodynamics, linear, modal, models, params, vpa
+from hav_sim.errors import HavSimError
+
+__all__ = ["Matrices", "Model", "analyze", "load_model", "read_log", "run"]
+
+#: Keyword overrides :func:`run` accepts: the ``[simulation]`` keys the CLI overrides.
+RUN_OVERRIDES = ("duration_s", "settle_s", "seed", "integrator", "timestep_s")
+
+
+@dataclass(frozen=True)
+class Matrices:
+    """Mass, damping and stiffness matrices of a model, read from the compiled MuJoCo model.
+
+    Attributes
+    ----------
+    M, C, K : ndarray, shape (nv, nv)
+        In kg (kg m^2), N s/m and N/m (per rad for hinges), generalized coordinates.
+    dof_names : tuple of str
+        The joint of each coordinate.
+    driven : int or None
+        Index of the prescribed (handle) coordinate.
+    """
+
+    M: np.ndarray
+    C: np.ndarray
+    K: np.ndarray
+    dof_names: tuple[str, ...]
+    driven: int | None
+
+
+class Model:
+    """A hand-arm model on a prescribed handle; build it with :func:`load_model`.
+
+    Attributes
+    ----------
+    assembly : hav_sim.assembly.Assembly
+        The compiled model and its annotations.
+    """
+
+    def __init__(self, asm: assembly.Assembly):
+        self.assembly = asm
+        self._lin: linear.LinearModel | None = None
+
+    def __repr__(self) -> str:
+        files = ", ".join(s["file"] for s in assembly.parameter_sources(self.assembly).values())
+        return f"Model({self.name!r}, {files or 'MJCF defaults'})"
+
+    @property
+    def name(self) -> str:
+        """The model's name, e.g. ``"bent_arm"``."""
+        return self.assembly.name
+
+    @property
+    def parameters(self) -> dict[str, float]:
+        """Symbol -> SI value of the hand-arm parameter set applied (empty for MJCF defaults)."""
+        return dict(self.assembly.values.get("hand_arm", {}))
+
+    def _linear(self) -> linear.LinearModel:
+        if self._lin is None:
+            self._lin = linear.linearize(self.assembly.model, self.assembly.driven)
+        return self._lin
+
+    def matrices(self) -> Matrices:
+        """M, C and K of the linearized model, handle coordinate included.
+
+        Returns
+        -------
+        Matrices
+
+        Examples
+        --------
+        >>> import hav_sim as hs
+        >>> m = hs.load_model("iso10068").matrices()
+        >>> m.M.shape == m.K.shape == (len(m.dof_names),) * 2
+        True
+        >>> bool((m.M == m.M.T).all())
+        True
+        """
+        lin = self._linear()
+        return Matrices(lin.M.copy(), lin.C.copy(), lin.K.copy(), lin.dof_names, lin.driven)
+
+    def modes(self) -> list[modal.Mode]:
+        """Natural and damped frequencies with the handle clamped (``hav-sim modes``).
+
+        Returns
+        -------
+        list of hav_sim.modal.Mode
+            ``natural_hz``, ``damped_hz`` (None when over-damped), ``damping_ratio``,
+            ``shape`` and ``dominant_dof`` of each mode, in the order of the model's
+            coordinates (hand first), as the thesis lists them.
+
+        Examples
+        --------
+        The bent arm's reference set: the thesis (Table 4.6) identifies 153.9 Hz
+        (fingers), 18.4 Hz (forearm) and 4.2 Hz (trunk), among others.
+
+        >>> import hav_sim as hs
+        >>> modes = {m.dominant_dof: m.natural_hz for m in hs.load_model("bent_arm").modes()}
+        >>> round(modes["finger_z"]), round(modes["forearm_z"], 1), round(modes["trunk_pitch"], 1)
+        (153, 18.3, 4.1)
+        """
+        return modal.modes(self._linear())
+
+    def frf(self, frequency_hz: Any) -> dict[str, Any]:
+        """Complex frequency responses on the prescribed handle (``hav-sim frf``).
+
+        Parameters
+        ----------
+        frequency_hz : array_like
+            Frequencies, Hz, all > 0.
+
+        Returns
+        -------
+        dict
+            ``frequency_hz`` (ndarray), ``dpmi`` (N s/m), ``apparent_mass`` (kg), and
+            ``transmissibility``: output name -> ndarray (1); complex arrays, one value
+            per frequency. A model with several contacts adds ``dpmi_<contact>``.
+
+        Examples
+        --------
+        >>> import numpy as np, hav_sim as hs
+        >>> r = hs.load_model("bent_arm").frf([1.0, 10.0, 100.0])
+        >>> r["dpmi"].dtype.kind, r["dpmi"].shape
+        ('c', (3,))
+        >>> bool(np.allclose(r["dpmi"], 2j * np.pi * r["frequency_hz"] * r["apparent_mass"]))
+        True
+        """
+        f = _frequencies(frequency_hz)
+        asm = self.assembly
+        r = biodynamics.respond(asm, f)
+        out = {"frequency_hz": f, "dpmi": biodynamics.dpmi(asm, r)}
+        if len(asm.annotations.contacts) > 1:
+            out.update({f"dpmi_{c}": biodynamics.dpmi(asm, r, c) for c in asm.annotations.contacts})
+        out["apparent_mass"] = biodynamics.apparent_mass(asm, r)
+        out["transmissibility"] = biodynamics.transmissibility(asm, r)
+        return out
+
+    def vpa(self, psd: float | Callable[[np.ndarray], np.ndarray] | Any,
+            band_hz: tuple[float, float] = (2.5, 1000.0)) -> dict[str, float]:
+        """Vibration power absorbed per substructure under a handle-acceleration PSD, mW.
+
+        Parameters
+        ----------
+        psd : float, callable or array_like
+            The one-sided handle-acceleration PSD in (m/s^2)^2/Hz: a flat level over
+            ``band_hz``; a function of frequency (Hz); or a table of ``[f_hz, G]`` rows,
+            interpolated log-log (zero outside the table).
+        band_hz : (float, float)
+            Integration band, Hz.
+
+        Returns
+        -------
+        dict of str to float
+            Substructure -> mean absorbed power, mW, and ``total``.
+
+        Examples
+        --------
+        >>> import hav_sim as hs
+        >>> p = hs.load_model("bent_arm").vpa(1.0, band_hz=(2.5, 500.0))
+        >>> p["total"] > 0, abs(sum(v for k, v in p.items() if k != "total") - p["total"]) < 1e-9 * p["total"]
+        (True, True)
+        """
+        lo, hi = _band(band_hz)
+        per_damper = vpa.absorbed_power(self.assembly, _psd_function(psd, lo, hi), lo, hi)
+        return {k: 1e3 * v for k, v in vpa.by_substructure(self.assembly, per_damper).items()}
+
+
+def load_model(name: str | os.PathLike, *, grip_n: float | None = None, push_n: float | None = None,
+               fit: str | None = None, stage: str | None = None,
+               parameters: str | os.PathLike | None = None) -> Model:
+    """A hand-arm model on a prescribed handle, with a parameter set of the thesis or your own.
+
+    Parameters
+    ----------
+    name : str or path
+        ``"iso10068"``, ``"bent_arm"``, ``"extended_arm"``, or the path of your own MJCF file.
+    grip_n, push_n : float, optional
+        Hand forces of the parameter set, N (default: the reference 30 N grip, 50 N push).
+    fit : str, optional
+        Identification basis: ``"combined"`` (default), ``"dpmi"`` or ``"transmissibility"``.
+    stage : str, optional
+        Table 4.4 combined columns: ``"before_sensitivity"`` or ``"after_sensitivity"``.
+    parameters : path, optional
+        A parameter file to use instead of ``fit``/``grip_n``/``push_n``/``stage``.
+
+    Returns
+    -------
+    Model
+
+    Raises
+    ------
+    HavSimError
+        For an unknown model, a holder or tool model, or a force combination the model has
+        no parameter set for.
+
+    Examples
+    --------
+    >>> import hav_sim as hs
+    >>> hs.load_model("bent_arm", grip_n=50, push_n=50)
+    Model('bent_arm', table_4_12_g50_p50.toml)
+    >>> hs.load_model("shaker_fixture")
+    Traceback (most recent call last):
+    ...
+    hav_sim.errors.HavSimError: model: 'shaker_fixture' is not a hand-arm model; choose one of iso10068, \
+bent_arm, extended_arm or the path of your own MJCF file
+    """
+    text = os.fspath(name)
+    if text in models.HOLDER_MODELS + models.TOOL_MODELS:
+        raise HavSimError(f"model: {text!r} is not a hand-arm model; choose one of "
+                          f"{', '.join(models.HAND_ARM_MODELS)} or the path of your own MJCF file")
+    choice = (fit, grip_n, push_n, stage)
+    if parameters is not None:
+        if any(v is not None for v in choice):
+            raise HavSimError("parameters: give either a parameter file or fit/grip_n/push_n/stage, not both")
+        ps = params.load(parameters)
+    else:
+        path = models.model_file(text)
+        ps = params.select(models.params_dir(path), text if text in models.HAND_ARM_MODELS else path.stem, *choice)
+    return Model(assembly.handle_driven(text, ps))
+
+
+def run(scenario: str | os.PathLike, output: str | os.PathLike | None = None, *, force: bool = False,
+        progress: Callable[[float], None] | None = None, **overrides: Any) -> Path:
+    """Simulate a scenario file and log it to MCAP, as ``hav-sim run`` does.
+
+    Parameters
+    ----------
+    scenario : path
+        Scenario file (TOML).
+    output : path, optional
+        The MCAP log (default ``logs/<scenario>-<UTC time>.mcap``).
+    force : bool
+        Overwrite an existing ``output``.
+    progress : callable, optional
+        Called with the simulated time, s, after each block.
+    **overrides
+        ``[simulation]`` values to override: ``duration_s``, ``settle_s``, ``seed``,
+        ``integrator``, ``timestep_s``.
+
+    Returns
+    -------
+    pathlib.Path
+        The log written.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib, hav_sim as hs
+    >>> folder = pathlib.Path(tempfile.mkdtemp())
+    >>> _ = (folder / "mini.toml").write_text('''
+    ... name = "mini"
+    ... [model]
+    ... hand_arm = "bent_arm"
+    ... [excitation]
+    ... type = "random"
+    ... band_hz = [2.5, 500.0]
+    ... a_hw = 5.0
+    ... [simulation]
+    ... duration_s = 10.0
+    ... ''')
+    >>> log = hs.run(folder / "mini.toml", folder / "mini.mcap", duration_s=0.5, settle_s=0.25)
+    >>> log.name
+    'mini.mcap'
+    >>> hs.run(folder / "mini.toml", folder / "mini.mcap", duration=1)
+    Traceback (most recent call last):
+    ...
+    hav_sim.errors.HavSimError: run: unknown override 'duration' (allowed: duration_s, settle_s, seed, \
+integrator, timestep_s)
+    """
+    from hav_sim import pipeline, scenario as scenario_mod  # the simulation stack loads only when needed
+
+    for key in overrides:
+        if key not in RUN_OVERRIDES:
+            raise HavSimError(f"run: unknown override {key!r} (allowed: {', '.join(RUN_OVERRIDES)})")
+    scn = scenario_mod.load(scenario).with_overrides(**overrides)
+    out = Path(output) if output is not None else pipeline.default_output(scn)
+    if out.exists() and not force:
+        raise HavSimError(f"output: {out} exists; use force=True to overwrite")
+    return Path(pipeline.run_scenario(scn, out, force=force, progress=progress).path)
+
+
+def read_log(path: str | os.PathLike, channels: Any = None):
+    """A run log's channels as numpy arrays, with their units.
+
+    Parameters
+    ----------
+    path : path
+        MCAP log written by :func:`run` or ``hav-sim run``.
+    channels : iterable of str or callable, optional
+        Channel names to keep, or a predicate on the name (default: all).
+
+    Returns
+    -------
+    hav_sim.mcap_log.Log
+        ``channels`` (name -> ndarray), ``units`` (name -> SI unit), ``time_s`` (name ->
+        sample times), ``sample_rate_hz``, ``metadata``, ``complete`` and ``warnings``.
+
+    Examples
+    --------
+    >>> import hav_sim as hs
+    >>> hs.read_log("no-such-file.mcap")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    hav_sim.errors.HavSimError: ...no-such-file.mcap...
+    """
+    from hav_sim import mcap_log
+
+    return mcap_log.read_log(path, channels=channels)
+
+
+def analyze(log: str | os.PathLike, band_hz: tuple[float, float] = (2.5, 1000.0), *, resolution_hz: float = 1.0,
+            **options: Any) -> dict[str, Any]:
+    """FRFs, VPA in both domains and ISO 5349-1 values of a run log (``hav-sim analyze``).
+
+    Parameters
+    ----------
+    log : path
+        MCAP log written by :func:`run`.
+    band_hz : (float, float)
+        Band of the overall values and FRFs, Hz.
+    resolution_hz : float
+        Welch frequency resolution, Hz; the analysis window must hold ``1 / resolution_hz`` s.
+    **options
+        ``location``, ``cancel_mass_kg``, ``bare_path``, ``exposure_hours`` and ``model``
+        of :func:`hav_sim.analysis.analyze`.
+
+    Returns
+    -------
+    dict
+        The analysis result (README, "Analysis"): every list of numbers as an ndarray,
+        e.g. ``result["frf"]["dpmi"]["magnitude"]``; scalars stay floats.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib, hav_sim as hs
+    >>> folder = pathlib.Path(tempfile.mkdtemp())
+    >>> _ = (folder / "mini.toml").write_text('''
+    ... [model]
+    ... hand_arm = "bent_arm"
+    ... [excitation]
+    ... type = "random"
+    ... band_hz = [2.5, 500.0]
+    ... a_hw = 5.0
+    ... [simulation]
+    ... duration_s = 0.5
+    ... settle_s = 0.25
+    ... ''')
+    >>> result = hs.analyze(hs.run(folder / "mini.toml", folder / "mini.mcap"), (2.5, 500.0), resolution_hz=4.0)
+    >>> round(result["a_hw"], 2)
+    5.0
+    >>> result["frf"]["dpmi"]["magnitude"].shape == result["frf"]["frequency_hz"].shape
+    True
+    """
+    from hav_sim import analysis
+
+    return _arrays(analysis.analyze(log, band_hz, resolution_hz, **options))
+
+
+def _arrays(value: Any) -> Any:
+    """Lists of numbers (at any depth) as ndarrays; everything else as it is."""
+    if isinstance(value, dict):
+        return {k: _arrays(v) for k, v in value.items()}
+    if isinstance(value, list) and value and all(_numeric(v) for v in value):
+        return np.asarray(value, dtype=float)
+    if isinstance(value, list):
+        return [_arrays(v) for v in value]
+    return value
+
+
+def _numeric(value: Any) -> bool:
+    if isinstance(value, list):
+        return bool(value) and all(_numeric(v) for v in value)
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _frequencies(values: Any) -> np.ndarray:
+    try:
+        f = np.atleast_1d(np.asarray(values, dtype=float))
+    except (TypeError, ValueError):
+        raise HavSimError(f"frequency_hz: got {values!r} (allowed: numbers > 0, Hz)") from None
+    if f.ndim != 1 or f.size == 0 or not np.all(np.isfinite(f) & (f > 0)):
+        raise HavSimError("frequency_hz: need a non-empty 1-D array of finite frequencies > 0 Hz")
+    return f
+
+
+def _band(band_hz: Any) -> tuple[float, float]:
+    try:
+        lo, hi = (float(b) for b in band_hz)
+    except (TypeError, ValueError):
+        raise HavSimError(f"band_hz: got {band_hz!r} (allowed: [f1, f2] in Hz with 0 < f1 < f2)") from None
+    if not 0 < lo < hi:
+        raise HavSimError(f"band_hz: got {band_hz!r} (allowed: [f1, f2] in Hz with 0 < f1 < f2)")
+    return lo, hi
+
+
+def _psd_function(psd: Any, lo: float, hi: float) -> Callable[[np.ndarray], np.ndarray]:
+    """``psd`` as a function of frequency: a flat level, a callable, or a log-log interpolated table."""
+    if callable(psd):
+        return psd
+    if isinstance(psd, (int, float)) and not isinstance(psd, bool):
+        if not (np.isfinite(psd) and psd >= 0):
+            raise HavSimError(f"psd: got {psd!r} (allowed: a level >= 0 in (m/s^2)^2/Hz)")
+        return vpa.flat_psd(float(psd), lo, hi)
+    table = np.asarray(psd, dtype=float)
+    if table.ndim != 2 or table.shape[1] != 2 or len(table) < 2 or not np.all(np.diff(table[:, 0]) > 0) \
+            or not np.all(table > 0):
+        raise HavSimError("psd: a table needs at least 2 [f_hz, G] rows, f increasing, f and G > 0")
+    lf, lg = np.log(table[:, 0]), np.log(table[:, 1])
+
+    def interpolated(f: np.ndarray) -> np.ndarray:
+        f = np.asarray(f, dtype=float)
+        inside = (f >= table[0, 0]) & (f <= table[-1, 0])
+        return np.where(inside, np.exp(np.interp(np.log(f), lf, lg)), 0.0)
+
+    return interpolated
