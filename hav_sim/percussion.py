@@ -38,18 +38,15 @@ from typing import Any
 
 import numpy as np
 
+from hav_sim.checks import count as _count
+from hav_sim.checks import finite as _finite
+from hav_sim.checks import is_real as _is_real
+from hav_sim.checks import nonnegative as _nonnegative
+from hav_sim.checks import positive as _positive
+from hav_sim.checks import seed as _seed
+from hav_sim.checks import show as _show
 from hav_sim.errors import HavSimError
-from hav_sim.excitation import (
-    Excitation,
-    config_kind,
-    _count,
-    _finite,
-    _is_real,
-    _nonnegative,
-    _positive,
-    _seed,
-    _show,
-)
+from hav_sim.signal import KEEP_FRACTION, Excitation, config_kind
 from hav_sim.weighting import w_h
 
 HAMMER_KIND = "chipping_hammer"
@@ -57,7 +54,6 @@ TOOL_KIND = "tool"
 
 # BOSCH 11313 EVS speed range (MODEL_NOTES, "Chipping hammer and tools").
 BLOWS_PER_MIN_RANGE = (1300.0, 2600.0)
-KEEP_FRACTION = 0.45  # lines kept up to this fraction of the synthesis rate (anti-alias margin)
 SPLIT_FACTOR = 10.0  # hammer calibration: low part below SPLIT_FACTOR * blow rate
 PEAK_SEARCH_HZ = 200.0  # the blow-rate line must be the largest below this
 MAX_JITTER = 0.1  # relative jitter allowed; with the 3-sigma clip blows can never swap order

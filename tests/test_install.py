@@ -49,7 +49,8 @@ def installed():
     wheel, = (tmp / "dist").glob("hav_sim-*.whl")
     _run([sys.executable, "-m", "venv", str(tmp / "venv")], tmp, env)
     bin_ = tmp / "venv" / "bin"
-    _run([str(bin_ / "python"), "-m", "pip", "install", "-q", "-c", str(ROOT / "requirements" / "lock.txt"),
+    # no byte-compiling of the dependencies: it is most of the install time, and imports compile lazily
+    _run([str(bin_ / "python"), "-m", "pip", "install", "-q", "--no-compile", "-c", str(ROOT / "requirements" / "lock.txt"),
           str(wheel)], tmp, env)
     work = tmp / "work"
     work.mkdir()
