@@ -151,7 +151,7 @@ def limiting_frequency(asm: Assembly, reference: str, tolerance: float = 0.05,
     """First frequency where |APMS| deviates from its ``f_ref`` value by ``tolerance``.
 
     The crossing is bracketed on a 1 Hz grid and then solved to 1e-6 Hz, so the
-    result does not depend on a plotting resolution (MODEL_NOTES: f_L, 5 %, 10 Hz).
+    result does not depend on a plotting resolution (f_L: the first 5 % departure from the 10 Hz value, Sec. 2.3.1).
     """
     ref = abs(apms(asm, respond(asm, np.array([f_ref])), reference)[0])
 

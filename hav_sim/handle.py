@@ -3,7 +3,7 @@
 The split instrumented handle is a chain fixture -(k_h, c_h)- handle body m_u
 -(k_h, c_h)- cap m_L with the same link on both sides. The thesis identifies k_h from
 the measured first natural frequency with Eq. 2.7, whose printed form has sign errors;
-the form used here is the one that reproduces the thesis's own numbers (MODEL_NOTES).
+the form used here is the one that reproduces the thesis's own numbers (models_mjcf/README.md).
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Sensor logs of a virtual shaker run, as MCAP files for Foxglove and numpy.
 
-Layout of a log (ENGINEERING_NOTES, "MCAP": per-sample JSON costs more than the
-simulation, protobuf blocks cost little):
+Layout of a log (one JSON message per sample would cost more than the simulation;
+protobuf blocks of packed values cost little and decode in Foxglove):
 
 - one topic per sensor :class:`Group` (e.g. ``/hav/acceleration``): one protobuf
   message per :meth:`LogWriter.write_block` call, ``double t0_s = 1; double dt_s = 2;``

@@ -52,7 +52,7 @@ from hav_sim.weighting import w_h
 HAMMER_KIND = "chipping_hammer"
 TOOL_KIND = "tool"
 
-# BOSCH 11313 EVS speed range (MODEL_NOTES, "Chipping hammer and tools").
+# The thesis hammer's speed range (models_mjcf/README.md, "Chipping hammer and tools").
 BLOWS_PER_MIN_RANGE = (1300.0, 2600.0)
 SPLIT_FACTOR = 10.0  # hammer calibration: low part below SPLIT_FACTOR * blow rate
 PEAK_SEARCH_HZ = 200.0  # the blow-rate line must be the largest below this
@@ -171,7 +171,7 @@ def blow_rate_from_speed(blows_per_min: float) -> float:
     Parameters
     ----------
     blows_per_min : float
-        1300 to 2600 blows/min, the tool's range (MODEL_NOTES).
+        1300 to 2600 blows/min, the tool's range.
 
     Returns
     -------
@@ -350,7 +350,7 @@ def _recoil(t: np.ndarray, duration: float, instants: np.ndarray, impulses: np.n
       impulse I (the handle gains no net velocity per cycle) and its first moment M (no
       net displacement), exactly in continuous time and for any D. A blow's whole
       waveform then has no content at f -> 0 to second order, so strength and timing
-      jitter leave little below the blow rate (MODEL_NOTES: 0.004-0.03 m/s^2 in 2.5-10 Hz).
+      jitter leave little below the blow rate (the thesis measured 0.004-0.03 m/s^2 in 2.5-10 Hz).
     - the crank-driven piston cycle, amplitude x sum_h c_h cos(h phi): it follows the
       jittered timing but not the blow strengths (the striker's energy varies, the
       piston's stroke does not); each cos(h phi) has zero area and zero first moment

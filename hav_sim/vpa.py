@@ -8,7 +8,7 @@ displacement, the relative velocity per unit acceleration is s / (j w), so (Eq. 
 
 Substructure values sum their dampers (``hav:substructure`` map; Eq. 5.2). The total
 equals the driving-point power integral Re[DPMI] G / w^2 (Eq. 1.3), which the tests check.
-Eq. 5.5's 1/B factor is not applied: G is already a density (MODEL_NOTES).
+Eq. 5.5's 1/B factor is not applied: G is already a density (it would lower every value by a third).
 """
 
 from __future__ import annotations

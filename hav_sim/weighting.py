@@ -50,7 +50,7 @@ def flat_psd_for_a_hw(a_hw: float, f_lo: float, f_hi: float, points: int = 200_0
     """Level G of a flat band [f_lo, f_hi] whose weighted rms is ``a_hw``.
 
     For a_hw = 5.25 m/s^2 over 2.5-2500 Hz this is G = 1.118 (m/s^2)^2/Hz, the
-    thesis's "constant PSD" of Ch. 5 (MODEL_NOTES).
+    thesis's "constant PSD" of Ch. 5 (models_mjcf/README.md).
     """
     f = np.geomspace(f_lo, f_hi, points)
     return a_hw**2 / float(np.trapezoid(np.abs(w_h(f)) ** 2, f))

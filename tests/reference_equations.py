@@ -2,8 +2,8 @@
 
 Source: S. A. Adewusi, *Distributed biodynamic characteristics of the human hand-arm
 system coupled with vibrating handles and power tools*, Ph.D. thesis, Concordia
-University, 2009 (``/work/shared/reference/000_b69b4500aa973047.txt``), read together
-with ``/work/shared/reference/MODEL_NOTES.md``.
+University, 2009, read together with ``models_mjcf/README.md`` (where the printed
+equations cannot all be right, and the reading that reproduces the thesis tables).
 
 Why this module exists
 ----------------------
@@ -23,8 +23,8 @@ Conventions
 * Harmonic motion ``x(t) = X e^{j w t}``.  Every frequency response is returned per unit
   handle displacement ``Z_hh`` (a ratio, so the same numbers are also the acceleration
   transmissibilities); DPMI is in N s/m.
-* Where the printed thesis is inconsistent, the reading that MODEL_NOTES shows to
-  reproduce the thesis' own tables is used, and the place is marked ``MODEL_NOTES``.
+* Where the printed thesis is inconsistent, the reading that reproduces the thesis' own
+  tables is used (models_mjcf/README.md), and the place is marked ``corrected``.
 
 Run ``python tests/reference_equations.py`` to print the numbers checked against the
 thesis tables.
@@ -71,7 +71,7 @@ TABLE_4_4_AFTER: Dict[str, float] = {
 
 #: Table 4.7, extended-arm (180 deg elbow) model, column "DPMI & transmissibility
 #: responses" (combined).  c_3 is carried exactly as printed (1.5 N s/m); the 30 N / 50 N
-#: column of Table 4.13 lists c_3 = 3.3 instead and MODEL_NOTES finds Table 5.4's
+#: column of Table 4.13 lists c_3 = 3.3 instead, and Table 5.4's
 #: hand-back VPA consistent with 3.3 -- see TABLE_4_13_C3.
 TABLE_4_7_COMBINED: Dict[str, float] = {
     "m_f": 0.13, "m_tf": 0.02, "m_tp": 0.02, "m_p": 0.31,
@@ -174,7 +174,7 @@ def _bent_arm_matrices(p: Params, g: Mapping[str, float], elbow_sign: float):
         A[3, 5] = -ts * h
         # Eq. 4.5, upper arm rotation:
         #   Ke th_ua + Ks(th_ua - th_b)
-        #   + elbow_sign * l_ue * ke(z_ua - l_ue th_ua - z_fa)     <- MODEL_NOTES
+        #   + elbow_sign * l_ue * ke(z_ua - l_ue th_ua - z_fa)     <- corrected
         #   + l_us * ks(z_ua + l_us th_ua - h th_b)
         # The elbow force ke*(z_fa - z_ua + l_ue th_ua) acts on the upper arm at the
         # elbow, a lever arm l_ue on the side *opposite* to the shoulder; the moment of
@@ -202,7 +202,7 @@ def bent_arm_mck(p: Params, g: Mapping[str, float] = GEOMETRY_TABLE_4_1):
 
     Coordinates ``[z_f, z_p, z_fa, z_ua, theta_ua, theta_b]`` (Sec. 4.3, xi_90).
     Rows are Eqs. 4.1, 4.2, 4.3, 4.4, 4.5 and 4.6, written in the matrix form of
-    Eq. 4.14.  The elbow term of Eq. 4.5 uses the energy-consistent sign (MODEL_NOTES):
+    Eq. 4.14.  The elbow term of Eq. 4.5 uses the energy-consistent sign (corrected):
     the elbow stretch is ``z_fa - (z_ua - l_ue theta_ua)``, so its moment on the upper
     arm is ``-l_ue k_e (z_ua - l_ue theta_ua - z_fa)`` (and likewise for ``c_e``).  With
     this sign ``K`` and ``C`` are symmetric.
@@ -233,7 +233,7 @@ def bent_arm_mck_printed(p: Params, g: Mapping[str, float] = GEOMETRY_TABLE_4_1)
     result is **not** symmetric (``K[2, 4] = +k_e l_ue`` but ``K[4, 2] = -k_e l_ue``), has
     no potential energy, and with Table 4.4 "after" parameters gives natural
     frequencies 152.74, 70.29, 63.64, 18.36, 9.93 and 4.15 Hz instead of the
-    energy-consistent 152.74, 71.60, 63.64, 18.31, 10.04, 4.06 Hz.  (MODEL_NOTES' "9.76 Hz
+    energy-consistent 152.74, 71.60, 63.64, 18.31, 10.04, 4.06 Hz.  (The "9.76 Hz
     with the + sign" is what a *symmetric* model with the elbow lever reversed in every
     equation, stretch ``z_fa - z_ua - l_ue theta_ua``, gives; the literal printed rows
     give 9.93 Hz.)  It exists only so that a test can show the difference.
@@ -473,7 +473,7 @@ def bent_arm_outputs(p: Params, g: Mapping[str, float] = GEOMETRY_TABLE_4_1,
     * ``'dpmi'`` -- Eq. 4.20, their sum;
     * ``'wrist_z'`` = Z_p (Eq. 4.16a); ``'elbow1_z'`` = Z_fa, elbow on the forearm side
       (Eq. 4.16b); ``'elbow2_z'`` = Z_ua - l_ue theta_ua, elbow on the upper-arm side
-      (the elbow point of the upper arm, MODEL_NOTES); ``'shoulder_z'`` =
+      (the elbow point of the upper arm); ``'shoulder_z'`` =
       Z_ua + l_us theta_ua (Eqs. 4.16c, 4.17).
 
     Also returns ``'X'``, the full (n_freqs, 6) response of Eq. 4.15.
@@ -549,7 +549,7 @@ def handle_kh_from_fn(m_u: float, m_L: float, f_n: float) -> float:
 
         k_h = 2 m_u m_L w_n^2 / ((m_u + 2 m_L) - sqrt((m_u + 2 m_L)^2 - 4 m_u m_L))
 
-    The printed Eq. 2.7 has '+' under the root, which is wrong (MODEL_NOTES).
+    The printed Eq. 2.7 has '+' under the root, which is wrong (corrected).
     """
     wn = 2.0 * np.pi * f_n
     s = m_u + 2.0 * m_L
@@ -560,7 +560,7 @@ def handle_chain(m_b: float, m_u: float, m_L: float, f_n: float, zeta: float) ->
     """Fixture-driven two-DOF handle chain of Fig. 2.3(b) (Eqs. 2.2-2.8).
 
     Chain: fixture (prescribed displacement q_b) -(k_h, c_h)- m_u -(k_h, c_h)- m_L, the
-    same link on both sides (MODEL_NOTES).  The lower link stands for the support and
+    same link on both sides.  The lower link stands for the support and
     biodynamic force sensors, the upper one for the grip sensors and the cap.  Because
     the fixture motion is prescribed, the fixture mass ``m_b`` does not enter the
     response; it is accepted (and echoed back) to match the thesis' parameter list.
@@ -615,7 +615,7 @@ def handle_chain(m_b: float, m_u: float, m_L: float, f_n: float, zeta: float) ->
 
 
 def limiting_frequency(freqs_hz, apms, f_ref: float = 10.0, tol: float = 0.05) -> float:
-    """Limiting frequency f_L of a handle (Sec. 2.3.1, MODEL_NOTES).
+    """Limiting frequency f_L of a handle (Sec. 2.3.1).
 
     The first frequency above ``f_ref`` at which ``|APMS|`` deviates by more than
     ``tol`` (5 %) from its value at ``f_ref`` (10 Hz, chosen in the thesis because no
@@ -640,7 +640,7 @@ def limiting_frequency(freqs_hz, apms, f_ref: float = 10.0, tol: float = 0.05) -
 # 8. Vibration power absorption (Ch. 5, Eqs. 5.1-5.6 and Eq. 1.3)
 # ---------------------------------------------------------------------------------------
 
-#: Substructure of each dissipative element (Eq. 5.1 / Table 5.4 grouping, MODEL_NOTES).
+#: Substructure of each dissipative element (Eq. 5.1 / Table 5.4 grouping).
 VPA_LOCATIONS = ("fingers", "palm", "hand_back", "wrist", "elbow", "shoulder", "trunk")
 
 
@@ -648,7 +648,7 @@ def _dampers(arm: str, p: Params, g: Mapping[str, float]):
     """Every viscous element as (location, coefficient, stretch vector b, handle term b0).
 
     The element's stretch is ``b . x + b0 z_hh``.  The stretches are written from the
-    model description (Figs. 4.1, 4.2; MODEL_NOTES), not taken from the C matrix, so
+    model description (Figs. 4.1, 4.2), not taken from the C matrix, so
     that ``sum c b b^T == C`` is an independent consistency check of the matrices
     (see :func:`_self_check`).  Eq. 5.4's ``Z_{k+1} - Z_k`` is read as the relative
     motion across each element, including the lever terms of the bent-arm elbow and
@@ -720,7 +720,7 @@ def vpa_density_per_damper(p: Params, g: Mapping[str, float], freqs_hz, G: float
     element dissipates ``c <dv(t)^2>`` on average, and with a one-sided acceleration PSD
     ``G(f)`` the mean square of dv per Hz is ``|dv/A|^2 G``; hence the density
     ``c |b.H + b0|^2 G / w^2``.  ``G`` is a mean-square density, so no factor 1/2 and
-    (MODEL_NOTES) no 1/B window factor of Eq. 5.5 belong here.
+    no 1/B window factor of Eq. 5.5 (it would lower every value by a third) belong here.
 
     Parameters
     ----------
@@ -819,7 +819,7 @@ def iso5349_wh(freqs_hz) -> np.ndarray:
 
     Band limiting: 2nd-order Butterworth high-pass at f1 = 10^0.8 Hz and low-pass at
     f2 = 10^3.1 Hz (Q = 1/sqrt 2); acceleration-velocity transition with
-    f3 = f4 = 100/(2 pi) Hz, Q4 = 0.64, K = 1; no upward step.  Check value (MODEL_NOTES):
+    f3 = f4 = 100/(2 pi) Hz, Q4 = 0.64, K = 1; no upward step.  Check value:
     |W_h(79.577 Hz)| = 0.2020.
     """
     s = 1j * _omega(freqs_hz)
@@ -837,8 +837,8 @@ def flat_psd_from_ahw(a_hw: float = 5.25, f1: float = 2.5, f2: float = 2500.0,
                       n_points: int = 200000) -> float:
     """One-sided flat acceleration PSD G giving a weighted rms a_hw over [f1, f2].
 
-    ``a_hw^2 = G * integral_{f1}^{f2} |W_h(f)|^2 df`` (frequency-domain weighting, as
-    MODEL_NOTES requires).  For 5.25 m/s^2 over 2.5-2500 Hz this is G ~ 1.118.
+    ``a_hw^2 = G * integral_{f1}^{f2} |W_h(f)|^2 df`` (frequency-domain weighting: a
+    bilinear IIR at 10 kHz is off by up to about 1 dB near 1250 Hz).  For 5.25 m/s^2 over 2.5-2500 Hz this is G ~ 1.118.
     """
     f = _log_grid(f1, f2, n_points)
     return a_hw ** 2 / float(np.trapezoid(np.abs(iso5349_wh(f)) ** 2, f))

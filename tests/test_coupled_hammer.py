@@ -2,7 +2,7 @@
 
 Runs go through the whole pipeline (scenario -> MCAP -> analysis). References: the crank
 frequency (the blow rate of a working hammer), the 3-12 J blow-energy class of SDS-max
-hammers, the 4-16 m/s^2 band of chipping-hammer handle vibration (MODEL_NOTES: about 8
+hammers, the 4-16 m/s^2 band of chipping-hammer handle vibration (about 8
 declared, 12-16 in use; Table 5.1: 4.6-8.8), the model's own energy ledger, and the
 hand-arm's frequency-domain VPA for the logged handle motion.
 """

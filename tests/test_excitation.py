@@ -128,7 +128,7 @@ def test_sine_levels():
 
 
 def test_constant_psd_excitation_of_the_thesis():
-    """MODEL_NOTES: a_hw = 5.25 flat over 2.5-2500 Hz is G = 1.118 (m/s^2)^2/Hz, a_rms = 52.9.
+    """Ch. 5 constant PSD: a_hw = 5.25 flat over 2.5-2500 Hz is G = 1.118 (m/s^2)^2/Hz, a_rms = 52.9.
 
     a_hw is met exactly, so the W_h-weighted mean of G is 1.118 in every realization. The
     plain mean of G (and a_rms) of one realization scatters: the lines are complex Gaussian

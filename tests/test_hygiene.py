@@ -138,19 +138,13 @@ def test_model_has_the_parameter_files_its_annotations_need(folder):
 # --------------------------------------------------------------------------- docs
 
 
-# Owned by the stepping-engine rework in progress elsewhere; their notes references go
-# with that change.
-PENDING = {"hav_sim/simulate.py", "hav_sim/coupled.py", "hav_sim/tool.py"}
-
-
 def test_docs_point_nowhere_outside_the_repository():
-    pattern = re.compile(r"MODEL_NOTES|ENGINEERING_NOTES|\.\./shared")
+    pattern = re.compile(r"MODEL_NOTES|ENGINEERING_NOTES|shared/reference|\.\./shared")
     roots = [ROOT / "hav_sim", ROOT / "models_mjcf", ROOT / "tools", ROOT / "tests", ROOT / "README.md"]
     hits = []
     for root in roots:
         for path in [root] if root.is_file() else sorted(root.rglob("*")):
-            if path.is_file() and path.suffix in (".py", ".md", ".xml", ".toml", ".txt") and path != Path(__file__) \
-                    and str(path.relative_to(ROOT)) not in PENDING:
+            if path.is_file() and path.suffix in (".py", ".md", ".xml", ".toml", ".txt") and path != Path(__file__):
                 hits += [f"{path.relative_to(ROOT)}:{i}" for i, line in enumerate(path.read_text().splitlines(), 1)
                          if pattern.search(line)]
     assert hits == []

@@ -74,7 +74,7 @@ def test_iso10068_matrices():
 
 
 def _fixture_chain(m_b, m_u, m_L, k, c):
-    """Fixture, handle body, cap: the chain of MODEL_NOTES, written by hand."""
+    """Fixture, handle body, cap: the chain of models_mjcf/README.md, written by hand."""
     M = np.diag([m_b, m_u, m_L])
     S = np.array([[1.0, -1.0, 0.0], [-1.0, 2.0, -1.0], [0.0, -1.0, 1.0]])
     return M, c * S, k * S
@@ -95,7 +95,7 @@ def test_fixture_matrices(path):
 
 
 def test_handle_link_formula_matches_reference():
-    # hav_sim.handle and the reference are written independently from MODEL_NOTES.
+    # hav_sim.handle and the reference are written independently from the thesis equations.
     for fn in (900.0, 1305.0, 2000.0, 4000.0):
         assert link_stiffness(0.52, 0.20, fn) == pytest.approx(ref.handle_kh_from_fn(0.52, 0.20, fn), rel=1e-12)
     assert link_damping(0.52, 0.20, 1305.0, 0.009) == pytest.approx(106.266, rel=1e-4)
@@ -130,7 +130,7 @@ def test_coupled_fixture_assembly(arm, dofs, coords, mck, forcing):
 
 
 def test_stiffness_is_symmetric_and_printed_sign_is_not():
-    """MODEL_NOTES: printed Eq. 4.5 gives a non-symmetric K; the model uses the energy-consistent form."""
+    """Printed Eq. 4.5 gives a non-symmetric K; the model uses the energy-consistent form."""
     asm = assembly.handle_driven("bent_arm")
     lin = linear.linearize(asm.model, asm.driven)
     np.testing.assert_allclose(lin.K, lin.K.T, rtol=0, atol=1e-9 * np.abs(lin.K).max())

@@ -134,7 +134,7 @@ def test_hammer_without_jitter_is_a_strict_blow_train():
 
 @pytest.mark.parametrize("name", HAMMERS)
 def test_hammer_has_little_content_below_10_hz(hammers, name):
-    """MODEL_NOTES: 0.004-0.03 m/s^2 in 2.5-10 Hz. The recoil cancels each blow's impulse
+    """The thesis measured 0.004-0.03 m/s^2 in 2.5-10 Hz. The recoil cancels each blow's impulse
     and first moment, so jitter leaves about that much (bound with margin for seeds)."""
     exc = hammers[name]
     f = exc.frequencies_hz

@@ -1,6 +1,6 @@
 """Reproduction of the dissertation's own result tables, with stated tolerances.
 
-The tolerances are those the printed, rounded parameters allow (MODEL_NOTES):
+The tolerances are those the printed, rounded parameters allow (models_mjcf/README.md):
 * Table 2.6 f_L: +-2 % — the thesis reads f_L off plotted APMS curves.
 * Table 3.3 damped frequencies and damping ratios: +-1 % — printed to 3-4 digits.
 * Tables 4.5 / 4.8 natural frequencies: +-4 % — the rounded parameters reproduce the
@@ -31,7 +31,7 @@ def test_handle_link_parameters():
     assert doc["k_h"] == pytest.approx(52120e3, rel=0.02)
     assert doc["c_h"] == pytest.approx(105.09, rel=0.02)
     assert doc["fn_hz"] == pytest.approx(1305.0, rel=1e-9)  # Eq. 2.7 inverts exactly
-    assert doc["second_mode_hz"] == pytest.approx(3190.0, rel=0.005)  # MODEL_NOTES: ~3190 Hz
+    assert doc["second_mode_hz"] == pytest.approx(3190.0, rel=0.005)  # the corrected Eq. 2.7 puts it near 3190 Hz
 
 
 def _damped(lin):

@@ -37,7 +37,7 @@ def test_total_equals_driving_point_power():
 
 
 def test_table_5_4_bent_arm_total():
-    """Thesis Table 5.4: 798.56 mW. MODEL_NOTES: the equations give a total within about
+    """Thesis Table 5.4: 798.56 mW. The equations give a total within about
     3 % (here +2.2 %); per-substructure deviations are stated in the README, not tuned."""
     asm = assembly.handle_driven("bent_arm")
     total = vpa.by_substructure(asm, vpa.absorbed_power(asm, vpa.flat_psd(G, 2.5, 2500.0), 2.5, 1000.0))["total"]

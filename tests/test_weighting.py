@@ -1,4 +1,4 @@
-"""ISO 5349-1 W_h weighting, exact analogue form (MODEL_NOTES check value)."""
+"""ISO 5349-1 W_h weighting, exact analogue form (|W_h| = 0.2020 at 79.577 Hz)."""
 
 import numpy as np
 import pytest
@@ -17,7 +17,7 @@ def test_matches_independent_form():
 
 
 def test_flat_psd_level_for_constant_psd_excitation():
-    """MODEL_NOTES: a_hw = 5.25 m/s^2 flat over 2.5-2500 Hz is G ~ 1.118 (m/s^2)^2/Hz."""
+    """Ch. 5 constant PSD: a_hw = 5.25 m/s^2 flat over 2.5-2500 Hz is G ~ 1.118 (m/s^2)^2/Hz."""
     G = weighting.flat_psd_for_a_hw(5.25, 2.5, 2500.0)
     assert G == pytest.approx(1.118, abs=1e-3)
     f = np.geomspace(2.5, 2500, 100001)

@@ -5,7 +5,7 @@ Usage: ``.venv/bin/python tools/validate.py``
 
 The thesis numbers below are transcribed from Adewusi (2009) (see
 models_mjcf/REFERENCE_VALUES.md for line numbers); hav-sim's numbers are computed from
-the compiled MuJoCo models. Deviations are printed, not tuned away (MODEL_NOTES).
+the compiled MuJoCo models. Deviations are printed, not tuned away (models_mjcf/README.md).
 """
 
 from __future__ import annotations

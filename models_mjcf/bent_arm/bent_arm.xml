@@ -1,7 +1,7 @@
 <!--
   Bent-arm (90 degree elbow) hand-arm-trunk model, 6 DOF.
   Adewusi (2009), Fig. 4.1 and Eqs. 4.1-4.6a, with the energy-consistent elbow term
-  (see ../../../shared/reference/MODEL_NOTES.md and docs in README "Model conventions").
+  (models_mjcf/README.md, "Bent arm", and README "Model conventions").
 
   World frame: +X is the z_h axis (along the forearm, towards the handle), +Z is up,
   the arm is the right arm at y = -0.19 m. y_h is world -Z (hav:axis:y) so that every

@@ -16,7 +16,7 @@
 
   Linear elements are ordinary fixed tendons. A one-sided contact is a fixed tendon whose
   length is the gap with a dead band `springlength="-g0 1e9"`: an exact compression-only
-  spring once the gap g0 is closed (ENGINEERING_NOTES). Its tendon damping is zero (a tendon
+  spring once the gap g0 is closed. Its tendon damping is zero (a tendon
   damper would also act while open); the contact's dissipation is set by a coefficient of
   restitution, hav:restitution:TENDON, applied only while closed (hav_sim.tool).
   The air cushion (hav:gas:TENDON: piston area, cushion length at p0, p0, polytropic exponent)

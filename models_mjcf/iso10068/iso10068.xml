@@ -1,6 +1,6 @@
 <!--
   ISO 10068:1998 three-DOF z_h mechanical impedance model of the hand-arm system.
-  Topology (MODEL_NOTES): earth -(k1, c1)- m1 -(k2, c2)- m2 -(k3, c3)- m3, with m3 the skin
+  Topology (models_mjcf/README.md): earth -(k1, c1)- m1 -(k2, c2)- m2 -(k3, c3)- m3, with m3 the skin
   at the driving point. Here m3 rides on `grip` (the handle), which makes the model the
   "2-DOF motion-excited" model with the handle driven; with grip_z left free it is the
   "3-DOF force-excited" model, and coupled to the split handle it is the thesis's 5-DOF model.

@@ -1,6 +1,6 @@
 <!--
   Shaker fixture with the split instrumented handle (Adewusi 2009, Ch. 2, Eqs. 2.3-2.9).
-  Chain (MODEL_NOTES): fixture m_b -(k_h, c_h)- handle body m_u -(k_h, c_h)- grip-force cap m_L,
+  Chain (models_mjcf/README.md): fixture m_b -(k_h, c_h)- handle body m_u -(k_h, c_h)- grip-force cap m_L,
   the same spring on both links. The lower link stands for the support (biodynamic) force
   sensors, the upper for the grip-force sensors.
   The cap is the body a hand holds, so it carries the driving-point names `grip` / `grip_z`:
