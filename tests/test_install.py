@@ -3,7 +3,8 @@
 This is the user's path (``pip install`` of a wheel), which an editable install in the
 checkout cannot show: the models must travel inside the wheel. It builds and installs
 the whole dependency set, so it runs only when ``HAV_SIM_WHEEL_TEST=1`` (``.ci/run``
-sets it as its own step).
+sets it as its own step). uv installs the wheel: the same wheel and pins as pip, in a
+tenth of the time (pip spends a minute unpacking some 700 MB of dependencies).
 """
 
 from __future__ import annotations
@@ -47,11 +48,11 @@ def installed():
     start = time.monotonic()
     _run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "-w", str(tmp / "dist"), str(ROOT)], tmp, env)
     wheel, = (tmp / "dist").glob("hav_sim-*.whl")
-    _run([sys.executable, "-m", "venv", str(tmp / "venv")], tmp, env)
+    _run([sys.executable, "-m", "venv", "--without-pip", str(tmp / "venv")], tmp, env)
     bin_ = tmp / "venv" / "bin"
-    # no byte-compiling of the dependencies: it is most of the install time, and imports compile lazily
-    _run([str(bin_ / "python"), "-m", "pip", "install", "-q", "--no-compile", "-c", str(ROOT / "requirements" / "lock.txt"),
-          str(wheel)], tmp, env)
+    uv = Path(sys.executable).with_name("uv")
+    _run([str(uv), "pip", "install", "-q", "--python", str(bin_ / "python"),
+          "-c", str(ROOT / "requirements" / "lock.txt"), str(wheel)], tmp, env)
     work = tmp / "work"
     work.mkdir()
     shutil.copy(ROOT / "scenarios" / "shaker_bent_arm.toml", work)
