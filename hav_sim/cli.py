@@ -111,7 +111,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("fit", help="identify model parameters from measured DPMI and transmissibility (Eqs. 4.22-4.24)")
     p.add_argument("targets", help="targets: CSV (hav-sim frf --csv layout) or UFF58 (.uff/.unv)")
-    p.add_argument("--model", default="bent_arm", help="bent_arm, extended_arm or the path of your own MJCF model")
+    p.add_argument("--model", default="bent_arm",
+                   help=f"{', '.join(models.HAND_ARM_MODELS)} or the path of your own MJCF model (default bent_arm)")
     p.add_argument("--start", metavar="PARAMS", help="start parameter file (default: the model's default set)")
     p.add_argument("--variant", choices=("combined", "dpmi", "transmissibility", "all"), default="combined",
                    help="error function: combined (default), DPMI only (alpha_1 = 0), transmissibility only "
@@ -406,6 +407,15 @@ def _pairs(text: str | None, what: str) -> dict[str, float]:
     return out
 
 
+def _fit_verdict(result) -> str:
+    from hav_sim.identify import USABLE_RMS
+
+    how = "converged" if result.status > 0 else "did not converge"
+    use = (f"usable (every fitted response within {100 * USABLE_RMS:g} % rms)" if result.usable
+           else f"not usable (a fitted response is off by more than {100 * USABLE_RMS:g} % rms)")
+    return f"{how} after {result.evaluations} evaluations: {result.message} The fit is {use}."
+
+
 def cmd_fit(args) -> int:
     from hav_sim import identify
 
@@ -431,6 +441,8 @@ def cmd_fit(args) -> int:
         identify.write_parameter_file(result, args.model, Path(args.output), targets, args.force)
     ev_modes = identify.fitted_modes(args.model, start, result.values)
     doc = {"model": name, "variant": result.variant, "cost": result.cost, "success": result.success,
+           "converged": result.status > 0, "stop_reason": result.message, "evaluations": result.evaluations,
+           "usable": result.usable, "penalty": result.penalty,
            "rms_error": result.rms_error, "parameters": result.values,
            "variants": {v: {"cost": r.cost, "rms_error": r.rms_error} for v, r in results.items()},
            "modes": [{"natural_hz": m.natural_hz, "damped_hz": m.damped_hz, "damping_ratio": m.damping_ratio,
@@ -443,10 +455,13 @@ def cmd_fit(args) -> int:
         fitted = identify.fitted_responses(args.model, start, result.values, targets)
         keys = [k for k in targets.magnitude if k in fitted]
         fig = plots.fit_figure(targets.frequency_hz, {k: targets.magnitude[k] for k in keys},
-                               {k: abs(fitted[k]) for k in keys}, f"{name}: fit ({result.variant}) of {Path(args.targets).name}")
+                               {k: abs(fitted[k]) for k in keys}, f"{name}: fit ({result.variant}) of {Path(args.targets).name}",
+                               {k: targets.phase_deg[k] for k in keys if k in targets.phase_deg},
+                               {k: np.degrees(np.angle(fitted[k])) for k in keys})
         fig.savefig(rep / "fit.png", dpi=120)
         lines = [f"# hav-sim fit: {name}", "", f"targets: `{args.targets}`, variant {result.variant}, "
                  f"{args.starts} starts, eta {args.eta:g}, cost {result.cost:.6g}", "",
+                 f"optimizer: {_fit_verdict(result)}", "",
                  "| response | rms relative error |", "|---|---|"]
         lines += [f"| {k} | {100 * v:.2f} % |" for k, v in result.rms_error.items()]
         if len(results) > 1:
@@ -467,6 +482,7 @@ def cmd_fit(args) -> int:
         return 0
     print(f"{name}: fit ({result.variant}) cost {result.cost:.6g}; rms relative errors: "
           + ", ".join(f"{k} {100 * v:.2f} %" for k, v in result.rms_error.items()))
+    print(f"optimizer: {_fit_verdict(result)}")
     if args.output:
         print(f"wrote {args.output}")
     return 0

@@ -9,18 +9,21 @@ transmissibility (magnitude and, where given, phase) over the model's parameters
   dimensionless;
 * positivity (Eq. 4.23) by fitting the logarithms of the parameters; the anthropometric
   mass limits (Eq. 4.24) with ``eta`` about Table 4.1, as bounds for the segment masses
-  and as penalties for the hand and hand-arm mass sums;
+  and as penalties for the hand and hand-arm mass sums, for models that have those
+  masses (not ISO 10068);
 * multiple starts (seeded, log-normal +-40 %), ``scipy.optimize.least_squares`` (trust
   region reflective) from each, the best kept.
 
-The model is evaluated as compiled: each trial writes the parameters into the MjModel
-(masses with their inertias, tendon stiffness and damping) and the responses come from
-its linearization, as everywhere else.
+The model is evaluated as compiled, and compiled once: each trial writes the parameters
+into the MjModel's fields (masses with their inertias, tendon stiffness and damping) and
+the responses come from its linearization, as everywhere else. The result says why the
+optimizer stopped and whether the fit is usable (:class:`FitResult`).
 """
 
 from __future__ import annotations
 
 import csv
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -118,56 +121,185 @@ def read_targets(path: str | Path) -> Targets:
 
 
 class _Evaluator:
-    """Writes parameter vectors into a compiled assembly and returns its responses."""
+    """Writes parameter values into one compiled model, in place, and returns its responses.
 
-    def __init__(self, asm: assembly.Assembly, ann: conventions.Annotations, targets: Targets):
-        self.asm, self.targets = asm, targets
-        m = asm.model
+    The model is compiled once. Each trial writes the values into its fields (masses with
+    their inertias, tendon stiffness and damping), lets MuJoCo recompute its derived
+    constants and reads M, C and K back with ``mjd_inverseFD``, so the MJCF and the
+    parameter files stay the only source of the physics. What the parameters cannot
+    change (fixed geometry: the output sites' Jacobians) is read once.
+    """
+
+    def __init__(self, asm: assembly.Assembly, ann: conventions.Annotations, targets: Targets,
+                 keys: set[str] | None = None):
+        m = linear.derivative_copy(asm.model)
+        self.asm, self.targets, self.keys = dataclasses.replace(asm, model=m), targets, keys
         self._data = mujoco.MjData(m)
-        self.writes = []
+        # field -> (indices into it, the symbol written there)
+        self._writes: dict[str, tuple[list[int], list[str]]] = {"body": ([], []), "stiffness": ([], []),
+                                                                  "damping": ([], [])}
         for s in ann.params:
             for t in ann.params[s]:
                 obj = mujoco.mjtObj.mjOBJ_BODY if t.kind == "body" else mujoco.mjtObj.mjOBJ_TENDON
-                i = mujoco.mj_name2id(m, obj, t.name)
-                shape = (m.body_inertia[i] / m.body_mass[i]).copy() if t.kind == "body" else None
-                self.writes.append((len(self.writes), s, t.kind, t.attribute, i, shape))
+                idx, syms = self._writes["body" if t.kind == "body" else t.attribute]
+                idx.append(mujoco.mj_name2id(m, obj, t.name)), syms.append(s)
+        bodies = self._writes["body"][0]
+        self._shape = m.body_inertia[bodies] / m.body_mass[bodies, None]
+        lin = linear.linearize(m, asm.driven)
+        self._layout = (lin.dof_names, lin.driven, lin.free)
+        axes = asm.annotations.axes
+        self._rows = {name: linear.site_jacobian(m, site, axes[axis])
+                      for name, (site, axis) in asm.annotations.outputs.items() if axis in axes}
+        self.lin = lin
+        self._reaction_is_dpmi = self._reaction_matches()
+
+    def _reaction_matches(self) -> bool:
+        # The drive's reaction equals the contacts' force (one solve instead of a sum over
+        # tendons) when the handle itself carries no mass; check it on this model.
+        if not self.asm.annotations.contacts:
+            return False
+        f = self.targets.frequency_hz
+        r = biodynamics.Response(f, linear.base_motion_response(self.lin, f), self.lin)
+        v = 1j * r.omega * biodynamics.grip_motion(self.asm, r)
+        return bool(np.allclose(linear.driven_force(self.lin, f, r.q) / v, biodynamics.dpmi(self.asm, r), rtol=1e-9))
 
     def set(self, values: dict[str, float]) -> None:
         m = self.asm.model
-        for _, s, kind, attr, i, shape in self.writes:
-            v = values[s]
-            if kind == "body":
-                m.body_mass[i] = v
-                m.body_inertia[i] = shape * v  # fixed geometry: inertia scales with mass
-            elif attr == "stiffness":
-                m.tendon_stiffness[i] = v
-            else:
-                m.tendon_damping[i] = v
+        (bodies, masses), (ks, k_syms), (cs, c_syms) = self._writes.values()
+        mass = np.array([values[s] for s in masses])
+        m.body_mass[bodies] = mass
+        m.body_inertia[bodies] = self._shape * mass[:, None]  # fixed geometry: inertia scales with mass
+        m.tendon_stiffness[ks] = [values[s] for s in k_syms]
+        m.tendon_damping[cs] = [values[s] for s in c_syms]
         # MuJoCo caches mass-dependent constants (e.g. the diagonal inertia of simple
         # bodies); recompute them, or a mass written here would not reach M.
         mujoco.mj_setConst(m, self._data)
+        self.lin = linear.LinearModel(*linear.matrices_in_place(m, self._data), *self._layout)
 
     def responses(self, values: dict[str, float]) -> dict[str, np.ndarray]:
+        """DPMI and transmissibilities (those in ``keys``, or all) for ``values``."""
         self.set(values)
-        r = biodynamics.respond(self.asm, self.targets.frequency_hz)
-        out = {"dpmi": biodynamics.dpmi(self.asm, r)} if self.asm.annotations.contacts else {}
-        out.update(biodynamics.transmissibility(self.asm, r))
+        f = self.targets.frequency_hz
+        r = biodynamics.Response(f, linear.base_motion_response(self.lin, f), self.lin)
+        self.last = r
+        want = self.keys
+        out = {}
+        g = biodynamics.grip_motion(self.asm, r)
+        if self.asm.annotations.contacts and (want is None or "dpmi" in want):
+            out["dpmi"] = (linear.driven_force(self.lin, f, r.q) / (1j * r.omega * g) if self._reaction_is_dpmi
+                           else biodynamics.dpmi(self.asm, r))
+        out.update({k: (r.q @ row) / g for k, row in self._rows.items() if want is None or k in want})
+        return out
+
+
+    @property
+    def analytic(self) -> bool:
+        """Whether :meth:`derivatives` applies: the handle is the driven coordinate (its
+        motion is the unit reference) and the drive's reaction is the DPMI."""
+        return self._reaction_is_dpmi and self.asm.driven == conventions.GRIP_JOINT
+
+    def sensitivities(self, values: dict[str, float], symbols: list[str]) -> np.ndarray:
+        """dM, dC, dK per unit of each symbol, shape (3, n_symbols, nv, nv).
+
+        Masses (with their inertias), stiffnesses and dampings enter M, C and K linearly, so
+        a difference over any step is exact; the compiled model computes it.
+        """
+        self.set(values)
+        ref = np.stack([self.lin.M, self.lin.C, self.lin.K])
+        out = np.empty((3, len(symbols)) + ref.shape[1:])
+        for j, s in enumerate(symbols):
+            self.set(dict(values, **{s: 2.0 * values[s]}))
+            out[:, j] = (np.stack([self.lin.M, self.lin.C, self.lin.K]) - ref) / values[s]
+        self.set(values)
+        return out
+
+    def derivatives(self, dmck: np.ndarray) -> dict[str, np.ndarray]:
+        """d(response)/d(parameter) at the last :meth:`responses` call, shape (n_freq, n_symbols).
+
+        From D(w) q = 0 on the free rows with the handle's q fixed at 1:
+        dq_f = -D_ff^-1 (dD q)_f, and the outputs are linear in q.
+        """
+        r, lin = self.last, self.lin
+        w = r.omega[:, None, None, None]
+        dD = dmck[2][None] - w**2 * dmck[0][None] + 1j * w * dmck[1][None]  # (nf, P, nv, nv)
+        dDq = np.einsum("kpij,kj->kip", dD, r.q)  # (nf, nv, P)
+        f, b = lin.free, lin.driven
+        D = lin.K[None] - r.omega[:, None, None] ** 2 * lin.M[None] + 1j * r.omega[:, None, None] * lin.C[None]
+        dq = np.zeros_like(dDq)
+        dq[:, f] = np.linalg.solve(D[:, f][:, :, f], -dDq[:, f])
+        out = {}
+        if "dpmi" in (self.keys or ("dpmi",)) and self.asm.annotations.contacts:
+            dF = dDq[:, b] + np.einsum("kj,kjp->kp", D[:, b], dq)
+            out["dpmi"] = dF / (1j * r.omega[:, None])
+        for k, row in self._rows.items():
+            if self.keys is None or k in self.keys:
+                out[k] = np.einsum("j,kjp->kp", row, dq)
         return out
 
 
 @dataclass
 class FitResult:
+    """The best of the starts: values, cost, errors and how the optimizer ended.
+
+    Attributes
+    ----------
+    status, message : int, str
+        scipy's ``least_squares`` status (0: evaluation cap reached; 1-4: a tolerance met)
+        and its reason, for the best start.
+    evaluations : int
+        Residual evaluations of the best start (the finite-difference Jacobian's excluded).
+    usable : bool
+        Every fitted response within :data:`USABLE_RMS` rms relative error of its target:
+        a good fit is usable even where the optimizer stopped at its cap.
+    penalty : float
+        The anthropometric-mass part of ``cost`` (0 for a model without those masses).
+    """
+
     values: dict[str, float]
     cost: float
     rms_error: dict[str, float]
     variant: str
     starts: int
     success: bool
+    status: int = 0
+    message: str = ""
+    evaluations: int = 0
+    usable: bool = False
+    penalty: float = 0.0
+
+
+#: A fit is usable when each fitted response is within this rms relative error.
+USABLE_RMS = 0.10
+#: Table 4.1 segment masses the anthropometric limits (Eq. 4.24) bound, and the mass sums
+#: they limit; a model without any of these symbols has no such limits.
+_SEGMENT_MASSES = ("m_fa", "m_ua", "m_b")
+_HAND_MASSES = ("m_f", "m_tf", "m_p", "m_tp")
 
 
 def _mass_limits(eta: float) -> dict[str, tuple[float, float]]:
     a = params.load(models.anthropometry_file()).si()
     return {"m_fa": a["M_fa"], "m_ua": a["M_ua"], "m_b": a["M_b"], "hand": a["M_h"], "hand_arm": a["M_ha"]}
+
+
+def _bounds(symbols: list[str], base: dict[str, float], limits: dict, eta: float) -> tuple[np.ndarray, np.ndarray]:
+    """Log-parameter bounds: Eq. 4.24 for the segment masses, three decades for the rest."""
+    lo, hi = [], []
+    for s in symbols:
+        if s in _SEGMENT_MASSES and limits:
+            lo.append(math.log((1 - eta) * limits[s])), hi.append(math.log((1 + eta) * limits[s]))
+        else:
+            lo.append(math.log(base[s] / 1e3)), hi.append(math.log(base[s] * 1e3))
+    return np.array(lo), np.array(hi)
+
+
+def _penalty(v: dict[str, float], limits: dict, eta: float) -> np.ndarray:
+    """Eq. 4.24 for the hand and hand-arm mass sums, as residuals (none without limits)."""
+    if not limits:
+        return np.zeros(0)
+    hand = sum(v[s] for s in _HAND_MASSES if s in v)
+    arm = hand + sum(v[s] for s in ("m_fa", "m_ua") if s in v)
+    return np.array([100.0 * max(0.0, abs(total / limits[key] - 1.0) - eta)
+                     for total, key in ((hand, "hand"), (arm, "hand_arm"))])
 
 
 def fit(model: str, targets: Targets, start: params.ParameterSet, variant: str = "combined",
@@ -183,6 +315,8 @@ def fit(model: str, targets: Targets, start: params.ParameterSet, variant: str =
         name, e.g. ``{"dpmi": 1.0, "dpmi:phase": 0.3}``.
     fixed : tuple of str
         Parameters held at their start values (the thesis fixed insensitive ones).
+    max_nfev : int
+        Cap on residual evaluations per start.
     characteristic_hz : tuple of float, optional
         Measured characteristic (damped) frequencies, e.g. Table 3.8's; each adds the
         log ratio to the nearest damped frequency of the model to the error.
@@ -193,70 +327,111 @@ def fit(model: str, targets: Targets, start: params.ParameterSet, variant: str =
         raise HavSimError(f"--eta: must lie between 0 and 1, got {eta:g}")
     asm = assembly.handle_driven(model, start)
     ann = conventions.parse(mujoco.MjSpec.from_file(str(models.model_file(model))))
-    values0 = params.resolve(start, ann)
+    base = {k: q.value for k, q in params.resolve(start, ann).items()}
     symbols = [s for s in ann.params if s not in fixed]
     ev = _Evaluator(asm, ann, targets)
-    model_keys = set(ev.responses({k: q.value for k, q in values0.items()}))
-    keys = [k for k in targets.magnitude if k in model_keys]
-    use = {k for k in keys if (k == "dpmi" and variant != "transmissibility")
-           or (k != "dpmi" and variant != "dpmi")}
+    keys = [k for k in targets.magnitude if k in ev.responses(base)]
+    use = {k for k in keys if (k == "dpmi" and variant != "transmissibility") or (k != "dpmi" and variant != "dpmi")}
     if not use:
         raise HavSimError(f"targets: none of the responses {sorted(targets.magnitude)} is used by variant {variant!r}")
-    weights = weights or {}
-    limits = _mass_limits(eta)
-    base = {k: q.value for k, q in values0.items()}
+    ev.keys = use
+    anthropometric = any(s in ann.params for s in _SEGMENT_MASSES + _HAND_MASSES)
+    limits = _mass_limits(eta) if anthropometric else {}
+    lo, hi = _bounds(symbols, base, limits, eta)
+    problem = _Residual(ev, targets, [k for k in keys if k in use], weights or {}, characteristic_hz,
+                        limits, eta, base, symbols)
+    best = _best_start(problem, np.log([base[s] for s in symbols]), lo, hi, starts, seed, max_nfev)
+    values = problem.unpack(best.x)
+    ev.keys = set(keys)
+    resp = ev.responses(values)
+    rms = {k: float(np.sqrt(np.mean((np.abs(resp[k]) / targets.magnitude[k] - 1.0) ** 2))) for k in keys}
+    penalty = float(0.5 * np.sum(_penalty(values, limits, eta) ** 2))
+    usable = all(rms[k] <= USABLE_RMS for k in use)
+    return FitResult(values, float(best.cost), rms, variant, starts, bool(best.success), int(best.status),
+                     str(best.message), int(best.nfev), usable, penalty)
 
-    lo, hi = [], []
-    for s in symbols:
-        if s in ("m_fa", "m_ua", "m_b"):
-            lo.append(math.log((1 - eta) * limits[s])), hi.append(math.log((1 + eta) * limits[s]))
-        else:
-            lo.append(math.log(base[s] / 1e3)), hi.append(math.log(base[s] * 1e3))
-    lo, hi = np.array(lo), np.array(hi)
 
-    def unpack(x):
-        v = dict(base)
-        v.update({s: math.exp(xi) for s, xi in zip(symbols, x)})
+class _Residual:
+    """The weighted residual vector of Eqs. 4.22-4.24 as a function of the log-parameters."""
+
+    def __init__(self, ev, targets, keys, weights, characteristic_hz, limits, eta, base, symbols):
+        self.ev, self.targets, self.keys, self.weights = ev, targets, keys, weights
+        self.characteristic_hz, self.limits, self.eta = characteristic_hz, limits, eta
+        self.base, self.symbols = base, symbols
+        self._dmck = None
+        # modes (characteristic frequencies) have no closed-form derivative here
+        self.jac = self.jacobian if ev.analytic and not characteristic_hz else "2-point"
+
+    def unpack(self, x: np.ndarray) -> dict[str, float]:
+        v = dict(self.base)
+        v.update({s: math.exp(xi) for s, xi in zip(self.symbols, x)})
         return v
 
-    def residual(x):
-        v = unpack(x)
-        resp = ev.responses(v)
-        parts = []
-        for k in keys:
-            if k not in use:
-                continue
-            parts.append(math.sqrt(weights.get(k, 1.0)) * np.log(np.abs(resp[k]) / targets.magnitude[k]))
-            if k in targets.phase_deg:
-                dphi = np.angle(resp[k] * np.exp(-1j * np.radians(targets.phase_deg[k])))
-                parts.append(math.sqrt(weights.get(f"{k}:phase", 0.3)) * dphi)
-        if characteristic_hz:
-            lin = linear.linearize(asm.model, asm.driven)
-            damped = np.array([m.damped_hz for m in modal.modes(lin) if m.damped_hz])
-            for fc in characteristic_hz:
-                parts.append(np.array([np.min(np.abs(np.log(damped / fc)))]) if damped.size else np.array([1.0]))
-        hand = sum(v[s] for s in ("m_f", "m_tf", "m_p", "m_tp") if s in v)
-        arm = hand + sum(v[s] for s in ("m_fa", "m_ua") if s in v)
-        pen = []
-        for total, key in ((hand, "hand"), (arm, "hand_arm")):
-            excess = max(0.0, abs(total / limits[key] - 1.0) - eta)
-            pen.append(100.0 * excess)
-        return np.concatenate(parts + [np.array(pen)])
+    def jacobian(self, x: np.ndarray) -> np.ndarray:
+        """The residual's Jacobian in the log-parameters, from the model's own sensitivities.
 
+        d log|H| = Re(dH / H) and d angle(H) = Im(dH / H); with x = log p, dH/dx = p dH/dp.
+        One linear solve per frequency replaces a finite-difference evaluation per parameter.
+        """
+        v = self.unpack(x)
+        if self._dmck is None:
+            self._dmck = self.ev.sensitivities(v, self.symbols)
+        resp, t, w = self.ev.responses(v), self.targets, self.weights
+        p = np.array([v[s] for s in self.symbols])
+        ders = self.ev.derivatives(self._dmck)
+        rows = []
+        for k in self.keys:
+            rel = ders[k] * p[None] / resp[k][:, None]
+            rows.append(math.sqrt(w.get(k, 1.0)) * rel.real)
+            if k in t.phase_deg:
+                rows.append(math.sqrt(w.get(f"{k}:phase", 0.3)) * rel.imag)
+        return np.vstack(rows + [self._penalty_jacobian(v, p)])
+
+    def _penalty_jacobian(self, v: dict[str, float], p: np.ndarray) -> np.ndarray:
+        if not self.limits:
+            return np.zeros((0, p.size))
+        hand = [s for s in _HAND_MASSES if s in v]
+        arm = hand + [s for s in ("m_fa", "m_ua") if s in v]
+        out = np.zeros((2, p.size))
+        for i, (members, key) in enumerate(((hand, "hand"), (arm, "hand_arm"))):
+            ratio = sum(v[s] for s in members) / self.limits[key]
+            if abs(ratio - 1.0) > self.eta:
+                for j, s in enumerate(self.symbols):
+                    if s in members:
+                        out[i, j] = 100.0 * math.copysign(1.0, ratio - 1.0) * p[j] / self.limits[key]
+        return out
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        v = self.unpack(x)
+        resp, t, w = self.ev.responses(v), self.targets, self.weights
+        parts = []
+        for k in self.keys:
+            parts.append(math.sqrt(w.get(k, 1.0)) * np.log(np.abs(resp[k]) / t.magnitude[k]))
+            if k in t.phase_deg:
+                dphi = np.angle(resp[k] * np.exp(-1j * np.radians(t.phase_deg[k])))
+                parts.append(math.sqrt(w.get(f"{k}:phase", 0.3)) * dphi)
+        if self.characteristic_hz:
+            damped = np.array([m.damped_hz for m in modal.modes(self.ev.lin) if m.damped_hz])
+            for fc in self.characteristic_hz:
+                parts.append(np.array([np.min(np.abs(np.log(damped / fc)))]) if damped.size else np.array([1.0]))
+        return np.concatenate(parts + [_penalty(v, self.limits, self.eta)])
+
+
+def _best_start(residual, x_start, lo, hi, starts: int, seed: int, max_nfev: int):
+    """``least_squares`` from the start and ``starts - 1`` seeded perturbations of it; the best result."""
     rng = np.random.default_rng(seed)
-    x_start = np.clip(np.log([base[s] for s in symbols]), lo + 1e-9, hi - 1e-9)
+    x_start = np.clip(x_start, lo + 1e-9, hi - 1e-9)
     best = None
     for i in range(starts):
         x0 = x_start if i == 0 else np.clip(x_start + rng.normal(scale=math.log(1.4), size=x_start.size),
                                             lo + 1e-9, hi - 1e-9)
-        res = least_squares(residual, x0, bounds=(lo, hi), method="trf", x_scale="jac", max_nfev=max_nfev,
-                            ftol=1e-12, xtol=1e-12, gtol=1e-12, diff_step=1e-6)
+        # tolerances at 1e-8 of the cost and step: well below the noise of any measured
+        # target, and reached in a fraction of the evaluations 1e-12 would take
+        res = least_squares(residual, x0, jac=residual.jac, bounds=(lo, hi), method="trf", x_scale="jac",
+                            max_nfev=max_nfev, ftol=1e-8, xtol=1e-8, gtol=1e-8, diff_step=1e-6)
         if best is None or res.cost < best.cost:
             best = res
-    values = unpack(best.x)
-    resp = ev.responses(values)
-    rms = {k: float(np.sqrt(np.mean((np.abs(resp[k]) / targets.magnitude[k] - 1.0) ** 2))) for k in keys}
-    return FitResult(values, float(best.cost), rms, variant, starts, bool(best.success))
+    return best
 
 
 def write_parameter_file(result: FitResult, model: str, path: Path, targets: Targets, force: bool = False) -> Path:

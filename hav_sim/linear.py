@@ -66,10 +66,24 @@ def system_matrices(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray, np.n
     """
     # The continuous-time derivatives do not depend on the integrator, but
     # mjd_inverseFD refuses RK4 models, so derive them from a copy set to Euler.
+    model = derivative_copy(model)
+    return matrices_in_place(model, mujoco.MjData(model))
+
+
+def derivative_copy(model: mujoco.MjModel) -> mujoco.MjModel:
+    """A copy of ``model`` that :func:`matrices_in_place` accepts (Euler, continuous time)."""
     model = copy.deepcopy(model)
     model.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
     model.opt.enableflags &= ~int(mujoco.mjtEnableBit.mjENBL_INVDISCRETE)
-    data = mujoco.MjData(model)
+    return model
+
+
+def matrices_in_place(model: mujoco.MjModel, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """M, C, K of a :func:`derivative_copy` model at ``qpos0``, using ``data`` as scratch.
+
+    For repeated evaluation after writing new values into the model's fields (call
+    ``mj_setConst`` first when masses changed): no copy of the model is made.
+    """
     mujoco.mj_resetData(model, data)
     mujoco.mj_forward(model, data)
     nv = model.nv
@@ -146,11 +160,9 @@ def driven_force(lin: LinearModel, freqs_hz: np.ndarray, q: np.ndarray) -> np.nd
     This is the total driving-point force: for a hand-arm model on a prescribed handle
     it is F in DPMI = F / v (Eq. 4.20); on the fixture it includes the fixture's inertia.
     """
-    freqs_hz = np.atleast_1d(np.asarray(freqs_hz, dtype=float))
-    out = np.empty(freqs_hz.size, dtype=complex)
-    for k, fr in enumerate(freqs_hz):
-        out[k] = lin.dynamic_stiffness(2.0 * np.pi * fr)[lin.driven] @ q[k]
-    return out
+    w = 2.0 * np.pi * np.atleast_1d(np.asarray(freqs_hz, dtype=float))[:, None]
+    b = lin.driven
+    return np.einsum("kj,kj->k", lin.K[b] - w**2 * lin.M[b] + 1j * w * lin.C[b], q)
 
 
 def site_jacobian(model: mujoco.MjModel, site: str, axis: np.ndarray) -> np.ndarray:

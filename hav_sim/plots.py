@@ -626,20 +626,41 @@ def make_figures(result: dict[str, Any], outdir: Path, fmt: str = "png", dpi: in
     return written
 
 
-def fit_figure(frequency_hz, targets: dict, fitted: dict, title: str) -> Figure:
-    """Target vs fitted response magnitudes (hav-sim fit), one panel per response."""
+def fit_figure(frequency_hz, targets: dict, fitted: dict, title: str, target_phase: dict | None = None,
+               fitted_phase: dict | None = None) -> Figure:
+    """Target vs fitted responses (hav-sim fit): magnitude, and phase where the target has one.
+
+    One row per response; a second column shows the phase (deg) of the responses whose
+    phase was fitted, as ``target_phase`` and ``fitted_phase`` give it.
+    """
     keys = list(targets)
-    fig = Figure(figsize=(9, 2.4 * len(keys)), constrained_layout=True)
-    axes = fig.subplots(len(keys), 1, squeeze=False)[:, 0]
-    for ax, k in zip(axes, keys):
+    target_phase, fitted_phase = target_phase or {}, fitted_phase or {}
+    cols = 2 if target_phase else 1
+    fig = Figure(figsize=(9 if cols == 1 else 13, 2.4 * len(keys)), constrained_layout=True)
+    axes = fig.subplots(len(keys), cols, squeeze=False)
+    for row, k in zip(axes, keys):
+        ax = row[0]
         ax.loglog(frequency_hz, targets[k], "o", ms=3, label=f"{k}, target")
         ax.loglog(frequency_hz, fitted[k], "-", label=f"{k}, fitted model")
         ax.set_ylabel("DPMI (N s/m)" if k == "dpmi" else "transmissibility (-)")
-        ax.set_xlabel("Frequency (Hz)")
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=8)
+        if cols == 2:
+            _phase_panel(row[1], frequency_hz, k, target_phase.get(k), fitted_phase.get(k))
+        for a in (a for a in row if a.axison):
+            a.set_xlabel("Frequency (Hz)")
+            a.grid(True, which="both", alpha=0.3)
+            a.legend(fontsize=8)
     fig.suptitle(title)
     return fig
+
+
+def _phase_panel(ax, frequency_hz, key: str, target, fitted) -> None:
+    if target is None:
+        ax.set_axis_off()  # this response's phase was not a target
+        return
+    ax.semilogx(frequency_hz, target, "o", ms=3, label=f"{key}, target")
+    if fitted is not None:
+        ax.semilogx(frequency_hz, fitted, "-", label=f"{key}, fitted model")
+    ax.set_ylabel("phase (deg)")
 
 
 # Adewusi (2009) Sec. 5.4, Fig. 5.17: total VPA (mW) against a_hw (m/s^2).

@@ -127,3 +127,82 @@ def test_uff_of_wrong_type(tmp_path):
                                                      x=[0.0], y=[0.0], z=[0.0]), mode="add")
     with pytest.raises(HavSimError, match="type-58"):
         identify.read_targets(path)
+
+
+# --------------------------------------------------------------------------- fast, honest fits
+
+
+def test_analytic_jacobian_matches_finite_differences(problem):
+    """The fit's Jacobian (the model's own dM, dC, dK) against a central difference of the residual."""
+    import mujoco
+    from scipy.optimize._numdiff import approx_derivative
+
+    from hav_sim import conventions, models
+
+    ps, resp, targets, start = problem
+    asm = assembly.handle_driven("bent_arm", start)
+    ann = conventions.parse(mujoco.MjSpec.from_file(str(models.model_file("bent_arm"))))
+    base = {k: q.value for k, q in params.resolve(start, ann).items()}
+    ev = identify._Evaluator(asm, ann, targets)
+    symbols = list(ann.params)
+    res = identify._Residual(ev, targets, list(resp), {}, (), identify._mass_limits(0.2), 0.2, base, symbols)
+    assert res.jac == res.jacobian
+    x = np.log([base[s] for s in symbols]) + 0.1
+    numeric = approx_derivative(res, x, method="3-point", rel_step=1e-6)
+    assert np.max(np.abs(res.jacobian(x) - numeric)) < 1e-6 * np.max(np.abs(numeric))
+
+
+def _dpmi_target(tmp_path, model, params_file=None, points=99):
+    args = ["frf", model, "--csv", "--fmin", "10", "--fmax", "500", "--points", str(points)]
+    csv_text = run_cli(*args, *(["--params", str(params_file)] if params_file else [])).stdout
+    lines = [",".join(line.split(",")[:3]) for line in csv_text.splitlines()]
+    path = tmp_path / f"{model}_dpmi.csv"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def test_fit_reports_why_it_stopped_and_is_fast(tmp_path):
+    """The issue's case: bent arm, 99-line DPMI-only target, one start."""
+    import json
+    import time
+
+    target = _dpmi_target(tmp_path, "bent_arm", ROOT / "models_mjcf/bent_arm/params/table_4_4_dpmi.toml")
+    t0 = time.perf_counter()
+    res = run_cli("fit", str(target), "--starts", "1", "--json")
+    wall = time.perf_counter() - t0
+    assert res.returncode == 0, res.stderr
+    doc = json.loads(res.stdout)
+    assert doc["converged"] is (doc["evaluations"] < 600) and doc["stop_reason"]
+    assert doc["usable"] and doc["rms_error"]["dpmi"] < 0.01
+    assert wall < 20.0, f"fit took {wall:.1f} s"
+    text = run_cli("fit", str(target), "--starts", "1").stdout
+    assert "optimizer: converged" in text or "optimizer: did not converge" in text
+    assert "usable" in text
+
+
+def test_iso10068_fit_has_no_anthropometric_penalty(tmp_path):
+    """ISO 10068 has none of Table 4.1's segment masses: no bounds from it, no penalty."""
+    target = _dpmi_target(tmp_path, "iso10068", points=40)
+    t = identify.read_targets(target)
+    start = params.select(ROOT / "models_mjcf/iso10068/params", "iso10068")
+    result = identify.fit("iso10068", t, start, "combined", starts=1)
+    assert result.penalty == 0.0
+    assert result.cost < 1e-8  # its own response: nothing left but rounding of the CSV
+    assert result.usable and result.status > 0
+
+
+def test_fit_help_lists_every_hand_arm_model():
+    from hav_sim import models
+
+    text = run_cli("fit", "--help").stdout
+    assert all(name in text for name in models.HAND_ARM_MODELS)
+
+
+def test_fit_figure_shows_the_phase():
+    from hav_sim import plots
+
+    f = np.geomspace(10, 500, 20)
+    fig = plots.fit_figure(f, {"dpmi": f, "wrist_z": f}, {"dpmi": f, "wrist_z": f}, "t",
+                           {"dpmi": 0 * f}, {"dpmi": 0 * f, "wrist_z": 0 * f})
+    labels = [ax.get_ylabel() for ax in fig.axes if ax.axison]
+    assert labels.count("phase (deg)") == 1 and len(fig.axes) == 4
