@@ -28,7 +28,7 @@ def test_quick_bench_writes_every_section(tmp_path):
     bench.main(["--quick", "--json", str(out)])
     doc = json.loads(out.read_text())
     assert doc["quick"] is True and doc["machine"]["cores"] >= 1
-    for name in ("overhead", "exact", "mcap", "analyze", "sweep"):
+    for name in ("overhead", "exact", "mcap", "analyze", "sweep", "fit"):
         _positive_numbers(doc[name])
     assert doc["overhead"]["drive"] == "fixture" and doc["overhead"]["pipeline_per_bare"] > 0
     assert doc["exact"]["drive"] == "handle" and doc["exact"]["pipeline_per_zoh"] > 0

@@ -21,6 +21,8 @@ d. **mcap** — ``LogWriter`` write and ``read_log`` read throughput, MB/s of sa
 e. **analyze** — ``analysis.analyze`` of a 60 s, 10 kHz log of the default scenario vs a
    numpy/scipy baseline (``tools/bench_analyze.py``).
 f. **sweep** — 8 cases with 1 and 2 workers. Target 2-worker / 1-worker <= 0.6.
+g. **fit** — ``identify.fit`` of the bent arm (default start) to a 99-line DPMI-only target
+   (10-500 Hz, the Table 4.4 DPMI set's response), one start. Target <= 20 s.
 
 ``--quick`` shortens every case (for the smoke test); its figures are not the README's.
 """
@@ -42,7 +44,7 @@ from scipy import signal
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bench_analyze  # noqa: E402  (a sibling tool)
 
-from hav_sim import biodynamics, mcap_log, pipeline, scenario, simulate, sweep  # noqa: E402
+from hav_sim import assembly, biodynamics, identify, mcap_log, models, params, pipeline, scenario, simulate, sweep  # noqa: E402,E501
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -199,6 +201,19 @@ def sweep_scaling(duration: float, tmp: Path) -> dict:
             "ratio_2_to_1": times[2] / times[1]}
 
 
+def fit_case() -> dict:
+    """Wall time of a one-start bent-arm fit to a 99-line DPMI target, and how it ended."""
+    folder = models.params_dir(models.model_file("bent_arm"))
+    truth = assembly.handle_driven("bent_arm", params.load(folder / "table_4_4_dpmi.toml"))
+    f = np.geomspace(10.0, 500.0, 99)
+    z = biodynamics.dpmi(truth, biodynamics.respond(truth, f))
+    targets = identify.Targets(f, {"dpmi": np.abs(z)}, {"dpmi": np.degrees(np.angle(z))}, "bench")
+    t0 = time.perf_counter()
+    r = identify.fit("bent_arm", targets, params.select(folder, "bent_arm"), "combined", starts=1)
+    return {"lines": int(f.size), "wall_s": time.perf_counter() - t0, "evaluations": r.evaluations,
+            "converged": r.status > 0, "stop_reason": r.message, "usable": r.usable, "rms_dpmi": r.rms_error["dpmi"]}
+
+
 def machine() -> dict:
     cpu = platform.processor() or "cpu"
     try:
@@ -231,6 +246,7 @@ def main(argv: list[str] | None = None) -> dict:
         log = bench_analyze.default_log(tmp / "analyze.mcap", 3.0 if q else 60.0)
         doc["analyze"] = bench_analyze.measure(log, tmp, 1 if q else 3)
         doc["sweep"] = sweep_scaling(2.0 if q else 20.0, tmp)
+        doc["fit"] = fit_case()
     report(doc)
     out = Path(args.json)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -264,6 +280,10 @@ def report(doc: dict) -> None:
     s = doc["sweep"]
     print(f"(f) sweep {s['cases']} cases x {s['case_duration_s']:g} s: 1 worker {s['workers_1_s']:.1f} s, "
           f"2 workers {s['workers_2_s']:.1f} s, ratio {s['ratio_2_to_1']:.3f}  (target <= 0.6)")
+    fit = doc["fit"]
+    print(f"(g) fit, bent arm, {fit['lines']}-line DPMI, 1 start: {fit['wall_s']:.1f} s, {fit['evaluations']} "
+          f"evaluations, {'converged' if fit['converged'] else 'stopped'} ({fit['stop_reason']}), "
+          f"rms {100 * fit['rms_dpmi']:.2f} %  (target <= 20 s)")
 
 
 if __name__ == "__main__":
