@@ -100,6 +100,17 @@ def _model_folders() -> list[Path]:
     return sorted(p for p in models.models_dir().iterdir() if (p / f"{p.name}.xml").is_file())
 
 
+def test_models_folder_resolution(monkeypatch, tmp_path):
+    """$HAV_SIM_MODELS, then the installed package's data, then the checkout."""
+    monkeypatch.setenv("HAV_SIM_MODELS", str(tmp_path / "mine"))
+    assert models.models_dir() == tmp_path / "mine"
+    monkeypatch.delenv("HAV_SIM_MODELS")
+    assert models.models_dir() == ROOT / "models_mjcf"  # an editable install has no package copy
+    (tmp_path / "models_mjcf").mkdir()
+    monkeypatch.setattr(models.resources, "files", lambda package: tmp_path)
+    assert models.models_dir() == tmp_path / "models_mjcf"
+
+
 def test_every_shipped_model_has_a_folder():
     names = {p.name for p in _model_folders()}
     assert set(models.HAND_ARM_MODELS + models.HOLDER_MODELS + models.TOOL_MODELS) == names
