@@ -10,7 +10,7 @@ ones, and no two modules import each other (``tests/test_hygiene.py`` checks thi
 1. base: errors, files, checks, conventions, handle, models, params, weighting, metrics, linear, modal
 2. scenario: scenario
 3. assembled model: assembly, biodynamics, vpa, fixture, sensitivity, identify
-4. excitation: signal, percussion, excitation
+4. excitation: phasors, percussion, excitation
 5. simulation: tool, simulate, coupled
 6. log: mcap_log, pipeline
 7. analysis: analysis

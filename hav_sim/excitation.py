@@ -41,7 +41,7 @@ from hav_sim.checks import positive as _positive
 from hav_sim.checks import seed as _seed
 from hav_sim.checks import show as _show
 from hav_sim.errors import HavSimError
-from hav_sim.signal import (  # noqa: F401  the excitation's own names, defined where percussion can share them
+from hav_sim.phasors import (  # noqa: F401  the excitation's own names, defined where percussion can share them
     DIRECT_MAX_COMPONENTS,
     INTEGER_PERIOD_RTOL,
     KEEP_FRACTION,

@@ -46,7 +46,7 @@ from hav_sim.checks import positive as _positive
 from hav_sim.checks import seed as _seed
 from hav_sim.checks import show as _show
 from hav_sim.errors import HavSimError
-from hav_sim.signal import KEEP_FRACTION, Excitation, config_kind
+from hav_sim.phasors import KEEP_FRACTION, Excitation, config_kind
 from hav_sim.weighting import w_h
 
 HAMMER_KIND = "chipping_hammer"

@@ -1,4 +1,4 @@
-"""The excitation as a signal: handle acceleration as a sum of sinusoids (:class:`Excitation`).
+"""The excitation as phasors: handle acceleration as a sum of sinusoids (:class:`Excitation`).
 
 :mod:`hav_sim.excitation` (shaker signals, records, the ``[excitation]`` table) and
 :mod:`hav_sim.percussion` (impacts and tool spectra) both build on this module, so
