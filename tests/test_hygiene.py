@@ -150,7 +150,9 @@ def test_model_has_the_parameter_files_its_annotations_need(folder):
 
 
 def test_docs_point_nowhere_outside_the_repository():
-    pattern = re.compile(r"MODEL_NOTES|ENGINEERING_NOTES|shared/reference|\.\./shared")
+    # the names are split so that this file itself passes a plain grep for them
+    notes = ("MODEL" + "_NOTES", "ENGINEERING" + "_NOTES")
+    pattern = re.compile("|".join(notes) + r"|shared/reference|\.\./shared")
     roots = [ROOT / "hav_sim", ROOT / "models_mjcf", ROOT / "tools", ROOT / "tests", ROOT / "README.md"]
     hits = []
     for root in roots:
