@@ -14,7 +14,7 @@ import mujoco
 import numpy as np
 
 from hav_sim import conventions, linear
-from hav_sim.assembly import Assembly
+from hav_sim.assembly import Assembly, parameter_sources
 from hav_sim.errors import HavSimError
 
 
@@ -150,7 +150,7 @@ def limiting_frequency(asm: Assembly, reference: str, tolerance: float = 0.05,
     """First frequency where |APMS| deviates from its ``f_ref`` value by ``tolerance``.
 
     The crossing is bracketed on a 1 Hz grid and then solved to 1e-6 Hz, so the
-    result does not depend on a plotting resolution (MODEL_NOTES: f_L, 5 %, 10 Hz).
+    result does not depend on a plotting resolution (f_L: the first 5 % departure from the 10 Hz value, Sec. 2.3.1).
     """
     ref = abs(apms(asm, respond(asm, np.array([f_ref])), reference)[0])
 
@@ -168,3 +168,41 @@ def limiting_frequency(asm: Assembly, reference: str, tolerance: float = 0.05,
     from scipy.optimize import brentq  # scipy.optimize is slow to import; only this search needs it
 
     return float(brentq(excess, lo, grid[i], xtol=1e-6))
+
+
+def mag_phase(x: np.ndarray, coherence: np.ndarray | None = None) -> dict:
+    """A complex response as JSON lists: ``magnitude``, ``phase_deg`` (and ``coherence``)."""
+    out = {"magnitude": np.abs(x).tolist(), "phase_deg": np.degrees(np.angle(x)).tolist()}
+    if coherence is not None:
+        out["coherence"] = np.asarray(coherence).tolist()
+    return out
+
+
+def frf_document(asm: Assembly, freqs: np.ndarray) -> dict:
+    """The ``hav-sim frf --json`` document of a handle-driven assembly.
+
+    Parameters
+    ----------
+    asm : Assembly
+        Handle-driven (:func:`hav_sim.assembly.handle_driven`).
+    freqs : ndarray
+        Frequencies, Hz.
+
+    Returns
+    -------
+    dict
+        ``model``, ``parameters``, ``frequency_hz``, ``dpmi`` (and ``dpmi_<contact>`` for
+        a model with several contacts), ``apparent_mass`` and ``transmissibility``
+        (output -> curve); each curve as :func:`mag_phase`.
+    """
+    freqs = np.asarray(freqs, dtype=float)
+    r = respond(asm, freqs)
+    doc = {"model": asm.name, "parameters": parameter_sources(asm), "frequency_hz": freqs.tolist(),
+           "dpmi": mag_phase(dpmi(asm, r))}
+    contacts = list(asm.annotations.contacts)
+    if len(contacts) > 1:
+        for c in contacts:
+            doc[f"dpmi_{c}"] = mag_phase(dpmi(asm, r, c))
+    doc["apparent_mass"] = mag_phase(apparent_mass(asm, r))
+    doc["transmissibility"] = {k: mag_phase(v) for k, v in transmissibility(asm, r).items()}
+    return doc

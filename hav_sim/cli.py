@@ -20,7 +20,11 @@ from pathlib import Path
 import numpy as np
 
 from hav_sim import __version__, assembly, biodynamics, linear, modal, models, outputs, params, validate
+from hav_sim.assembly import parameter_sources as _source
+from hav_sim.biodynamics import frf_document
 from hav_sim.errors import HavSimError
+from hav_sim.fixture import handle_design, handle_document
+from hav_sim.report import vpa_text as _vpa_table
 
 
 class _Parser(argparse.ArgumentParser):
@@ -112,7 +116,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("fit", help="identify model parameters from measured DPMI and transmissibility (Eqs. 4.22-4.24)")
     p.add_argument("targets", help="targets: CSV (hav-sim frf --csv layout) or UFF58 (.uff/.unv)")
-    p.add_argument("--model", default="bent_arm", help="bent_arm, extended_arm or the path of your own MJCF model")
+    p.add_argument("--model", default="bent_arm",
+                   help=f"{', '.join(models.HAND_ARM_MODELS)} or the path of your own MJCF model (default bent_arm)")
     p.add_argument("--start", metavar="PARAMS", help="start parameter file (default: the model's default set)")
     p.add_argument("--variant", choices=("combined", "dpmi", "transmissibility", "all"), default="combined",
                    help="error function: combined (default), DPMI only (alpha_1 = 0), transmissibility only "
@@ -192,17 +197,6 @@ def _parameter_set(args) -> params.ParameterSet | None:
     return params.select(models.params_dir(path), name, args.fit, args.grip, args.push, args.stage)
 
 
-def _source(asm: assembly.Assembly) -> dict:
-    out = {}
-    for role, ps in asm.parameter_sets.items():
-        out[role] = {"file": ps.path.name, "table": ps.source.get("table"), "column": ps.source.get("column")}
-    return out
-
-
-def _mag_phase(x: np.ndarray) -> dict:
-    return {"magnitude": np.abs(x).tolist(), "phase_deg": np.degrees(np.angle(x)).tolist()}
-
-
 def cmd_modes(args) -> int:
     asm = assembly.handle_driven(args.model, _parameter_set(args))
     lin = linear.linearize(asm.model, asm.driven)
@@ -226,20 +220,6 @@ def cmd_modes(args) -> int:
         damped = f"{m.damped_hz:12.2f}" if m.damped_hz is not None else f"{'over-damped':>12}"
         print(f"{m.natural_hz:13.2f} {damped} {m.damping_ratio:7.3f}  {m.dominant_dof}")
     return 0
-
-
-def frf_document(asm: assembly.Assembly, freqs: np.ndarray) -> dict:
-    """The ``hav-sim frf --json`` document for a handle-driven assembly."""
-    r = biodynamics.respond(asm, freqs)
-    doc = {"model": asm.name, "parameters": _source(asm), "frequency_hz": freqs.tolist(),
-           "dpmi": _mag_phase(biodynamics.dpmi(asm, r))}
-    contacts = list(asm.annotations.contacts)
-    if len(contacts) > 1:
-        for c in contacts:
-            doc[f"dpmi_{c}"] = _mag_phase(biodynamics.dpmi(asm, r, c))
-    doc["apparent_mass"] = _mag_phase(biodynamics.apparent_mass(asm, r))
-    doc["transmissibility"] = {k: _mag_phase(v) for k, v in biodynamics.transmissibility(asm, r).items()}
-    return doc
 
 
 def cmd_frf(args) -> int:
@@ -268,66 +248,6 @@ def cmd_frf(args) -> int:
     for i in range(0, len(doc["frequency_hz"]), step):
         print(f"{doc['frequency_hz'][i]:9.2f} " + " ".join(f"{columns[n]['magnitude'][i]:13.4g}" for n in names))
     return 0
-
-
-def handle_document(fn_hz: float | None = None, preset: str | None = None) -> dict:
-    """The ``hav-sim handle --json`` document: link parameters, modes and f_L."""
-    folder = models.params_dir(models.model_file("shaker_fixture"))
-    if preset is None:
-        ps = params.select(folder, "shaker_fixture")
-    else:
-        names = sorted(p.stem for p in folder.glob("*.toml"))
-        if preset not in names:
-            raise HavSimError(f"--preset: unknown handle {preset!r}; choose one of {', '.join(names)}")
-        ps = params.load(folder / f"{preset}.toml")
-    if fn_hz is not None:
-        validate.positive("--fn", fn_hz, "Hz", validate.MAX_HANDLE_FN_HZ)
-        ps.values["f_n"] = params.Quantity(fn_hz, "frequency", f"{fn_hz:g} Hz")
-    asm = assembly.fixture_driven(None, fixture_parameters=ps)
-    lin = linear.linearize(asm.model, asm.driven)
-    modes = modal.modes(lin)
-    v = asm.values["fixture"]
-    return {
-        "fn_hz": modes[-1].natural_hz,
-        "second_mode_hz": modes[0].natural_hz,
-        "k_h": v["k_h"],
-        "c_h": v["c_h"],
-        "fl_base_hz": biodynamics.limiting_frequency(asm, "b"),
-        "fl_handle_hz": biodynamics.limiting_frequency(asm, "h"),
-        "preset": ps.path.stem,
-    }
-
-
-def handle_design(f_max: float, error: float = 0.05, preset: str | None = None) -> dict:
-    """Handle natural frequency whose limiting frequency f_L (APMS error ``error``) is ``f_max``.
-
-    Solved on the model itself, for base ('b', fixture accelerometer) and handle ('h',
-    cap accelerometer) measurement: f_L grows in proportion to f_n, so a root search on
-    f_n brackets it quickly. Table 2.4's measured guideline (f_n = 5.4 f_max and
-    2.6 f_max at 5 %) is reported beside it.
-    """
-    from scipy.optimize import brentq
-
-    if not f_max > 0:
-        raise HavSimError(f"--fmax: must be a positive frequency in Hz, got {f_max:g}")
-    if not 0 < error < 1:
-        raise HavSimError(f"--error: must lie between 0 and 1, got {error:g}")
-    folder = models.params_dir(models.model_file("shaker_fixture"))
-    base_ps = params.select(folder, "shaker_fixture") if preset is None else params.load(folder / f"{preset}.toml")
-
-    def f_l(fn: float, ref: str) -> float:
-        ps = params.load(base_ps.path)
-        ps.values["f_n"] = params.Quantity(fn, "frequency", f"{fn:g} Hz")
-        asm = assembly.fixture_driven(None, fixture_parameters=ps)
-        return biodynamics.limiting_frequency(asm, ref, tolerance=error, f_max=40.0 * f_max)
-
-    out = {"fmax_hz": f_max, "error": error, "preset": base_ps.path.stem}
-    for ref, key in (("b", "base"), ("h", "handle")):
-        fn = brentq(lambda x: f_l(x, ref) - f_max, 1.05 * f_max, 20.0 * f_max, xtol=1e-3)
-        out[f"fn_{key}_hz"] = fn
-        out[f"ratio_{key}"] = fn / f_max
-    out["table_2_4_measured_ratio"] = {"base": 5.4, "handle": 2.6}
-    return out
 
 
 def cmd_handle(args) -> int:
@@ -406,16 +326,6 @@ def cmd_run(args) -> int:
 def _summary(result: dict) -> dict:
     keys = ("a_rms", "a_hw", "band_hz", "vpa_time_mw", "vpa_frequency_mw", "vpa_dpmi_mw", "frf", "tool")
     return {k: result[k] for k in keys if k in result} | {"complete": result["complete"], "warnings": result["warnings"]}
-
-
-def _vpa_table(result: dict) -> str:
-    t, u = result.get("vpa_time_mw", {}), result.get("vpa_time_uncertainty_mw", {})
-    fd = result.get("vpa_frequency_mw", {})
-    lines = [f"{'substructure':<12} {'time (mW)':>12} {'+-1 sigma':>10} {'frequency (mW)':>15} {'diff':>9}"]
-    for k in t:
-        diff = f"{100 * (t[k] / fd[k] - 1):+8.3f}%" if fd.get(k) else ""
-        lines.append(f"{k:<12} {t[k]:12.3f} {u.get(k, 0):10.3f} {fd.get(k, float('nan')):15.3f} {diff:>9}")
-    return "\n".join(lines)
 
 
 ENERGY_RESIDUAL_LIMIT = 0.05
@@ -568,6 +478,15 @@ def _pairs(text: str | None, what: str) -> dict[str, float]:
     return out
 
 
+def _fit_verdict(result) -> str:
+    from hav_sim.identify import USABLE_RMS
+
+    how = "converged" if result.status > 0 else "did not converge"
+    use = (f"usable (every fitted response within {100 * USABLE_RMS:g} % rms)" if result.usable
+           else f"not usable (a fitted response is off by more than {100 * USABLE_RMS:g} % rms)")
+    return f"{how} after {result.evaluations} evaluations: {result.message} The fit is {use}."
+
+
 def cmd_fit(args) -> int:
     from hav_sim import identify
 
@@ -596,6 +515,8 @@ def cmd_fit(args) -> int:
         identify.write_parameter_file(result, args.model, Path(args.output), targets, args.force)
     ev_modes = identify.fitted_modes(args.model, start, result.values)
     doc = {"model": name, "variant": result.variant, "cost": result.cost, "success": result.success,
+           "converged": result.status > 0, "stop_reason": result.message, "evaluations": result.evaluations,
+           "usable": result.usable, "penalty": result.penalty,
            "rms_error": result.rms_error, "parameters": result.values,
            "variants": {v: {"cost": r.cost, "rms_error": r.rms_error} for v, r in results.items()},
            "modes": [{"natural_hz": m.natural_hz, "damped_hz": m.damped_hz, "damping_ratio": m.damping_ratio,
@@ -607,6 +528,7 @@ def cmd_fit(args) -> int:
         return 0
     print(f"{name}: fit ({result.variant}) cost {result.cost:.6g}; rms relative errors: "
           + ", ".join(f"{k} {100 * v:.2f} %" for k, v in result.rms_error.items()))
+    print(f"optimizer: {_fit_verdict(result)}")
     if args.output:
         print(f"wrote {args.output}")
     return 0
@@ -619,10 +541,13 @@ def _fit_report(rep: Path, args, name, start, targets, result, results, ev_modes
     fitted = identify.fitted_responses(args.model, start, result.values, targets)
     keys = [k for k in targets.magnitude if k in fitted]
     fig = plots.fit_figure(targets.frequency_hz, {k: targets.magnitude[k] for k in keys},
-                           {k: abs(fitted[k]) for k in keys}, f"{name}: fit ({result.variant}) of {Path(args.targets).name}")
+                           {k: abs(fitted[k]) for k in keys}, f"{name}: fit ({result.variant}) of {Path(args.targets).name}",
+                           {k: targets.phase_deg[k] for k in keys if k in targets.phase_deg},
+                           {k: np.degrees(np.angle(fitted[k])) for k in keys})
     fig.savefig(rep / "fit.png", dpi=120)
     lines = [f"# hav-sim fit: {name}", "", f"targets: `{args.targets}`, variant {result.variant}, "
              f"{args.starts} starts, eta {args.eta:g}, cost {result.cost:.6g}", "",
+             f"optimizer: {_fit_verdict(result)}", "",
              "| response | rms relative error |", "|---|---|"]
     lines += [f"| {k} | {100 * v:.2f} % |" for k, v in result.rms_error.items()]
     if len(results) > 1:

@@ -86,6 +86,11 @@ def count(name: str, value: Any, minimum: int, maximum: int | None = None) -> in
     return int(value)
 
 
+def seed(value: Any) -> int:
+    """A random seed: an integer >= 0."""
+    return count("seed", value, 0)
+
+
 def run_size(duration_s: float, output_rate_hz: float, timestep_s: float | None, where: str) -> None:
     """Bound a run's step count and memory before anything is allocated.
 
