@@ -1,0 +1,31 @@
+"""Every shipped scenario file validates and runs: a short run of each through the pipeline.
+
+The runs are short (0.2 s after a 0.1 s settle); what they check is that the file, its
+models, parameter sets and excitation resolve and step, and that the log they leave is
+complete and holds finite data, not the physics (the other suites check that).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from conftest import ROOT
+from hav_sim import mcap_log, pipeline, scenario
+
+FILES = sorted((ROOT / "scenarios").glob("*.toml"))
+
+
+def test_the_scenario_folder_is_not_empty():
+    assert len(FILES) >= 10
+
+
+@pytest.mark.parametrize("path", FILES, ids=[p.stem for p in FILES])
+def test_scenario_validates_and_runs(path, tmp_path):
+    scn = scenario.load(path).with_overrides(duration_s=0.3, settle_s=0.1)
+    out = tmp_path / f"{path.stem}.mcap"
+    summary = pipeline.run_scenario(scn, out)
+    log = mcap_log.read_log(out)
+    assert log.complete
+    assert np.all(np.isfinite(log.channels["drive_acc_z"])) and log.channels["drive_acc_z"].size == 3000
+    assert np.isfinite(summary.a_hw) and summary.a_hw > 0
