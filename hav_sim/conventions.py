@@ -156,3 +156,38 @@ def parse(spec: mujoco.MjSpec) -> Annotations:
                 "allowed: contact, output, force, substructure, param, and hav:moving_frame, hav:negative"
             )
     return ann
+
+
+# ---- the same annotations read back from a compiled model (tool elements and tool texts)
+
+
+def model_text(model: mujoco.MjModel, name: str) -> str | None:
+    """The data of custom text ``name`` of a compiled model, or None."""
+    tid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TEXT, name)
+    if tid < 0:
+        return None
+    adr, size = model.text_adr[tid], model.text_size[tid]
+    return bytes(model.text_data[adr:adr + size]).split(b"\0")[0].decode()
+
+
+def model_numeric(model: mujoco.MjModel, name: str) -> tuple[float, ...] | None:
+    """The values of custom numeric ``name`` of a compiled model, or None."""
+    nid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, name)
+    if nid < 0:
+        return None
+    adr, size = model.numeric_adr[nid], model.numeric_size[nid]
+    return tuple(float(v) for v in model.numeric_data[adr:adr + size])
+
+
+def model_numerics(model: mujoco.MjModel, kind: str) -> dict[str, tuple[float, ...]]:
+    """Every ``hav:KIND:NAME`` numeric of a compiled model: NAME -> values, in model order."""
+    prefix = f"hav:{kind}:"
+    names = (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_NUMERIC, i) for i in range(model.nnumeric))
+    return {n[len(prefix):]: model_numeric(model, n) for n in names if n.startswith(prefix)}
+
+
+def model_texts(model: mujoco.MjModel, kind: str) -> dict[str, str]:
+    """Every ``hav:KIND:NAME`` text of a compiled model: NAME -> data, in model order."""
+    prefix = f"hav:{kind}:"
+    names = (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_TEXT, i) for i in range(model.ntext))
+    return {n[len(prefix):]: model_text(model, n) for n in names if n.startswith(prefix)}

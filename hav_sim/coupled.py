@@ -62,25 +62,9 @@ class Blow:
     contact_step_energy_j: float = 0.0  # striker kinetic energy at the first step start inside the contact
 
 
-def _text(model: mujoco.MjModel, name: str) -> str | None:
-    tid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TEXT, name)
-    if tid < 0:
-        return None
-    adr, size = model.text_adr[tid], model.text_size[tid]
-    return bytes(model.text_data[adr:adr + size]).split(b"\0")[0].decode()
-
-
-def _numeric(model: mujoco.MjModel, name: str) -> tuple[float, ...] | None:
-    nid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, name)
-    if nid < 0:
-        return None
-    adr, size = model.numeric_adr[nid], model.numeric_size[nid]
-    return tuple(float(v) for v in model.numeric_data[adr:adr + size])
-
-
 def speed_range(model: mujoco.MjModel) -> tuple[float, float]:
     """The tool's crank speed range (blows/min), from ``hav:speed_range`` (Hz)."""
-    rng = _numeric(model, "hav:speed_range")
+    rng = conventions.model_numeric(model, "hav:speed_range")
     if rng is None or len(rng) != 2:
         raise HavSimError("model: the tool needs numeric hav:speed_range (min and max crank frequency, Hz)")
     return 60.0 * rng[0], 60.0 * rng[1]
@@ -89,13 +73,10 @@ def speed_range(model: mujoco.MjModel) -> tuple[float, float]:
 def initial_positions(model: mujoco.MjModel) -> dict[str, float]:
     """Start positions ``hav:initial:JOINT`` (m) of a tool's parts; others start at 0."""
     out = {}
-    for i in range(model.nnumeric):
-        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_NUMERIC, i)
-        if name.startswith("hav:initial:"):
-            joint = name.split(":", 2)[2]
-            if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, joint) < 0:
-                raise HavSimError(f"model numeric {name!r}: joint {joint!r} does not exist")
-            out[joint] = float(model.numeric_data[model.numeric_adr[i]])
+    for joint, values in conventions.model_numerics(model, "initial").items():
+        if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, joint) < 0:
+            raise HavSimError(f"model numeric 'hav:initial:{joint}': joint {joint!r} does not exist")
+        out[joint] = values[0]
     return out
 
 
@@ -232,13 +213,13 @@ def setup(model: mujoco.MjModel, hand_tendons: list[str], blows_per_min: float, 
     if not hand_tendons:
         raise HavSimError("model.hand_arm: a free-running tool needs a hand-arm model to hold it")
     preload(model, hand_tendons, push_n)
-    blow = (_text(model, "hav:blow") or "").split()
+    blow = (conventions.model_text(model, "hav:blow") or "").split()
     if len(blow) != 2:
         raise HavSimError("model: the tool needs text hav:blow = 'IMPACT_TENDON STRIKER_JOINT'")
     sj = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, blow[1])
     if sj < 0:
         raise HavSimError(f"model: hav:blow names joint {blow[1]!r}, which does not exist")
-    tip = (_text(model, "hav:workpiece") or "").split()
+    tip = (conventions.model_text(model, "hav:workpiece") or "").split()
     acts, first = accumulators(model)
     els = tool.elements(model)
     ts = ToolSetup(float(blows_per_min), float(push_n), els, list(hand_tendons), acts, np.zeros(0),

@@ -42,6 +42,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from hav_sim import conventions
 from hav_sim.errors import HavSimError
 
 #: Physical range of the polytropic exponent: isothermal (1) to adiabatic monatomic (5/3).
@@ -181,7 +182,7 @@ def _tendon_terms(model: mujoco.MjModel, tid: int) -> tuple[np.ndarray, np.ndarr
 
 
 def elements(model: mujoco.MjModel) -> list[Element]:
-    """The ``hav:gas``, ``hav:crank`` and ``hav:restitution`` elements of a compiled model.
+    """The ``hav:gas``, ``hav:crank``, ``hav:restitution`` and ``hav:vent`` elements of a compiled model.
 
     Raises
     ------
@@ -189,55 +190,50 @@ def elements(model: mujoco.MjModel) -> list[Element]:
         On an element that names a missing tendon or has non-physical values.
     """
     out = []
-    for i in range(model.nnumeric):
-        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_NUMERIC, i)
-        parts = name.split(":")
-        if len(parts) != 3 or parts[0] != "hav" or parts[1] not in ("gas", "crank", "restitution"):
-            continue
-        kind, tendon = parts[1], parts[2]
-        tid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TENDON, tendon)
-        if tid < 0:
-            raise HavSimError(f"model numeric {name!r}: tendon {tendon!r} does not exist")
-        adr, size = model.numeric_adr[i], model.numeric_size[i]
-        vals = tuple(float(v) for v in model.numeric_data[adr:adr + size])
-        want = {"gas": 5, "crank": 4, "restitution": 1}[kind]
-        if len(vals) != want:
-            raise HavSimError(f"model numeric {name!r}: expected {want} values, got {len(vals)}")
-        dofs, coefs = _tendon_terms(model, tid)
-        if kind == "gas":
-            area, length0, p0, n, charge0 = vals
-            lo, hi = GAS_EXPONENT_RANGE
-            if not lo <= n <= hi:
-                raise HavSimError(f"n_gas (polytropic exponent of {tendon}): {n:g} is not physical; "
-                                  f"allowed {lo:g} (isothermal) to {hi:.3g} (adiabatic, monatomic)")
-            if min(area, length0, p0, charge0) <= 0:
-                raise HavSimError(f"model numeric {name!r}: area, lengths and pressure must be positive")
-        elif kind == "crank":
-            r, l, k, c = vals
-            if not 0 < r < l or k <= 0 or c < 0:
-                raise HavSimError(f"model numeric {name!r}: need 0 < crank radius < rod length, "
-                                  "drive stiffness > 0 and damping >= 0")
-        else:
-            k = float(np.ravel(model.tendon_stiffness[tid])[0])
-            lo_band, hi_band = model.tendon_lengthspring[tid]
-            if not hi_band > lo_band:
-                raise HavSimError(f"model numeric {name!r}: tendon {tendon!r} must be one-sided "
-                                  "(springlength=\"-gap 1e9\")")
-            vals = (vals[0], k, hysteresis_factor(vals[0]), float(lo_band))
-        out.append(Element(kind, tendon, tid, vals, dofs, coefs))
-    for i in range(model.ntext):
-        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_TEXT, i)
-        if not name.startswith("hav:vent:"):
-            continue
-        gas = next((e for e in out if e.kind == "gas" and e.tendon == name.split(":", 2)[2]), None)
-        adr, size = model.text_adr[i], model.text_size[i]
-        words = bytes(model.text_data[adr:adr + size]).split(b"\0")[0].decode().split()
+    for kind, count in (("gas", 5), ("crank", 4), ("restitution", 1)):
+        for tendon, vals in conventions.model_numerics(model, kind).items():
+            name = f"hav:{kind}:{tendon}"
+            tid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TENDON, tendon)
+            if tid < 0:
+                raise HavSimError(f"model numeric {name!r}: tendon {tendon!r} does not exist")
+            if len(vals) != count:
+                raise HavSimError(f"model numeric {name!r}: expected {count} values, got {len(vals)}")
+            dofs, coefs = _tendon_terms(model, tid)
+            out.append(Element(kind, tendon, tid, _checked(model, kind, name, tid, vals), dofs, coefs))
+    for tendon, data in conventions.model_texts(model, "vent").items():
+        gas = next((e for e in out if e.kind == "gas" and e.tendon == tendon), None)
+        words = data.split()
         travel = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TENDON, words[0]) if words else -1
         if gas is None or len(words) != 2 or travel < 0:
-            raise HavSimError(f"model text {name!r}: needs a hav:gas element of that tendon and "
+            raise HavSimError(f"model text 'hav:vent:{tendon}': needs a hav:gas element of that tendon and "
                               "data 'TRAVEL_TENDON OPEN_ABOVE'")
         out.append(Element("vent", gas.tendon, travel, (float(words[1]), gas.tid)))
     return out
+
+
+def _checked(model: mujoco.MjModel, kind: str, name: str, tid: int, vals: tuple) -> tuple:
+    """An element's values, checked for what its compiled force needs; a contact's completed."""
+    if kind == "gas":
+        area, length0, p0, n, charge0 = vals
+        lo, hi = GAS_EXPONENT_RANGE
+        if not lo <= n <= hi:
+            raise HavSimError(f"n_gas (polytropic exponent of {name.split(':')[2]}): {n:g} is not physical; "
+                              f"allowed {lo:g} (isothermal) to {hi:.3g} (adiabatic, monatomic)")
+        if min(area, length0, p0, charge0) <= 0:
+            raise HavSimError(f"model numeric {name!r}: area, lengths and pressure must be positive")
+        return vals
+    if kind == "crank":
+        r, l, k, c = vals
+        if not 0 < r < l or k <= 0 or c < 0:
+            raise HavSimError(f"model numeric {name!r}: need 0 < crank radius < rod length, "
+                              "drive stiffness > 0 and damping >= 0")
+        return vals
+    k = float(np.ravel(model.tendon_stiffness[tid])[0])
+    lo_band, hi_band = model.tendon_lengthspring[tid]
+    if not hi_band > lo_band:
+        raise HavSimError(f"model numeric {name!r}: tendon {name.split(':')[2]!r} must be one-sided "
+                          "(springlength=\"-gap 1e9\")")
+    return (vals[0], k, hysteresis_factor(vals[0]), float(lo_band))
 
 
 #: Layout constants shared with the compiled kernel (:mod:`hav_sim._tool_kernel`).
