@@ -7,11 +7,11 @@ Data flow: scenario -> assembled model -> excitation -> simulation -> log -> ana
 report. The modules sit in layers; a module imports only from its own layer or lower
 ones, and no two modules import each other (``tests/test_hygiene.py`` checks this list):
 
-1. base: errors, files, checks, conventions, handle, models, params, weighting, metrics, linear, modal
+1. base: errors, channels, validate, outputs, files, conventions, handle, models, params, weighting, metrics, linear, modal
 2. scenario: scenario
 3. assembled model: assembly, biodynamics, vpa, fixture, sensitivity, identify
 4. excitation: phasors, percussion, excitation
-5. simulation: tool, simulate, coupled
+5. simulation: tool, _tool_kernel, native, coupled, simulate
 6. log: mcap_log, pipeline
 7. analysis: analysis
 8. report: report, plots

@@ -1,6 +1,6 @@
-"""Compiled MuJoCo callbacks for the tool elements (template; see :mod:`hav_sim._native`).
+"""Compiled MuJoCo callbacks for the tool elements (template; see :mod:`hav_sim.native`).
 
-This file is not imported as it stands: :mod:`hav_sim._native` copies it with the
+This file is not imported as it stands: :mod:`hav_sim.native` copies it with the
 ``OFF_*`` field offsets of this MuJoCo build's ``mjData`` filled in, and numba compiles
 and caches the copy. Each callback reads its whole configuration from the program that
 :func:`hav_sim.tool.program` writes into ``mjData.userdata``, so one compiled copy

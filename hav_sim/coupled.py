@@ -18,7 +18,7 @@ stores energy like any spring, so the ledger stays conservative.
 
 Tool forces and the energy ledger
 ---------------------------------
-The crank, cushion and contact forces are compiled callbacks (:mod:`hav_sim._native`)
+The crank, cushion and contact forces are compiled callbacks (:mod:`hav_sim.native`)
 evaluated at every RK4 stage. Motor work and every dissipation are activations of
 user-dynamics actuators (``hav_acc:NAME``, zero force) whose rates are the element
 powers, so MuJoCo's RK4 integrates them with the weights of the state itself. The

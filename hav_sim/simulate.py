@@ -62,7 +62,7 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
-from hav_sim import _native, conventions, coupled, linear, tool
+from hav_sim import native, conventions, coupled, linear, tool
 from hav_sim.assembly import Assembly
 from hav_sim.channels import Channel
 from hav_sim.errors import HavSimError
@@ -776,7 +776,7 @@ class Stepper:
             # Restarting the activations at each block's first knot keeps rounding from accumulating.
             self.state[self._force_act] = force[0]
             ctrl[:, self._force_ids] = np.diff(force, axis=0) / dm.timestep
-        with _native.installed() if self._tool else contextlib.nullcontext():
+        with native.installed() if self._tool else contextlib.nullcontext():
             if self._tool:
                 self.data.userdata[tool.KERNEL_STAGE] = 0.0  # each rollout starts with a step's first stage
             states, sens = rollout.rollout(m, self.data, self.state[None], ctrl[None],

@@ -26,7 +26,7 @@ A tool model (``models_mjcf/chipping_hammer``) declares them on fixed tendons:
     while the contact is closed and never pulling, where v_in is the closing speed at
     the onset of that contact.
 
-The compiled kernel (:mod:`hav_sim._tool_kernel`, run by :mod:`hav_sim._native`) adds
+The compiled kernel (:mod:`hav_sim._tool_kernel`, run by :mod:`hav_sim.native`) adds
 these forces inside MuJoCo's passive-force callback, so that they are evaluated at every
 Runge-Kutta stage (stage-consistent, like MuJoCo's own springs); :func:`program` writes
 the elements into the form it reads. The powers of every element are integrated by

@@ -9,7 +9,7 @@ from numpy.testing import assert_allclose
 
 from scipy import integrate
 
-from hav_sim import _native, assembly, conventions, coupled, simulate, tool
+from hav_sim import native, assembly, conventions, coupled, simulate, tool
 from hav_sim.errors import HavSimError
 
 
@@ -94,7 +94,7 @@ def test_contact_restitution_in_the_stepped_model(e):
     d = mujoco.MjData(m)
     d.userdata[:] = tool.program(m, tool.elements(m), 0.0, acts, first)
     d.qvel[0] = 5.0
-    with _native.installed():
+    with native.installed():
         mujoco.mj_step(m, d, nstep=2000)
     assert -d.qvel[0] / 5.0 == pytest.approx(e, rel=2e-3)  # 1e-6 s steps resolve the 34 us contact
     lost = 0.5 * 0.15 * (5.0**2 - d.qvel[0] ** 2)

@@ -228,9 +228,9 @@ COUPLED = ROOT / "scenarios" / "chipping_hammer_coupled_high_speed_78N.toml"
 STARTUP = """
 import time
 t0 = time.perf_counter()
-from hav_sim import _native, pipeline, scenario
+from hav_sim import native, pipeline, scenario
 prep = pipeline.build(scenario.load({path!r}))
-_native.kernel()
+native.kernel()
 print(time.perf_counter() - t0)
 """
 
