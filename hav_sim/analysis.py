@@ -124,6 +124,20 @@ def _meta_float(table: dict, key: str, default: str) -> float:
 DEFAULT_RESOLUTION_HZ = 1.0
 
 
+def _check_options(band_hz, resolution_hz, exposure_hours, cancel_mass_kg) -> tuple[float, float]:
+    """The options that need no log, checked before it is read; returns the band."""
+    f_lo, f_hi = (validate.finite("--band", float(b), "finite frequencies in Hz") for b in band_hz)
+    if not 0 < f_lo < f_hi:
+        raise HavSimError(f"--band: got {f_lo:g} {f_hi:g} (allowed: 0 < F1 < F2, in Hz)")
+    if resolution_hz is not None:
+        validate.positive("--resolution", resolution_hz, "Hz")
+    if exposure_hours is not None:
+        validate.positive("--exposure-hours", exposure_hours, "h", validate.MAX_EXPOSURE_HOURS)
+    if cancel_mass_kg is not None:
+        validate.positive("--cancel-mass", cancel_mass_kg, "kg")
+    return f_lo, f_hi
+
+
 def _resolution(given: float | None, n: int, fs: float, warnings: list[str]) -> float:
     """The given resolution, or 1 Hz, coarsened (with a warning) when the window is shorter than 1 s."""
     if given is not None:
@@ -216,6 +230,7 @@ def analyze(path: str | Path, band_hz=(2.5, 1000.0), resolution_hz: float | None
         On a file that is not a hav-sim log, a log without the channels a metric needs,
         or a band outside the logged range.
     """
+    f_lo, f_hi = _check_options(band_hz, resolution_hz, exposure_hours, cancel_mass_kg)
     # The per-damper power and the energy ledger are not needed here (the power follows
     # from the relative velocities and the damping values in the metadata).
     log = mcap_log.read_log(path, channels=lambda name: not name.endswith(("_power", "_j", "_w")))
@@ -224,13 +239,8 @@ def analyze(path: str | Path, band_hz=(2.5, 1000.0), resolution_hz: float | None
         raise HavSimError(f"log {path}: not a hav-sim run log (no hav_sim.run metadata or drive channels)")
     _finite_samples(log, path)
     fs = log.sample_rate_hz
-    f_lo, f_hi = (validate.finite("--band", float(b), "finite frequencies in Hz") for b in band_hz)
-    if not 0 < f_lo < f_hi:
-        raise HavSimError(f"--band: got {f_lo:g} {f_hi:g} (allowed: 0 < F1 < F2, in Hz)")
     if not f_hi <= fs / 2:
         raise HavSimError(f"--band: {f_lo:g}-{f_hi:g} Hz is outside the logged range 0 < f <= {fs / 2:g} Hz")
-    if resolution_hz is not None:
-        validate.positive("--resolution", resolution_hz, "Hz")
     fixture = run.get("drive") == "fixture_z"
     if location not in (None, "b", "h"):
         raise HavSimError("--location: must be 'b' (fixture) or 'h' (handle)")
@@ -280,8 +290,6 @@ def analyze(path: str | Path, band_hz=(2.5, 1000.0), resolution_hz: float | None
                           "energy_ledger_j": _meta_json(tool, "energy_ledger_j", "{}")}
         warnings.extend(_meta_json(tool, "warnings", "[]"))
     if exposure_hours is not None:
-        if not exposure_hours > 0:
-            raise HavSimError("--exposure-hours: must be a positive number of hours")
         a8 = weighting.daily_exposure([(a_hw, exposure_hours)])
         result["exposure"] = {"hours": exposure_hours, "a_hv_m_s2": a_hw, "a8_m_s2": a8,
                               "verdict": weighting.eu_verdict(a8),

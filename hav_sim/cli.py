@@ -455,8 +455,6 @@ def _publish_report(folder: Path, write) -> None:
 def cmd_analyze(args) -> int:
     from hav_sim import analysis
 
-    if args.cancel_mass is not None:
-        validate.positive("--cancel-mass", args.cancel_mass, "kg")
     folder = _report_folder(args.report, args.force) if args.report is not None else None
     result = analysis.analyze(args.log, args.band, args.resolution, args.location, args.cancel_mass, args.bare,
                               args.exposure_hours, model=not args.no_model)
@@ -703,7 +701,6 @@ def main(argv: list[str] | None = None) -> int:
     _WARNED.clear()
     try:
         with warnings.catch_warnings():
-            warnings.simplefilter("default")
             warnings.showwarning = _one_line_warning
             return _main(argv)
     finally:

@@ -506,9 +506,8 @@ def multisine(duration_s: float, band_hz: tuple[float, float] = (2.5, 1000.0), *
     periods = duration / period
     if abs(periods - round(periods)) > INTEGER_PERIOD_RTOL * periods or round(periods) < 1:
         raise HavSimError(
-            f"resolution_hz: got {resolution:g} Hz, whose period {period:g} s does not fit a whole number of times "
-            f"into the {duration:g} s excitation (simulation.duration_s - settle_s) (allowed: a multiple of "
-            f"{1 / duration:g} Hz)")
+            f"duration_s: {duration:g} s is {periods:.10g} periods of 1/resolution_hz = {period:g} s "
+            f"(allowed: an integer number of periods)")
     f = _grid_lines(period, band) * resolution
     if phases == "schroeder":
         phi = schroeder_phases(f.size)
@@ -956,7 +955,11 @@ def from_config(cfg: dict, duration_s: float, seed: int) -> Excitation:
     try:
         return _build(kind, kwargs, duration, seed)
     except HavSimError as exc:
-        raise HavSimError(f"excitation.{exc}") from None
+        text = str(exc)
+        if text.startswith("duration_s:"):  # a scenario has no excitation.duration_s to blame
+            raise HavSimError(f"simulation.duration_s - settle_s = {duration:g} s does not suit the excitation "
+                              f"(type {kind!r}):{text[len('duration_s:'):]}") from None
+        raise HavSimError(f"excitation.{text}") from None
 
 
 def _build(kind: str, kwargs: dict, duration: float, seed: int) -> Excitation:
