@@ -13,6 +13,7 @@ import math
 import os
 import signal
 import sys
+import threading
 import traceback
 import warnings
 from pathlib import Path
@@ -697,7 +698,9 @@ def _one_line_warning(message, category, filename, lineno, file=None, line=None)
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``hav-sim`` console script."""
-    previous = {sig: signal.signal(sig, _on_signal) for sig in _SIGNALS}
+    # Signal handlers can only be set from the main thread (an embedding caller may not be).
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = {sig: signal.signal(sig, _on_signal) for sig in _SIGNALS} if main_thread else {}
     _WARNED.clear()
     try:
         with warnings.catch_warnings():

@@ -332,6 +332,18 @@ def test_absurd_handle_natural_frequency_is_refused(fn):
         scenario.parse(text, ROOT / "scenarios" / "x.toml")
 
 
+def test_run_with_a_broken_energy_ledger_is_not_reported_as_success(tmp_path, monkeypatch, capsys):
+    """Class 9: 'energy ledger residual: +12484 %' came with exit status 0."""
+    def fake(scn, out, force=False, progress=None):
+        return pipeline.RunSummary(Path(out), True, 1.0, 1.0, 1.5, 0.1, 124.84)
+
+    monkeypatch.setattr(pipeline, "run_scenario", fake)
+    (tmp_path / "s.toml").write_text(SHORT)
+    rc, out, err = _cli(capsys, "run", str(tmp_path / "s.toml"), "-o", str(tmp_path / "r.mcap"), "--no-progress")
+    assert rc == 3 and "+12484.000 %" in out
+    assert err.startswith("hav-sim: warning: the energy ledger residual +1.25e+04 % exceeds 5 %")
+
+
 # ---------------------------------------------------------------- class 10: seeds
 
 
