@@ -91,9 +91,6 @@ def _check_values(asm: "Assembly") -> None:
                 raise HavSimError(f"model {asm.name}: tendon {name!r} {what} = {float(np.ravel(value)[0]):g} "
                                   "(allowed: a finite value >= 0, or a negative one for a tendon the model "
                                   "lists in <text name=\"hav:negative\"/>)")
-    if (asm.annotations.contacts or asm.driven) and "z" not in asm.annotations.axes:
-        raise HavSimError(f"model {asm.name}: no hav:axis:z (allowed: a model with <numeric name=\"hav:axis:z\" "
-                          "data=\"X Y Z\"/> in <custom>; see README, Model conventions)")
     jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, conventions.GRIP_JOINT)
     if asm.driven == conventions.GRIP_JOINT and jid >= 0:
         if m.jnt_type[jid] != mujoco.mjtJoint.mjJNT_SLIDE:
@@ -105,6 +102,14 @@ def _check_values(asm: "Assembly") -> None:
                 raise HavSimError(f"model {asm.name}: body 'grip' must not be inside a moving body "
                                   f"({mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, body)!r} has joints)")
             body = int(m.body_parentid[body])
+
+
+def _with_axis(asm: "Assembly") -> "Assembly":
+    """A model read from a file must declare z_h: the simulation and the outputs measure along it."""
+    if "z" not in asm.annotations.axes:
+        raise HavSimError(f"model {asm.name}: no hav:axis:z (allowed: a model with <numeric name=\"hav:axis:z\" "
+                          "data=\"X Y Z\"/> in <custom>; see README, Model conventions)")
+    return asm
 
 
 def _read_xml(path: Path) -> ET.Element:
@@ -277,7 +282,7 @@ def handle_driven(hand_arm: str | Path, parameters: params.ParameterSet | None =
     sets, values = {}, {}
     _apply(spec, ps, ann_src, "hand_arm", sets, values)
     model = _compile(spec, path.name)
-    return Assembly(name, model, spec, conventions.parse(spec), conventions.GRIP_JOINT, sets, values)
+    return _with_axis(Assembly(name, model, spec, conventions.parse(spec), conventions.GRIP_JOINT, sets, values))
 
 
 def fixture_driven(
@@ -344,4 +349,4 @@ def _held(holder: str | Path, role: str, holder_parameters, hand_arm, parameters
     if ann_hand is not None:
         _apply(spec, hps, ann_hand, "hand_arm", sets, values)
     model = _compile(spec, name)
-    return Assembly(name, model, spec, conventions.parse(spec), driven, sets, values)
+    return _with_axis(Assembly(name, model, spec, conventions.parse(spec), driven, sets, values))

@@ -11,7 +11,10 @@ A sweep file (TOML) names a base scenario and the cases, as a grid or a list::
 Each case is the base scenario with those keys replaced, validated like any scenario,
 run to ``DIR/<case>.mcap`` and analysed; its row (the swept keys, a_rms, a_hw, VPA per
 substructure in both domains, key DPMI features) is written to ``DIR/<case>.json`` when
-the case finishes, so an interrupted sweep resumes without redoing finished cases.
+the case finishes, with the case's identity (:func:`case_identity`), so an interrupted
+sweep resumes without redoing finished cases, and a changed sweep rerun into the same
+folder is refused (or, with ``force``, reruns exactly its changed cases) instead of
+returning another sweep's rows.
 ``DIR/results.csv`` collects the rows; ``DIR/summary.json`` and ``DIR/vpa_vs_ahw.png``
 hold the power law VPA = a a_hw^b fitted to them (Adewusi 2009, Fig. 5.17).
 
