@@ -389,11 +389,20 @@ BENT_XML = (ROOT / "models_mjcf" / "bent_arm" / "bent_arm.xml").read_text()
     (('stiffness="94714" damping="103.14"', 'stiffness="94714" damping="-103.14"'), "tendon 'finger_pad' damping"),
     (('<joint name="grip_z" class="arm_slide"/>', '<joint name="grip_z" type="hinge" axis="0 1 0"/>'),
      "must be a slide joint"),
+    (('<body name="grip" pos="0.36 -0.19 1.215">', '<body name="carrier" pos="0.36 -0.19 1.215">'
+      '<joint name="carrier_z" type="slide" axis="1 0 0"/><inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/>'
+      '<body name="grip">'), "must not be inside a moving body ('carrier' has joints)"),
 ])
 def test_user_mjcf_values_are_checked_for_every_command(tmp_path, capsys, edit, words):
     """Class 12: a negative tendon stiffness or a hinge grip_z gave modes with zeta < 0 or NaN."""
     assert edit[0] in BENT_XML
-    (tmp_path / "m.xml").write_text(BENT_XML.replace(*edit))
+    text = BENT_XML.replace(*edit)
+    if "carrier" in edit[1]:  # close the carrier body after the grip's
+        i = text.index('<body name="grip">')
+        j = text.index("</body>", text.index('<body name="palm_tissue"', i)) + len("</body>")
+        j = text.index("</body>", j) + len("</body>")
+        text = text[:j] + "</body>" + text[j:]
+    (tmp_path / "m.xml").write_text(text)
     for command in ("modes", "frf"):
         rc, out, err = _cli(capsys, command, str(tmp_path / "m.xml"), "--json")
         assert rc == 2 and out == ""
