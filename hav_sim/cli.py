@@ -13,6 +13,7 @@ import math
 import os
 import signal
 import sys
+import threading
 import traceback
 import warnings
 from pathlib import Path
@@ -365,8 +366,6 @@ def _publish_report(folder: Path, write) -> None:
 def cmd_analyze(args) -> int:
     from hav_sim import analysis
 
-    if args.cancel_mass is not None:
-        validate.positive("--cancel-mass", args.cancel_mass, "kg")
     folder = _report_folder(args.report, args.force) if args.report is not None else None
     result = analysis.analyze(args.log, args.band, args.resolution, args.location, args.cancel_mass, args.bare,
                               args.exposure_hours, model=not args.no_model)
@@ -624,11 +623,12 @@ def _one_line_warning(message, category, filename, lineno, file=None, line=None)
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``hav-sim`` console script."""
-    previous = {sig: signal.signal(sig, _on_signal) for sig in _SIGNALS}
+    # Signal handlers can only be set from the main thread (an embedding caller may not be).
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = {sig: signal.signal(sig, _on_signal) for sig in _SIGNALS} if main_thread else {}
     _WARNED.clear()
     try:
         with warnings.catch_warnings():
-            warnings.simplefilter("default")
             warnings.showwarning = _one_line_warning
             return _main(argv)
     finally:

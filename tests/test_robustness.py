@@ -332,6 +332,18 @@ def test_absurd_handle_natural_frequency_is_refused(fn):
         scenario.parse(text, ROOT / "scenarios" / "x.toml")
 
 
+def test_run_with_a_broken_energy_ledger_is_not_reported_as_success(tmp_path, monkeypatch, capsys):
+    """Class 9: 'energy ledger residual: +12484 %' came with exit status 0."""
+    def fake(scn, out, force=False, progress=None):
+        return pipeline.RunSummary(Path(out), True, 1.0, 1.0, 1.5, 0.1, 124.84)
+
+    monkeypatch.setattr(pipeline, "run_scenario", fake)
+    (tmp_path / "s.toml").write_text(SHORT)
+    rc, out, err = _cli(capsys, "run", str(tmp_path / "s.toml"), "-o", str(tmp_path / "r.mcap"), "--no-progress")
+    assert rc == 3 and "+12484.000 %" in out
+    assert err.startswith("hav-sim: warning: the energy ledger residual +1.25e+04 % exceeds 5 %")
+
+
 # ---------------------------------------------------------------- class 10: seeds
 
 
@@ -377,11 +389,20 @@ BENT_XML = (ROOT / "models_mjcf" / "bent_arm" / "bent_arm.xml").read_text()
     (('stiffness="94714" damping="103.14"', 'stiffness="94714" damping="-103.14"'), "tendon 'finger_pad' damping"),
     (('<joint name="grip_z" class="arm_slide"/>', '<joint name="grip_z" type="hinge" axis="0 1 0"/>'),
      "must be a slide joint"),
+    (('<body name="grip" pos="0.36 -0.19 1.215">', '<body name="carrier" pos="0.36 -0.19 1.215">'
+      '<joint name="carrier_z" type="slide" axis="1 0 0"/><inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/>'
+      '<body name="grip">'), "must not be inside a moving body ('carrier' has joints)"),
 ])
 def test_user_mjcf_values_are_checked_for_every_command(tmp_path, capsys, edit, words):
     """Class 12: a negative tendon stiffness or a hinge grip_z gave modes with zeta < 0 or NaN."""
     assert edit[0] in BENT_XML
-    (tmp_path / "m.xml").write_text(BENT_XML.replace(*edit))
+    text = BENT_XML.replace(*edit)
+    if "carrier" in edit[1]:  # close the carrier body after the grip's
+        i = text.index('<body name="grip">')
+        j = text.index("</body>", text.index('<body name="palm_tissue"', i)) + len("</body>")
+        j = text.index("</body>", j) + len("</body>")
+        text = text[:j] + "</body>" + text[j:]
+    (tmp_path / "m.xml").write_text(text)
     for command in ("modes", "frf"):
         rc, out, err = _cli(capsys, command, str(tmp_path / "m.xml"), "--json")
         assert rc == 2 and out == ""
@@ -488,14 +509,14 @@ def test_nan_settle_names_settle_s():
 @pytest.mark.parametrize("edit, words", [
     (("a_hw = 5.25", "a_hw = 1e300"), "excitation.a_hw: got 1e+300"),
     (('type = "random"\nband_hz = [2.5, 2500.0]\na_hw = 5.25', 'type = "multisine"\nband_hz = [2.5, 1000.0]\n'
-      'resolution_hz = 3e-9\na_hw = 5.25'), "excitation.resolution_hz: got 3e-09 Hz"),
+      'resolution_hz = 3e-9\na_hw = 5.25'), "simulation.duration_s - settle_s = 1 s does not suit the excitation"),
 ])
 def test_excitation_messages_name_the_right_key(tmp_path, capsys, edit, words):
     """Class 15: a_hw = 1e300 said 'reduce simulation.timestep_s'; resolution_hz named excitation.duration_s."""
     assert edit[0] in SHORT
     (tmp_path / "s.toml").write_text(SHORT.replace(*edit))
     rc, _, err = _cli(capsys, "run", str(tmp_path / "s.toml"), "-o", str(tmp_path / "r.mcap"), "--no-progress")
-    assert rc == 2 and "duration_s:" not in err and "timestep" not in err
+    assert rc == 2 and "excitation.duration_s" not in err and "timestep" not in err
     _one_line_error(err, words)
     assert not (tmp_path / "r.mcap").exists()
 
