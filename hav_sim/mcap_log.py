@@ -1074,10 +1074,31 @@ def _record_body(f: BinaryIO, offset: int) -> bytes:
     """The body of the record at ``offset`` (after its opcode and length)."""
     f.seek(offset + 1)
     (length,) = struct.unpack("<Q", f.read(8))
-    body = f.read(length)
-    if len(body) != length:
+    end = f.seek(0, 2)
+    if length > end - offset - 9:  # checked before reading: a damaged length can claim exabytes
         raise EOFError("record runs past the end of the file")
-    return body
+    f.seek(offset + 9)
+    return f.read(length)
+
+
+class _Bounded:
+    """A file whose reads never ask for more than what is left of it.
+
+    A damaged record length can claim exabytes; the mcap reader would allocate that much
+    before finding out. Capped, the read comes back short and the record reads as cut.
+    """
+
+    def __init__(self, f: BinaryIO):
+        self._f = f
+        self._size = f.seek(0, 2)
+        f.seek(0)
+
+    def read(self, n: int = -1) -> bytes:
+        left = self._size - self._f.tell()
+        return self._f.read(left if n is None or n < 0 else min(n, left))
+
+    def __getattr__(self, name: str):
+        return getattr(self._f, name)
 
 
 def _read_stream(f: BinaryIO, path: Path) -> _Contents:
@@ -1089,7 +1110,7 @@ def _read_stream(f: BinaryIO, path: Path) -> _Contents:
     good = 0  # end of the last record read whole; a chunk yields its records once read whole
     try:
         # Chunk CRCs are checked, so a damaged chunk is not decoded as data.
-        for record in StreamReader(f, validate_crcs=True).records:
+        for record in StreamReader(_Bounded(f), validate_crcs=True).records:
             if isinstance(record, Schema):
                 schemas[record.id] = record
             elif isinstance(record, McapChannel):
