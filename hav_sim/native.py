@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import fcntl
 import hashlib
 import importlib.util
 import os
@@ -95,15 +96,21 @@ def kernel():
         if n != 1:
             raise HavSimError(f"internal: kernel template lacks {name}")
     key = hashlib.sha256(f"{mujoco.__version__}\n{text}".encode()).hexdigest()[:16]
-    path = _cache_dir() / f"hav_sim_kernel_{key}.py"
-    if not path.exists():
-        tmp = path.with_suffix(f".{os.getpid()}.tmp")
-        tmp.write_text(text)
-        os.replace(tmp, path)
-    spec = importlib.util.spec_from_file_location(f"hav_sim_kernel_{key}", path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
+    folder = _cache_dir()
+    path = folder / f"hav_sim_kernel_{key}.py"
+    # Processes that start together (a sweep's workers, a parallel test run) would compile
+    # and write numba's cache files at once, and one could load another's half-written
+    # file: one at a time, under an exclusive lock.
+    with open(folder / f"hav_sim_kernel_{key}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not path.exists():
+            tmp = path.with_suffix(f".{os.getpid()}.tmp")
+            tmp.write_text(text)
+            os.replace(tmp, path)
+        spec = importlib.util.spec_from_file_location(f"hav_sim_kernel_{key}", path)
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[spec.name] = module
+        spec.loader.exec_module(module)
     return module
 
 

@@ -34,6 +34,11 @@ def test_quick_bench_writes_every_section(tmp_path):
     assert doc["exact"]["drive"] == "handle" and doc["exact"]["pipeline_per_zoh"] > 0
     assert doc["exact"]["timestep_s"] == 1e-4 and "forcing" in doc["exact"]["timestep_rule"]
     assert doc["sweep"]["cases"] == 8 and doc["sweep"]["ratio_2_to_1"] > 0
+    c = doc["coupled"]
+    _positive_numbers({k: v for k, v in c.items() if k.endswith("_s") or k == "pipeline_per_bare"})
+    # The study runs the auto step, twice it and half it, and reports the changes between them.
+    assert [r["timestep_s"] for r in c["study"]] == [2 * c["timestep_s"], c["timestep_s"], c["timestep_s"] / 2]
+    assert set(c["halving_change"]) == {"energy_j", "a_hw", "a_rms"}
     table = {(r["integrator"], r["timestep_s"]): r for r in doc["accuracy"]}
     assert {i for i, _ in table} == {"RK4", "Euler", "implicitfast"}
     for r in doc["accuracy"]:

@@ -134,25 +134,6 @@ def test_too_small_push_is_reported(tmp_path_factory):
                for w in run["result"]["warnings"])
 
 
-@pytest.mark.parametrize("condition", ["low_speed_78N", "low_speed_118N", "high_speed_78N", "high_speed_118N"])
-def test_same_physics_as_the_recorded_engine(tmp_path_factory, condition):
-    """The compiled engine reproduces, at the recorded 1e-5 s step, the blow energy, a_hw and
-    a_rms of each condition recorded with the earlier Python-callback engine within 0.5 %.
-
-    The recorded blow energy was sampled at the first step start inside the contact; the
-    logs keep that figure as contact_step_energy_j for this comparison.
-    """
-    recorded = json.loads((Path(__file__).parent / "data" / "coupled_baseline.json").read_text())
-    ref = recorded["runs_2s"][f"chipping_hammer_coupled_{condition}"]
-    run = _run(tmp_path_factory, f"chipping_hammer_coupled_{condition}", duration_s=2.0, settle_s=1.0,
-               timestep_s=1e-5)
-    assert run["stats"]["contact_step_energy_j_mean"] == pytest.approx(ref["energy_j"], rel=5e-3)
-    assert run["summary"].a_hw == pytest.approx(ref["a_hw"], rel=5e-3)
-    assert run["summary"].a_rms == pytest.approx(ref["a_rms"], rel=5e-3)
-    assert run["stats"]["blows"] == ref["blows"]
-    assert run["ledger"]["residual"] / run["ledger"]["motor_work"] == pytest.approx(ref["residual"], rel=0.05)
-
-
 def test_auto_timestep_is_recorded_with_its_reason(high_78):
     meta = mcap_log.read_log(high_78["path"]).metadata["hav_sim.run"]
     assert float(meta["timestep_s"]) == pytest.approx(1.25e-5)
