@@ -7,7 +7,8 @@ Data flow: scenario -> assembled model -> excitation -> simulation -> log -> ana
 report. The modules sit in layers; a module imports only from its own layer or lower
 ones, and no two modules import each other (``tests/test_hygiene.py`` checks this list):
 
-1. base: errors, channels, validate, outputs, files, conventions, handle, models, params, weighting, metrics, linear, modal
+0. foundations: errors, channels, validate, outputs, files, conventions
+1. base: handle, models, params, weighting, metrics, linear, modal
 2. scenario: scenario
 3. assembled model: assembly, biodynamics, vpa, fixture, sensitivity, identify
 4. excitation: phasors, percussion, excitation

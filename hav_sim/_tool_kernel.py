@@ -83,8 +83,9 @@ def _gas(ud, i, L, act, first, time):
             is_open = L[travel] > ud[i + 8]
             if is_open and ud[i + 11] == 0.0:
                 ratio = act[charge] / length
-                act[int(ud[i + 10])] += area * p0 * (act[charge] * (ratio ** (n - 1.0) - 1.0) / (n - 1.0)
-                                                     + length - act[charge])
+                act[int(ud[i + 10])] += (
+                    area * p0 * (act[charge] * (ratio ** (n - 1.0) - 1.0) / (n - 1.0) + length - act[charge])
+                )
             ud[i + 11] = 1.0 if is_open else 0.0
         if ud[i + 11] != 0.0:
             if first:

@@ -48,8 +48,9 @@ def _window(log: mcap_log.Log, settle_s: float) -> np.ndarray:
     t = log.time_s["drive_acc_z"]
     sel = t >= settle_s - 0.5 / log.sample_rate_hz
     if sel.sum() < 64:
-        raise HavSimError(f"log: only {int(sel.sum())} samples after the settle time {settle_s:g} s; "
-                          "nothing to analyse")
+        raise HavSimError(
+            f"log: only {int(sel.sum())} samples after the settle time {settle_s:g} s; nothing to analyse"
+        )
     return sel
 
 
@@ -71,8 +72,10 @@ def _model(run: dict, warnings: list[str], attachments: dict[str, bytes] | None 
         return None
     mismatch = _attached_model_mismatch(asm, (attachments or {}).get("model.xml"), scn.model.drive)
     if mismatch:
-        warnings.append(f"the log's metadata does not describe the model that made its data ({mismatch}); "
-                        "model results are left out")
+        warnings.append(
+            f"the log's metadata does not describe the model that made its data ({mismatch}); "
+            "model results are left out"
+        )
         return None
     return asm
 
@@ -102,8 +105,10 @@ def _meta_json(table: dict, key: str, default: str):
     try:
         return json.loads(table.get(key, default))
     except (json.JSONDecodeError, TypeError):
-        raise HavSimError(f"log metadata: {key}: got {validate.show(table.get(key))} "
-                          "(allowed: the JSON that hav-sim run wrote; the log was edited or damaged)") from None
+        raise HavSimError(
+            f"log metadata: {key}: got {validate.show(table.get(key))} "
+            "(allowed: the JSON that hav-sim run wrote; the log was edited or damaged)"
+        ) from None
 
 
 def _meta_float(table: dict, key: str, default: str) -> float:
@@ -140,8 +145,10 @@ def _resolution(given: float | None, n: int, fs: float, warnings: list[str]) -> 
     if finest <= DEFAULT_RESOLUTION_HZ:
         return DEFAULT_RESOLUTION_HZ
     coarse = float(np.ceil(finest))
-    warnings.append(f"the analysed window is {n / fs:g} s, shorter than 1 / {DEFAULT_RESOLUTION_HZ:g} Hz; "
-                    f"FRFs and spectra use a resolution of {coarse:g} Hz")
+    warnings.append(
+        f"the analysed window is {n / fs:g} s, shorter than 1 / {DEFAULT_RESOLUTION_HZ:g} Hz; "
+        f"FRFs and spectra use a resolution of {coarse:g} Hz"
+    )
     return coarse
 
 
@@ -151,8 +158,10 @@ def _finite_samples(log, path) -> None:
         bad = ~np.isfinite(x)
         if bad.any():
             t = log.time_s[name][int(np.argmax(bad))]
-            raise HavSimError(f"log {path}: channel {name} has {int(bad.sum())} NaN or infinite samples (first "
-                              f"at t = {t:g} s) (allowed: finite samples only; the log was damaged or edited)")
+            raise HavSimError(
+                f"log {path}: channel {name} has {int(bad.sum())} NaN or infinite samples (first "
+                f"at t = {t:g} s) (allowed: finite samples only; the log was damaged or edited)"
+            )
 
 
 def _substructures(run: dict) -> dict[str, list[str]]:
@@ -172,8 +181,15 @@ def _mw(d: dict) -> dict[str, float]:
     return {k: 1e3 * float(v) for k, v in d.items()}
 
 
-def frf_estimates(log: mcap_log.Log, sel: np.ndarray, band, resolution_hz: float, location: str,
-                  cancel_mass_kg: float | None = None, bare: mcap_log.Log | None = None) -> dict:
+def frf_estimates(
+    log: mcap_log.Log,
+    sel: np.ndarray,
+    band,
+    resolution_hz: float,
+    location: str,
+    cancel_mass_kg: float | None = None,
+    bare: mcap_log.Log | None = None,
+) -> dict:
     """H1 FRFs with coherence (see module docstring)."""
     fixture = log.metadata["hav_sim.run"].get("drive") == "fixture_z"
     ref = ("grip_acc_z" if location == "h" else "drive_acc_z") if fixture else "drive_acc_z"
@@ -183,12 +199,15 @@ def frf_estimates(log: mcap_log.Log, sel: np.ndarray, band, resolution_hz: float
     forces = [force] + ([f"{c}_force_z" for c in contacts] if not fixture and len(contacts) > 1 else [])
     if fixture:
         forces.append("driving_point_force_z")
-    motions = [n for n in log.channels if (n.endswith("_acc_z") or n.endswith("_acc_y"))
-               and n not in ("grip_acc_z", "drive_acc_z", "fixture_acc_z")]
+    motions = [
+        n
+        for n in log.channels
+        if (n.endswith("_acc_z") or n.endswith("_acc_y")) and n not in ("grip_acc_z", "drive_acc_z", "fixture_acc_z")
+    ]
     cols = [n for n in forces + motions if n in log.channels]
-    f, gxx, gxy, gyy = metrics.cross_spectra(log.channels[ref][sel],
-                                             np.column_stack([log.channels[n][sel] for n in cols]),
-                                             log.sample_rate_hz, resolution_hz)
+    f, gxx, gxy, gyy = metrics.cross_spectra(
+        log.channels[ref][sel], np.column_stack([log.channels[n][sel] for n in cols]), log.sample_rate_hz, resolution_hz
+    )
     H, coh = metrics.h1(gxx, gxy, gyy)
     keep = (f >= band[0]) & (f <= band[1])
     f, H, coh = f[keep], H[keep], coh[keep]
@@ -202,20 +221,34 @@ def frf_estimates(log: mcap_log.Log, sel: np.ndarray, band, resolution_hz: float
         if len(bare_frf["frequency_hz"]) != f.size or not np.allclose(bare_frf["frequency_hz"], f):
             raise HavSimError("--bare: the bare-handle log must have the same sample rate and window length")
         am = am - bare_frf["_apparent_mass"]
-    out = {"frequency_hz": f.tolist(), "dpmi": _mag_phase(am * jw, coh[:, 0]),
-           "apparent_mass": _mag_phase(am, coh[:, 0]), "_apparent_mass": am, "reference": ref, "force": force}
+    out = {
+        "frequency_hz": f.tolist(),
+        "dpmi": _mag_phase(am * jw, coh[:, 0]),
+        "apparent_mass": _mag_phase(am, coh[:, 0]),
+        "_apparent_mass": am,
+        "reference": ref,
+        "force": force,
+    }
     for j, name in enumerate(cols[1:], start=1):
         if name.endswith("_force_z"):
-            key = "dpmi_interface" if name == "driving_point_force_z" else "dpmi_" + name[:-len("_force_z")]
+            key = "dpmi_interface" if name == "driving_point_force_z" else "dpmi_" + name[: -len("_force_z")]
             out[key] = _mag_phase(H[:, j] * jw, coh[:, j])
-    out["transmissibility"] = {n.replace("_acc_", "_"): _mag_phase(H[:, j], coh[:, j])
-                               for j, n in enumerate(cols) if n in motions}
+    out["transmissibility"] = {
+        n.replace("_acc_", "_"): _mag_phase(H[:, j], coh[:, j]) for j, n in enumerate(cols) if n in motions
+    }
     return out
 
 
-def analyze(path: str | Path, band_hz=(2.5, 1000.0), resolution_hz: float | None = None, location: str | None = None,
-            cancel_mass_kg: float | None = None, bare_path: str | Path | None = None,
-            exposure_hours: float | None = None, model: bool = True) -> dict:
+def analyze(
+    path: str | Path,
+    band_hz=(2.5, 1000.0),
+    resolution_hz: float | None = None,
+    location: str | None = None,
+    cancel_mass_kg: float | None = None,
+    bare_path: str | Path | None = None,
+    exposure_hours: float | None = None,
+    model: bool = True,
+) -> dict:
     """Analyse a virtual shaker log; returns the JSON-serializable result (README, "Analysis").
 
     Raises
@@ -269,25 +302,44 @@ def analyze(path: str | Path, band_hz=(2.5, 1000.0), resolution_hz: float | None
     band_wms = metrics.band_sums(fl, wms, lo, hi)
 
     result = {
-        "log": str(path), "scenario": run.get("scenario_name", ""), "complete": log.complete, "warnings": warnings,
-        "parameters": "; ".join(f"{role}: {Path(v['file']).name} ({v['source'].get('table', '')})"
-                                for role, v in _meta_json(run, "parameters", "{}").items()),
-        "band_hz": [f_lo, f_hi], "window_s": [float(t[0]), float(t[-1] + 1 / fs)], "resolution_hz": resolution_hz,
-        "location": location if fixture else "handle", "a_rms": a_rms, "a_hw": a_hw, "frf": frf,
+        "log": str(path),
+        "scenario": run.get("scenario_name", ""),
+        "complete": log.complete,
+        "warnings": warnings,
+        "parameters": "; ".join(
+            f"{role}: {Path(v['file']).name} ({v['source'].get('table', '')})"
+            for role, v in _meta_json(run, "parameters", "{}").items()
+        ),
+        "band_hz": [f_lo, f_hi],
+        "window_s": [float(t[0]), float(t[-1] + 1 / fs)],
+        "resolution_hz": resolution_hz,
+        "location": location if fixture else "handle",
+        "a_rms": a_rms,
+        "a_hw": a_hw,
+        "frf": frf,
         "excitation_psd": {"frequency_hz": f_p.tolist(), "psd": g_grip.tolist(), "psd_weighted": g_grip_w.tolist()},
-        "third_octave_acceleration": {"center_hz": centers.tolist(), "rms": np.sqrt(band_ms).tolist(),
-                                      "weighted_rms": np.sqrt(band_wms).tolist()},
+        "third_octave_acceleration": {
+            "center_hz": centers.tolist(),
+            "rms": np.sqrt(band_ms).tolist(),
+            "weighted_rms": np.sqrt(band_wms).tolist(),
+        },
     }
     if tool is not None:
         # A free-running tool: what the run found out about its own operation.
-        result["tool"] = {"blow_statistics": _meta_json(tool, "blow_statistics", "{}"),
-                          "energy_ledger_j": _meta_json(tool, "energy_ledger_j", "{}")}
+        result["tool"] = {
+            "blow_statistics": _meta_json(tool, "blow_statistics", "{}"),
+            "energy_ledger_j": _meta_json(tool, "energy_ledger_j", "{}"),
+        }
         warnings.extend(_meta_json(tool, "warnings", "[]"))
     if exposure_hours is not None:
         a8 = weighting.daily_exposure([(a_hw, exposure_hours)])
-        result["exposure"] = {"hours": exposure_hours, "a_hv_m_s2": a_hw, "a8_m_s2": a8,
-                              "verdict": weighting.eu_verdict(a8),
-                              "note": "a_hv from the z_h axis alone (the simulated excitation axis)"}
+        result["exposure"] = {
+            "hours": exposure_hours,
+            "a_hv_m_s2": a_hw,
+            "a8_m_s2": a8,
+            "verdict": weighting.eu_verdict(a8),
+            "note": "a_hv from the z_h axis alone (the simulated excitation axis)",
+        }
 
     # VPA from the DPMI (Eq. 1.3), estimated line by line over the window: with the
     # interface force F_k and the handle velocity V_k = A_k / (j w_k), DPMI_k = F_k / V_k
@@ -322,10 +374,12 @@ def _vpa(result, log, run, sel, fl, A, band, centers, resolution_hz, model, warn
     random = _meta_json(run, "excitation", "{}").get("kind") in RANDOM_KINDS
     # Each line of a Gaussian random signal carries an exponentially distributed power
     # (std = mean), so the ensemble standard deviation of a band sum is sqrt(sum p_k^2).
-    result["vpa_time_uncertainty_mw"] = _mw({k: np.sqrt((v[in_band] ** 2).sum()) if random else 0.0
-                                             for k, v in per_sub.items()})
-    result["vpa_time_broadband_mw"] = _mw(_by_substructure(
-        {t: np.mean(dampers[t] * log.channels[f"{t}_rel_vel"][sel] ** 2) for t in names}, subs))
+    result["vpa_time_uncertainty_mw"] = _mw(
+        {k: np.sqrt((v[in_band] ** 2).sum()) if random else 0.0 for k, v in per_sub.items()}
+    )
+    result["vpa_time_broadband_mw"] = _mw(
+        _by_substructure({t: np.mean(dampers[t] * log.channels[f"{t}_rel_vel"][sel] ** 2) for t in names}, subs)
+    )
     if "driving_point_force_z" in log.channels and "grip_vel_z" in log.channels:
         p = log.channels["driving_point_force_z"][sel] * log.channels["grip_vel_z"][sel]
         mean, err = metrics.mean_power(p)
@@ -338,9 +392,10 @@ def _vpa(result, log, run, sel, fl, A, band, centers, resolution_hz, model, warn
 
     f_bins, dens_time = binned(per_sub)
     spectra = {"frequency_hz": f_bins.tolist(), "time_w_per_hz": dens_time}
-    octave = {"center_hz": centers.tolist(),
-              "time_mw": {k: (1e3 * metrics.band_sums(fl, v, lo, hi)).tolist()
-                          for k, v in per_sub.items() if k != "total"}}
+    octave = {
+        "center_hz": centers.tolist(),
+        "time_mw": {k: (1e3 * metrics.band_sums(fl, v, lo, hi)).tolist() for k, v in per_sub.items() if k != "total"},
+    }
 
     asm = _model(run, warnings, log.attachments) if model else None
     if asm is not None:
@@ -349,14 +404,16 @@ def _vpa(result, log, run, sel, fl, A, band, centers, resolution_hz, model, warn
         grip_ms = np.abs(A[in_band]) ** 2 / 2.0
         fd = _by_substructure({t: model_lines[t] * grip_ms for t in names}, subs)
         result["vpa_frequency_mw"] = _mw({k: v.sum() for k, v in fd.items()})
-        result["difference_pct"] = {k: 100.0 * (result["vpa_time_mw"][k] / v - 1.0) if v else 0.0
-                                    for k, v in result["vpa_frequency_mw"].items()}
+        result["difference_pct"] = {
+            k: 100.0 * (result["vpa_time_mw"][k] / v - 1.0) if v else 0.0 for k, v in result["vpa_frequency_mw"].items()
+        }
         fd_lines = {k: np.zeros(fl.size) for k in fd}
         for k, v in fd.items():
             fd_lines[k][in_band] = v
         spectra["frequency_w_per_hz"] = binned(fd_lines)[1]
-        octave["frequency_mw"] = {k: (1e3 * metrics.band_sums(lines, v, lo, hi)).tolist()
-                                  for k, v in fd.items() if k != "total"}
+        octave["frequency_mw"] = {
+            k: (1e3 * metrics.band_sums(lines, v, lo, hi)).tolist() for k, v in fd.items() if k != "total"
+        }
         result["frf_model"] = _model_frf(asm, np.asarray(result["frf"]["frequency_hz"]), run)
     result["vpa_spectra"] = spectra
     result["vpa_third_octave"] = octave

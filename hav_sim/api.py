@@ -30,7 +30,8 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
+from collections.abc import Callable
 
 import numpy as np
 
@@ -171,8 +172,9 @@ class Model:
         out["transmissibility"] = biodynamics.transmissibility(asm, r)
         return out
 
-    def vpa(self, psd: float | Callable[[np.ndarray], np.ndarray] | Any,
-            band_hz: tuple[float, float] = (2.5, 1000.0)) -> dict[str, float]:
+    def vpa(
+        self, psd: float | Callable[[np.ndarray], np.ndarray] | Any, band_hz: tuple[float, float] = (2.5, 1000.0)
+    ) -> dict[str, float]:
         """Vibration power absorbed per substructure under a handle-acceleration PSD, mW.
 
         Parameters
@@ -201,9 +203,15 @@ class Model:
         return {k: 1e3 * v for k, v in vpa.by_substructure(self.assembly, per_damper).items()}
 
 
-def load_model(name: str | os.PathLike, *, grip_n: float | None = None, push_n: float | None = None,
-               fit: str | None = None, stage: str | None = None,
-               parameters: str | os.PathLike | None = None) -> Model:
+def load_model(
+    name: str | os.PathLike,
+    *,
+    grip_n: float | None = None,
+    push_n: float | None = None,
+    fit: str | None = None,
+    stage: str | None = None,
+    parameters: str | os.PathLike | None = None,
+) -> Model:
     """A hand-arm model on a prescribed handle, with a parameter set of the thesis or your own.
 
     Parameters
@@ -242,8 +250,10 @@ bent_arm, extended_arm or the path of your own MJCF file
     """
     text = os.fspath(name)
     if text in models.HOLDER_MODELS + models.TOOL_MODELS:
-        raise HavSimError(f"model: {text!r} is not a hand-arm model; choose one of "
-                          f"{', '.join(models.HAND_ARM_MODELS)} or the path of your own MJCF file")
+        raise HavSimError(
+            f"model: {text!r} is not a hand-arm model; choose one of "
+            f"{', '.join(models.HAND_ARM_MODELS)} or the path of your own MJCF file"
+        )
     choice = (fit, grip_n, push_n, stage)
     if parameters is not None:
         if any(v is not None for v in choice):
@@ -255,8 +265,14 @@ bent_arm, extended_arm or the path of your own MJCF file
     return Model(assembly.handle_driven(text, ps))
 
 
-def run(scenario: str | os.PathLike, output: str | os.PathLike | None = None, *, force: bool = False,
-        progress: Callable[[float], None] | None = None, **overrides: Any) -> Path:
+def run(
+    scenario: str | os.PathLike,
+    output: str | os.PathLike | None = None,
+    *,
+    force: bool = False,
+    progress: Callable[[float], None] | None = None,
+    **overrides: Any,
+) -> Path:
     """Simulate a scenario file and log it to MCAP, as ``hav-sim run`` does.
 
     Parameters
@@ -343,8 +359,9 @@ def read_log(path: str | os.PathLike, channels: Any = None):
     return mcap_log.read_log(path, channels=channels)
 
 
-def analyze(log: str | os.PathLike, band_hz: tuple[float, float] = (2.5, 1000.0), *, resolution_hz: float = 1.0,
-            **options: Any) -> dict[str, Any]:
+def analyze(
+    log: str | os.PathLike, band_hz: tuple[float, float] = (2.5, 1000.0), *, resolution_hz: float = 1.0, **options: Any
+) -> dict[str, Any]:
     """FRFs, VPA in both domains and ISO 5349-1 values of a run log (``hav-sim analyze``).
 
     Parameters
@@ -437,8 +454,13 @@ def _psd_function(psd: Any, lo: float, hi: float) -> Callable[[np.ndarray], np.n
             raise HavSimError(f"psd: got {psd!r} (allowed: a level >= 0 in (m/s^2)^2/Hz)")
         return vpa.flat_psd(float(psd), lo, hi)
     table = np.asarray(psd, dtype=float)
-    if table.ndim != 2 or table.shape[1] != 2 or len(table) < 2 or not np.all(np.diff(table[:, 0]) > 0) \
-            or not np.all(table > 0):
+    if (
+        table.ndim != 2
+        or table.shape[1] != 2
+        or len(table) < 2
+        or not np.all(np.diff(table[:, 0]) > 0)
+        or not np.all(table > 0)
+    ):
         raise HavSimError("psd: a table needs at least 2 [f_hz, G] rows, f increasing, f and G > 0")
     lf, lg = np.log(table[:, 0]), np.log(table[:, 1])
 

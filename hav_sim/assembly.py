@@ -77,7 +77,7 @@ class Assembly:
         return self.spec.to_xml()
 
 
-def _check_values(asm: "Assembly") -> None:
+def _check_values(asm: Assembly) -> None:
     """Values every analysis relies on, checked once for every model, shipped or user-made.
 
     A negative spring or damper makes the model unstable (modes then report a negative
@@ -90,33 +90,43 @@ def _check_values(asm: "Assembly") -> None:
         for what, value in (("stiffness", m.tendon_stiffness[t]), ("damping", m.tendon_damping[t])):
             negative = np.any(value < 0) and name not in asm.annotations.negative_allowed
             if not np.all(np.isfinite(value)) or negative:
-                raise HavSimError(f"model {asm.name}: tendon {name!r} {what} = {float(np.ravel(value)[0]):g} "
-                                  "(allowed: a finite value >= 0, or a negative one for a tendon the model "
-                                  "lists in <text name=\"hav:negative\"/>)")
+                raise HavSimError(
+                    f"model {asm.name}: tendon {name!r} {what} = {float(np.ravel(value)[0]):g} "
+                    "(allowed: a finite value >= 0, or a negative one for a tendon the model "
+                    'lists in <text name="hav:negative"/>)'
+                )
     jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, conventions.GRIP_JOINT)
     if asm.driven == conventions.GRIP_JOINT and jid >= 0:
         if m.jnt_type[jid] != mujoco.mjtJoint.mjJNT_SLIDE:
-            raise HavSimError(f"model {asm.name}: joint {conventions.GRIP_JOINT!r} must be a slide joint "
-                              "(allowed: type=\"slide\", the handle's translation)")
+            raise HavSimError(
+                f"model {asm.name}: joint {conventions.GRIP_JOINT!r} must be a slide joint "
+                '(allowed: type="slide", the handle\'s translation)'
+            )
         body = int(m.body_parentid[m.jnt_bodyid[jid]])
         while body > 0:
             if m.body_dofnum[body] > 0:
-                raise HavSimError(f"model {asm.name}: body 'grip' must not be inside a moving body "
-                                  f"({mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, body)!r} has joints)")
+                raise HavSimError(
+                    f"model {asm.name}: body 'grip' must not be inside a moving body "
+                    f"({mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, body)!r} has joints)"
+                )
             body = int(m.body_parentid[body])
 
 
 def parameter_sources(asm: Assembly) -> dict[str, dict]:
     """Role -> the file, thesis table and column of each parameter set applied."""
-    return {role: {"file": ps.path.name, "table": ps.source.get("table"), "column": ps.source.get("column")}
-            for role, ps in asm.parameter_sets.items()}
+    return {
+        role: {"file": ps.path.name, "table": ps.source.get("table"), "column": ps.source.get("column")}
+        for role, ps in asm.parameter_sets.items()
+    }
 
 
-def _with_axis(asm: "Assembly") -> "Assembly":
+def _with_axis(asm: Assembly) -> Assembly:
     """A model read from a file must declare z_h: the simulation and the outputs measure along it."""
     if "z" not in asm.annotations.axes:
-        raise HavSimError(f"model {asm.name}: no hav:axis:z (allowed: a model with <numeric name=\"hav:axis:z\" "
-                          "data=\"X Y Z\"/> in <custom>; see README, Model conventions)")
+        raise HavSimError(
+            f'model {asm.name}: no hav:axis:z (allowed: a model with <numeric name="hav:axis:z" '
+            'data="X Y Z"/> in <custom>; see README, Model conventions)'
+        )
     return asm
 
 
@@ -187,8 +197,9 @@ def couple_xml(holder: ET.Element, hand: ET.Element, holder_name: str, hand_name
     for child in list(g_grip):
         if child.tag in ("body", "site"):
             h_grip.append(child)
-    frame = ET.SubElement(out.find("worldbody"), "frame", name="hand_arm",
-                          pos=" ".join(f"{x:.17g}" for x in h_pos - g_pos))
+    frame = ET.SubElement(
+        out.find("worldbody"), "frame", name="hand_arm", pos=" ".join(f"{x:.17g}" for x in h_pos - g_pos)
+    )
     for child in list(hand.find("worldbody")):
         if child is not g_grip and child.tag != "light":
             frame.append(child)
@@ -287,8 +298,9 @@ def handle_driven(hand_arm: str | Path, parameters: params.ParameterSet | None =
     sets, values = {}, {}
     _apply(spec, ps, ann_src, "hand_arm", sets, values)
     model = _compile(spec, path.name)
-    return _with_axis(Assembly(name, model, spec, conventions.parse(spec), conventions.GRIP_JOINT, sets, values,
-                               _tendon_names(root)))
+    return _with_axis(
+        Assembly(name, model, spec, conventions.parse(spec), conventions.GRIP_JOINT, sets, values, _tendon_names(root))
+    )
 
 
 def fixture_driven(

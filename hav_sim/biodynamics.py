@@ -145,8 +145,9 @@ def apms(asm: Assembly, r: Response, reference: str = "b") -> np.ndarray:
     return force / (-(r.omega**2) * disp)
 
 
-def limiting_frequency(asm: Assembly, reference: str, tolerance: float = 0.05,
-                       f_ref: float = 10.0, f_max: float = 20000.0) -> float:
+def limiting_frequency(
+    asm: Assembly, reference: str, tolerance: float = 0.05, f_ref: float = 10.0, f_max: float = 20000.0
+) -> float:
     """First frequency where |APMS| deviates from its ``f_ref`` value by ``tolerance``.
 
     The crossing is bracketed on a 1 Hz grid and then solved to 1e-6 Hz, so the
@@ -197,8 +198,12 @@ def frf_document(asm: Assembly, freqs: np.ndarray) -> dict:
     """
     freqs = np.asarray(freqs, dtype=float)
     r = respond(asm, freqs)
-    doc = {"model": asm.name, "parameters": parameter_sources(asm), "frequency_hz": freqs.tolist(),
-           "dpmi": mag_phase(dpmi(asm, r))}
+    doc = {
+        "model": asm.name,
+        "parameters": parameter_sources(asm),
+        "frequency_hz": freqs.tolist(),
+        "dpmi": mag_phase(dpmi(asm, r)),
+    }
     contacts = list(asm.annotations.contacts)
     if len(contacts) > 1:
         for c in contacts:

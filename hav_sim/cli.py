@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hav_sim import __version__, assembly, biodynamics, linear, modal, models, outputs, params, validate
+from hav_sim import __version__, assembly, linear, modal, models, outputs, params, validate
 from hav_sim.assembly import parameter_sources as _source
 from hav_sim.biodynamics import frf_document
 from hav_sim.errors import HavSimError
@@ -40,8 +40,11 @@ def _model_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fit", choices=params.BASES, help="identification basis of the parameter set (default: combined)")
     p.add_argument("--grip", type=float, metavar="N", help="grip force of the parameter set, N (default 30)")
     p.add_argument("--push", type=float, metavar="N", help="push force of the parameter set, N (default 50)")
-    p.add_argument("--stage", choices=("before_sensitivity", "after_sensitivity"),
-                   help="Table 4.4 combined columns: before or after the sensitivity analysis (default after)")
+    p.add_argument(
+        "--stage",
+        choices=("before_sensitivity", "after_sensitivity"),
+        help="Table 4.4 combined columns: before or after the sensitivity analysis (default after)",
+    )
     p.add_argument("--params", metavar="FILE", help="a parameter file to use instead of --fit/--grip/--push")
 
 
@@ -69,21 +72,35 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, metavar="S", help="override simulation.duration_s")
     p.add_argument("--settle", type=float, metavar="S", help="override simulation.settle_s")
     p.add_argument("--seed", type=int, metavar="N", help="override simulation.seed")
-    p.add_argument("--integrator", metavar="NAME", help="override simulation.integrator (RK4, Euler, implicitfast, implicit)")
+    p.add_argument(
+        "--integrator", metavar="NAME", help="override simulation.integrator (RK4, Euler, implicitfast, implicit)"
+    )
     p.add_argument("--timestep", type=float, metavar="S", help="override simulation.timestep_s")
     p.add_argument("--force", action="store_true", help="overwrite an existing output file")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
     p = sub.add_parser("analyze", help="FRFs, VPA in both domains and ISO 5349-1 values of a run log")
     p.add_argument("log", help="MCAP log written by 'hav-sim run'")
-    p.add_argument("--band", type=float, nargs=2, default=(2.5, 1000.0), metavar=("F1", "F2"),
-                   help="band for overall values and FRFs, Hz (default 2.5 1000)")
-    p.add_argument("--resolution", type=float, default=None, metavar="HZ",
-                   help="Welch frequency resolution for FRFs and spectra, Hz (default 1, coarser for a window "
-                        "shorter than 1 s)")
+    p.add_argument(
+        "--band",
+        type=float,
+        nargs=2,
+        default=(2.5, 1000.0),
+        metavar=("F1", "F2"),
+        help="band for overall values and FRFs, Hz (default 2.5 1000)",
+    )
+    p.add_argument(
+        "--resolution",
+        type=float,
+        default=None,
+        metavar="HZ",
+        help="Welch frequency resolution for FRFs and spectra, Hz (default 1, coarser for a window shorter than 1 s)",
+    )
     p.add_argument("--location", choices=("b", "h"), help="fixture-driven logs: refer to the fixture (b) or handle (h)")
     cancel = p.add_mutually_exclusive_group()
-    cancel.add_argument("--cancel-mass", type=float, metavar="KG", help="handle inertia cancellation by a stated mass (Eq. 2.9)")
+    cancel.add_argument(
+        "--cancel-mass", type=float, metavar="KG", help="handle inertia cancellation by a stated mass (Eq. 2.9)"
+    )
     cancel.add_argument("--bare", metavar="LOG", help="handle inertia cancellation by a bare-handle run log")
     p.add_argument("--exposure-hours", type=float, metavar="H", help="daily exposure time for A(8) and the EU verdict")
     p.add_argument("--report", metavar="DIR", help="write report.md, summary.json and figures to DIR")
@@ -93,8 +110,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("vpa", help="vibration power absorption of a scenario, time vs frequency domain")
     p.add_argument("scenario", help="scenario file (TOML)")
-    p.add_argument("--compare", action="store_true", required=True,
-                   help="run the time-domain simulation and the frequency-domain evaluation on the same excitation")
+    p.add_argument(
+        "--compare",
+        action="store_true",
+        required=True,
+        help="run the time-domain simulation and the frequency-domain evaluation on the same excitation",
+    )
     p.add_argument("--band", type=float, nargs=2, default=(2.5, 1000.0), metavar=("F1", "F2"))
     p.add_argument("--duration", type=float, metavar="S", help="override simulation.duration_s")
     p.add_argument("--settle", type=float, metavar="S", help="override simulation.settle_s")
@@ -104,29 +125,42 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print JSON")
 
     p = sub.add_parser("exposure", help="daily vibration exposure A(8) (ISO 5349-1) and the EU 2002/44/EC verdict")
-    p.add_argument("tasks", nargs="+", metavar="AHV:HOURS", help="per task: vibration total value (m/s^2) and hours, e.g. 4.6:2")
+    p.add_argument(
+        "tasks", nargs="+", metavar="AHV:HOURS", help="per task: vibration total value (m/s^2) and hours, e.g. 4.6:2"
+    )
     p.add_argument("--json", action="store_true", help="print JSON")
 
     p = sub.add_parser("sensitivity", help="logarithmic sensitivity of the responses to each parameter (Eq. 4.25)")
     _model_options(p)
     p.add_argument("--step", type=float, default=0.2, help="relative parameter change (default 0.2, as the thesis)")
-    p.add_argument("--threshold", type=float, default=0.11, help="|S| below which a parameter is insensitive (default 0.11)")
+    p.add_argument(
+        "--threshold", type=float, default=0.11, help="|S| below which a parameter is insensitive (default 0.11)"
+    )
     p.add_argument("--fmin", type=float, default=2.5)
     p.add_argument("--fmax", type=float, default=1000.0)
     p.add_argument("--json", action="store_true", help="print JSON")
 
     p = sub.add_parser("fit", help="identify model parameters from measured DPMI and transmissibility (Eqs. 4.22-4.24)")
     p.add_argument("targets", help="targets: CSV (hav-sim frf --csv layout) or UFF58 (.uff/.unv)")
-    p.add_argument("--model", default="bent_arm",
-                   help=f"{', '.join(models.HAND_ARM_MODELS)} or the path of your own MJCF model (default bent_arm)")
+    p.add_argument(
+        "--model",
+        default="bent_arm",
+        help=f"{', '.join(models.HAND_ARM_MODELS)} or the path of your own MJCF model (default bent_arm)",
+    )
     p.add_argument("--start", metavar="PARAMS", help="start parameter file (default: the model's default set)")
-    p.add_argument("--variant", choices=("combined", "dpmi", "transmissibility", "all"), default="combined",
-                   help="error function: combined (default), DPMI only (alpha_1 = 0), transmissibility only "
-                        "(alpha_2 = 0), or all three compared in the report")
+    p.add_argument(
+        "--variant",
+        choices=("combined", "dpmi", "transmissibility", "all"),
+        default="combined",
+        help="error function: combined (default), DPMI only (alpha_1 = 0), transmissibility only "
+        "(alpha_2 = 0), or all three compared in the report",
+    )
     p.add_argument("--weights", metavar="K=W,...", help="weights per response, e.g. dpmi=1,wrist_z=2,dpmi:phase=0.3")
     p.add_argument("--fixed", metavar="SYM,...", help="parameters held at their start values, e.g. m_tf,c_3,C_e")
     p.add_argument("--characteristic", metavar="HZ,...", help="optional measured characteristic (damped) frequencies")
-    p.add_argument("--eta", type=float, default=0.2, help="anthropometric mass limit about Table 4.1 (Eq. 4.24; default 0.2)")
+    p.add_argument(
+        "--eta", type=float, default=0.2, help="anthropometric mass limit about Table 4.1 (Eq. 4.24; default 0.2)"
+    )
     p.add_argument("--starts", type=int, default=3, help="number of starts (default 3)")
     p.add_argument("--seed", type=int, default=0, help="seed of the extra starts")
     p.add_argument("-o", "--output", metavar="PARAMS.toml", help="write the fitted parameter file")
@@ -137,25 +171,50 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("sweep", help="run a grid or list of scenario variants and tabulate the results")
     p.add_argument("sweep", help="sweep file (TOML): base scenario and [grid] or [[cases]]")
     p.add_argument("-o", "--output", metavar="DIR", default=None, help="output folder (default logs/<sweep name>)")
-    p.add_argument("--workers", type=int, default=1,
-                   help="worker processes: the local pool's, or the Dask LocalCluster's (default 1)")
-    p.add_argument("--executor", choices=("processes", "dask"), default="processes",
-                   help="processes: a local process pool (default); dask: Dask distributed, a LocalCluster "
-                        "unless --scheduler names a running scheduler")
-    p.add_argument("--scheduler", metavar="ADDRESS",
-                   help="address of a running Dask scheduler, e.g. tcp://host:8786 (implies --executor dask; "
-                        "its workers must see the output folder)")
-    p.add_argument("--scheduler-timeout", type=float, default=10.0, metavar="S",
-                   help="how long to try to reach --scheduler, s (default 10)")
-    p.add_argument("--force", action="store_true",
-                   help="rerun, in the output folder, the cases whose stored results belong to a different sweep")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        help="worker processes: the local pool's, or the Dask LocalCluster's (default 1)",
+    )
+    p.add_argument(
+        "--executor",
+        choices=("processes", "dask"),
+        default="processes",
+        help="processes: a local process pool (default); dask: Dask distributed, a LocalCluster "
+        "unless --scheduler names a running scheduler",
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="address of a running Dask scheduler, e.g. tcp://host:8786 (implies --executor dask; "
+        "its workers must see the output folder)",
+    )
+    p.add_argument(
+        "--scheduler-timeout",
+        type=float,
+        default=10.0,
+        metavar="S",
+        help="how long to try to reach --scheduler, s (default 10)",
+    )
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="rerun, in the output folder, the cases whose stored results belong to a different sweep",
+    )
 
     p = sub.add_parser("handle", help="bare instrumented handle on the shaker fixture: k_h, c_h, modes, f_L")
     p.add_argument("--fn", type=float, metavar="HZ", help="handle natural frequency, Hz (default: the preset's)")
-    p.add_argument("--preset", default=None,
-                   help="Table 2.3 handle: instrumented_40mm (default), instrumented_50mm, tubular_40mm, solid_40mm")
-    p.add_argument("--design", action="store_true",
-                   help="required handle natural frequency for a measurement up to --fmax within --error")
+    p.add_argument(
+        "--preset",
+        default=None,
+        help="Table 2.3 handle: instrumented_40mm (default), instrumented_50mm, tubular_40mm, solid_40mm",
+    )
+    p.add_argument(
+        "--design",
+        action="store_true",
+        help="required handle natural frequency for a measurement up to --fmax within --error",
+    )
     p.add_argument("--fmax", type=float, metavar="HZ", help="with --design: highest frequency to be measured, Hz")
     p.add_argument("--error", type=float, default=0.05, help="with --design: allowed APMS error (default 0.05)")
     p.add_argument("--json", action="store_true", help="print JSON")
@@ -180,15 +239,19 @@ def _print_json(doc, **kwargs) -> None:
     clean = _null_non_finite(doc, "", bad)
     if bad:
         shown = ", ".join(bad[:5]) + (f" and {len(bad) - 5} more" if len(bad) > 5 else "")
-        print(f"hav-sim: warning: {len(bad)} values are not finite numbers and are printed as null: {shown}",
-              file=sys.stderr)
+        print(
+            f"hav-sim: warning: {len(bad)} values are not finite numbers and are printed as null: {shown}",
+            file=sys.stderr,
+        )
     print(json.dumps(clean, allow_nan=False, **kwargs))
 
 
 def _parameter_set(args) -> params.ParameterSet | None:
     if args.model in models.HOLDER_MODELS:
-        raise HavSimError(f"model: {args.model!r} is a holder, not a hand-arm model; use 'hav-sim handle' "
-                          f"or one of {', '.join(models.HAND_ARM_MODELS)}")
+        raise HavSimError(
+            f"model: {args.model!r} is a holder, not a hand-arm model; use 'hav-sim handle' "
+            f"or one of {', '.join(models.HAND_ARM_MODELS)}"
+        )
     if args.params:
         if any(v is not None for v in (args.fit, args.grip, args.push, args.stage)):
             raise HavSimError("--params: give either a parameter file or --fit/--grip/--push/--stage, not both")
@@ -207,9 +270,13 @@ def cmd_modes(args) -> int:
             "model": asm.name,
             "parameters": _source(asm),
             "modes": [
-                {"natural_hz": m.natural_hz, "damped_hz": m.damped_hz, "damping_ratio": m.damping_ratio,
-                 "dominant_dof": m.dominant_dof,
-                 "shape": dict(zip((lin.dof_names[i] for i in lin.free), m.shape.tolist()))}
+                {
+                    "natural_hz": m.natural_hz,
+                    "damped_hz": m.damped_hz,
+                    "damping_ratio": m.damping_ratio,
+                    "dominant_dof": m.dominant_dof,
+                    "shape": dict(zip((lin.dof_names[i] for i in lin.free), m.shape.tolist())),
+                }
                 for m in result
             ],
         }
@@ -240,7 +307,9 @@ def cmd_frf(args) -> int:
         w = csv.writer(sys.stdout)
         w.writerow(["frequency_hz"] + [f"{k}_{part}" for k in columns for part in ("magnitude", "phase_deg")])
         for i, f in enumerate(doc["frequency_hz"]):
-            w.writerow([f"{f:.9g}"] + [f"{columns[k][part][i]:.9g}" for k in columns for part in ("magnitude", "phase_deg")])
+            w.writerow(
+                [f"{f:.9g}"] + [f"{columns[k][part][i]:.9g}" for k in columns for part in ("magnitude", "phase_deg")]
+            )
         return 0
     names = list(columns)
     print(f"{asm.name}: magnitude (DPMI N s/m, apparent mass kg, transmissibility 1)")
@@ -259,10 +328,12 @@ def cmd_handle(args) -> int:
         if args.json:
             _print_json(doc, indent=2)
         else:
-            print(f"to measure up to {doc['fmax_hz']:g} Hz within {100 * doc['error']:g} %: handle f_n >= "
-                  f"{doc['fn_base_hz']:.0f} Hz with base acceleration ({doc['ratio_base']:.2f} f_max), "
-                  f"{doc['fn_handle_hz']:.0f} Hz with handle acceleration ({doc['ratio_handle']:.2f} f_max); "
-                  "Table 2.4 (measured): 5.4 and 2.6 f_max")
+            print(
+                f"to measure up to {doc['fmax_hz']:g} Hz within {100 * doc['error']:g} %: handle f_n >= "
+                f"{doc['fn_base_hz']:.0f} Hz with base acceleration ({doc['ratio_base']:.2f} f_max), "
+                f"{doc['fn_handle_hz']:.0f} Hz with handle acceleration ({doc['ratio_handle']:.2f} f_max); "
+                "Table 2.4 (measured): 5.4 and 2.6 f_max"
+            )
         return 0
     doc = handle_document(args.fn, args.preset)
     if args.json:
@@ -278,16 +349,26 @@ def cmd_run(args) -> int:
     from hav_sim import pipeline, scenario  # the simulation stack loads only when needed
 
     scn = scenario.load(args.scenario).with_overrides(
-        duration_s=args.duration, settle_s=args.settle, seed=args.seed, integrator=args.integrator,
-        timestep_s=args.timestep)
+        duration_s=args.duration,
+        settle_s=args.settle,
+        seed=args.seed,
+        integrator=args.integrator,
+        timestep_s=args.timestep,
+    )
     out = outputs.check_target(args.output if args.output is not None else pipeline.default_output(scn), args.force)
     bar = None
     if not args.no_progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=scn.simulation.duration_s, unit="s", desc="simulated",
-                   bar_format="{desc}: {n:.2f}/{total:.2f} s |{bar}| {rate_noinv_fmt} simulated per wall second "
-                              "[{elapsed}<{remaining}]", file=sys.stderr, dynamic_ncols=True)
+        bar = tqdm(
+            total=scn.simulation.duration_s,
+            unit="s",
+            desc="simulated",
+            bar_format="{desc}: {n:.2f}/{total:.2f} s |{bar}| {rate_noinv_fmt} simulated per wall second "
+            "[{elapsed}<{remaining}]",
+            file=sys.stderr,
+            dynamic_ncols=True,
+        )
 
     def progress(t: float) -> None:
         bar.update(t - bar.n)
@@ -300,16 +381,19 @@ def cmd_run(args) -> int:
         if bar:
             bar.close()
         why = str(exc) if isinstance(exc, Terminated) else "interrupted"
-        print(f"hav-sim: {why}; the log up to there is in {mcap_log.final_path(out)}, marked incomplete",
-              file=sys.stderr)
+        print(
+            f"hav-sim: {why}; the log up to there is in {mcap_log.final_path(out)}, marked incomplete", file=sys.stderr
+        )
         return 128 + exc.signum if isinstance(exc, Terminated) else 130
     finally:
         if bar:
             bar.close()
     print(f"wrote {summary.path}")
     how = "handle (after the settle time)" if scn.tool is not None else "applied"
-    print(f"{how} a_rms = {summary.a_rms:.4g} m/s^2, a_hw = {summary.a_hw:.4g} m/s^2 "
-          f"({scn.simulation.duration_s:g} s simulated in {summary.wall_s:.1f} s)")
+    print(
+        f"{how} a_rms = {summary.a_rms:.4g} m/s^2, a_hw = {summary.a_hw:.4g} m/s^2 "
+        f"({scn.simulation.duration_s:g} s simulated in {summary.wall_s:.1f} s)"
+    )
     for line in summary.lines:
         print(line)
     if summary.energy_closure is not None:
@@ -317,16 +401,22 @@ def cmd_run(args) -> int:
         if not abs(summary.energy_closure) <= ENERGY_RESIDUAL_LIMIT:
             # The ledger checks the integration itself: a residual this large means the
             # model or timestep is outside what the integrator resolves.
-            print(f"hav-sim: warning: the energy ledger residual {100 * summary.energy_closure:+.3g} % exceeds "
-                  f"{100 * ENERGY_RESIDUAL_LIMIT:g} %: the results of {summary.path} are not trustworthy; "
-                  "check the model's parameters (e.g. model.handle_fn_hz) or give a smaller timestep", file=sys.stderr)
+            print(
+                f"hav-sim: warning: the energy ledger residual {100 * summary.energy_closure:+.3g} % exceeds "
+                f"{100 * ENERGY_RESIDUAL_LIMIT:g} %: the results of {summary.path} are not trustworthy; "
+                "check the model's parameters (e.g. model.handle_fn_hz) or give a smaller timestep",
+                file=sys.stderr,
+            )
             return 3
     return 0
 
 
 def _summary(result: dict) -> dict:
     keys = ("a_rms", "a_hw", "band_hz", "vpa_time_mw", "vpa_frequency_mw", "vpa_dpmi_mw", "frf", "tool")
-    return {k: result[k] for k in keys if k in result} | {"complete": result["complete"], "warnings": result["warnings"]}
+    return {k: result[k] for k in keys if k in result} | {
+        "complete": result["complete"],
+        "warnings": result["warnings"],
+    }
 
 
 ENERGY_RESIDUAL_LIMIT = 0.05
@@ -339,8 +429,10 @@ def _report_folder(path: str, force: bool) -> Path:
     if folder.is_dir() and not force:
         there = sorted(p.name for p in folder.iterdir() if p.suffix in REPORT_SUFFIXES and not p.name.startswith("."))
         if there:
-            raise HavSimError(f"--report: {folder} already holds {', '.join(there[:3])}"
-                              f"{' ...' if len(there) > 3 else ''}; use --force to overwrite")
+            raise HavSimError(
+                f"--report: {folder} already holds {', '.join(there[:3])}"
+                f"{' ...' if len(there) > 3 else ''}; use --force to overwrite"
+            )
     return folder
 
 
@@ -367,8 +459,16 @@ def cmd_analyze(args) -> int:
     from hav_sim import analysis
 
     folder = _report_folder(args.report, args.force) if args.report is not None else None
-    result = analysis.analyze(args.log, args.band, args.resolution, args.location, args.cancel_mass, args.bare,
-                              args.exposure_hours, model=not args.no_model)
+    result = analysis.analyze(
+        args.log,
+        args.band,
+        args.resolution,
+        args.location,
+        args.cancel_mass,
+        args.bare,
+        args.exposure_hours,
+        model=not args.no_model,
+    )
     if folder is not None:
         from hav_sim import plots, report
 
@@ -381,9 +481,11 @@ def cmd_analyze(args) -> int:
     for w in result["warnings"]:
         if w not in _WARNED:
             print(f"warning: {w}", file=sys.stderr)
-    print(f"{result['scenario']}: a_rms = {result['a_rms']:.4g} m/s^2, a_hw = {result['a_hw']:.4g} m/s^2, "
-          f"band {result['band_hz'][0]:g}-{result['band_hz'][1]:g} Hz, window {result['window_s'][0]:g}-"
-          f"{result['window_s'][1]:g} s")
+    print(
+        f"{result['scenario']}: a_rms = {result['a_rms']:.4g} m/s^2, a_hw = {result['a_hw']:.4g} m/s^2, "
+        f"band {result['band_hz'][0]:g}-{result['band_hz'][1]:g} Hz, window {result['window_s'][0]:g}-"
+        f"{result['window_s'][1]:g} s"
+    )
     if "vpa_time_mw" in result:
         print(_vpa_table(result))
         print(f"VPA from the estimated DPMI (Eq. 1.3): {result['vpa_dpmi_mw']:.3f} mW")
@@ -405,14 +507,23 @@ def cmd_vpa(args) -> int:
         result = analysis.analyze(out, args.band)
     if "vpa_frequency_mw" not in result:
         raise HavSimError("vpa: the frequency-domain evaluation failed: " + "; ".join(result["warnings"]))
-    doc = {"time_mw": result["vpa_time_mw"], "frequency_mw": result["vpa_frequency_mw"],
-           "difference_pct": result["difference_pct"], "time_uncertainty_mw": result["vpa_time_uncertainty_mw"],
-           "band_hz": result["band_hz"], "window_s": result["window_s"], "a_hw": result["a_hw"], "a_rms": result["a_rms"]}
+    doc = {
+        "time_mw": result["vpa_time_mw"],
+        "frequency_mw": result["vpa_frequency_mw"],
+        "difference_pct": result["difference_pct"],
+        "time_uncertainty_mw": result["vpa_time_uncertainty_mw"],
+        "band_hz": result["band_hz"],
+        "window_s": result["window_s"],
+        "a_hw": result["a_hw"],
+        "a_rms": result["a_rms"],
+    }
     if args.json:
         _print_json(doc)
         return 0
-    print(f"{scn.name}: VPA over {doc['band_hz'][0]:g}-{doc['band_hz'][1]:g} Hz, analysis window "
-          f"{doc['window_s'][0]:g}-{doc['window_s'][1]:g} s, a_hw = {doc['a_hw']:.4g} m/s^2")
+    print(
+        f"{scn.name}: VPA over {doc['band_hz'][0]:g}-{doc['band_hz'][1]:g} Hz, analysis window "
+        f"{doc['window_s'][0]:g}-{doc['window_s'][1]:g} s, a_hw = {doc['a_hw']:.4g} m/s^2"
+    )
     print(_vpa_table(result))
     return 0
 
@@ -428,8 +539,11 @@ def cmd_exposure(args) -> int:
             raise HavSimError(f"tasks: {text!r} is not AHV:HOURS, e.g. 4.6:2") from None
         tasks.append((a, h))
     a8 = weighting.daily_exposure(tasks)
-    doc = {"tasks": [{"a_hv_m_s2": a, "hours": h, "a8_m_s2": weighting.daily_exposure([(a, h)])} for a, h in tasks],
-           "a8_m_s2": a8, "verdict": weighting.eu_verdict(a8)}
+    doc = {
+        "tasks": [{"a_hv_m_s2": a, "hours": h, "a8_m_s2": weighting.daily_exposure([(a, h)])} for a, h in tasks],
+        "a8_m_s2": a8,
+        "verdict": weighting.eu_verdict(a8),
+    }
     if args.json:
         _print_json(doc)
     else:
@@ -455,8 +569,10 @@ def cmd_sensitivity(args) -> int:
     if args.json:
         _print_json(doc)
         return 0
-    print(f"{name} ({ps.path.name}): max |S| over the masses' responses, {args.fmin:g}-{args.fmax:g} Hz, "
-          f"{100 * args.step:g} % change")
+    print(
+        f"{name} ({ps.path.name}): max |S| over the masses' responses, {args.fmin:g}-{args.fmax:g} Hz, "
+        f"{100 * args.step:g} % change"
+    )
     for symbol, value in doc["ranking"]:
         flag = "  insensitive" if value <= args.threshold else ""
         print(f"  {symbol:6s} {value:7.3f}{flag}")
@@ -481,8 +597,11 @@ def _fit_verdict(result) -> str:
     from hav_sim.identify import USABLE_RMS
 
     how = "converged" if result.status > 0 else "did not converge"
-    use = (f"usable (every fitted response within {100 * USABLE_RMS:g} % rms)" if result.usable
-           else f"not usable (a fitted response is off by more than {100 * USABLE_RMS:g} % rms)")
+    use = (
+        f"usable (every fitted response within {100 * USABLE_RMS:g} % rms)"
+        if result.usable
+        else f"not usable (a fitted response is off by more than {100 * USABLE_RMS:g} % rms)"
+    )
     return f"{how} after {result.evaluations} evaluations: {result.message} The fit is {use}."
 
 
@@ -506,27 +625,57 @@ def cmd_fit(args) -> int:
     except ValueError:
         raise HavSimError(f"--characteristic: {args.characteristic!r} is not a list of frequencies in Hz") from None
     variants = identify.VARIANTS if args.variant == "all" else (args.variant,)
-    results = {v: identify.fit(args.model, targets, start, v, args.eta, args.starts, args.seed,
-                               _pairs(args.weights, "--weights"), fixed, characteristic_hz=characteristic)
-               for v in variants}
+    results = {
+        v: identify.fit(
+            args.model,
+            targets,
+            start,
+            v,
+            args.eta,
+            args.starts,
+            args.seed,
+            _pairs(args.weights, "--weights"),
+            fixed,
+            characteristic_hz=characteristic,
+        )
+        for v in variants
+    }
     result = results[variants[0]]
     if args.output:
         identify.write_parameter_file(result, args.model, Path(args.output), targets, args.force)
     ev_modes = identify.fitted_modes(args.model, start, result.values)
-    doc = {"model": name, "variant": result.variant, "cost": result.cost, "success": result.success,
-           "converged": result.status > 0, "stop_reason": result.message, "evaluations": result.evaluations,
-           "usable": result.usable, "penalty": result.penalty,
-           "rms_error": result.rms_error, "parameters": result.values,
-           "variants": {v: {"cost": r.cost, "rms_error": r.rms_error} for v, r in results.items()},
-           "modes": [{"natural_hz": m.natural_hz, "damped_hz": m.damped_hz, "damping_ratio": m.damping_ratio,
-                      "dominant_dof": m.dominant_dof} for m in ev_modes]}
+    doc = {
+        "model": name,
+        "variant": result.variant,
+        "cost": result.cost,
+        "success": result.success,
+        "converged": result.status > 0,
+        "stop_reason": result.message,
+        "evaluations": result.evaluations,
+        "usable": result.usable,
+        "penalty": result.penalty,
+        "rms_error": result.rms_error,
+        "parameters": result.values,
+        "variants": {v: {"cost": r.cost, "rms_error": r.rms_error} for v, r in results.items()},
+        "modes": [
+            {
+                "natural_hz": m.natural_hz,
+                "damped_hz": m.damped_hz,
+                "damping_ratio": m.damping_ratio,
+                "dominant_dof": m.dominant_dof,
+            }
+            for m in ev_modes
+        ],
+    }
     if folder is not None:
         _publish_report(folder, lambda tmp: _fit_report(tmp, args, name, start, targets, result, results, ev_modes))
     if args.json:
         _print_json(doc)
         return 0
-    print(f"{name}: fit ({result.variant}) cost {result.cost:.6g}; rms relative errors: "
-          + ", ".join(f"{k} {100 * v:.2f} %" for k, v in result.rms_error.items()))
+    print(
+        f"{name}: fit ({result.variant}) cost {result.cost:.6g}; rms relative errors: "
+        + ", ".join(f"{k} {100 * v:.2f} %" for k, v in result.rms_error.items())
+    )
     print(f"optimizer: {_fit_verdict(result)}")
     if args.output:
         print(f"wrote {args.output}")
@@ -539,27 +688,48 @@ def _fit_report(rep: Path, args, name, start, targets, result, results, ev_modes
 
     fitted = identify.fitted_responses(args.model, start, result.values, targets)
     keys = [k for k in targets.magnitude if k in fitted]
-    fig = plots.fit_figure(targets.frequency_hz, {k: targets.magnitude[k] for k in keys},
-                           {k: abs(fitted[k]) for k in keys}, f"{name}: fit ({result.variant}) of {Path(args.targets).name}",
-                           {k: targets.phase_deg[k] for k in keys if k in targets.phase_deg},
-                           {k: np.degrees(np.angle(fitted[k])) for k in keys})
+    fig = plots.fit_figure(
+        targets.frequency_hz,
+        {k: targets.magnitude[k] for k in keys},
+        {k: abs(fitted[k]) for k in keys},
+        f"{name}: fit ({result.variant}) of {Path(args.targets).name}",
+        {k: targets.phase_deg[k] for k in keys if k in targets.phase_deg},
+        {k: np.degrees(np.angle(fitted[k])) for k in keys},
+    )
     fig.savefig(rep / "fit.png", dpi=120)
-    lines = [f"# hav-sim fit: {name}", "", f"targets: `{args.targets}`, variant {result.variant}, "
-             f"{args.starts} starts, eta {args.eta:g}, cost {result.cost:.6g}", "",
-             f"optimizer: {_fit_verdict(result)}", "",
-             "| response | rms relative error |", "|---|---|"]
+    lines = [
+        f"# hav-sim fit: {name}",
+        "",
+        f"targets: `{args.targets}`, variant {result.variant}, "
+        f"{args.starts} starts, eta {args.eta:g}, cost {result.cost:.6g}",
+        "",
+        f"optimizer: {_fit_verdict(result)}",
+        "",
+        "| response | rms relative error |",
+        "|---|---|",
+    ]
     lines += [f"| {k} | {100 * v:.2f} % |" for k, v in result.rms_error.items()]
     if len(results) > 1:
         keys_all = list(result.rms_error)
-        lines += ["", "Comparison of the error functions (rms relative error of each response):", "",
-                  "| variant | " + " | ".join(keys_all) + " |", "|---|" + "---|" * len(keys_all)]
-        lines += [f"| {v} | " + " | ".join(f"{100 * r.rms_error[k]:.1f} %" for k in keys_all) + " |"
-                  for v, r in results.items()]
+        lines += [
+            "",
+            "Comparison of the error functions (rms relative error of each response):",
+            "",
+            "| variant | " + " | ".join(keys_all) + " |",
+            "|---|" + "---|" * len(keys_all),
+        ]
+        lines += [
+            f"| {v} | " + " | ".join(f"{100 * r.rms_error[k]:.1f} %" for k in keys_all) + " |"
+            for v, r in results.items()
+        ]
     lines += ["", "| parameter | value (SI) |", "|---|---|"] + [f"| {k} | {v:.6g} |" for k, v in result.values.items()]
     if ev_modes:
         lines += ["", "| natural (Hz) | damped (Hz) | zeta | dominant |", "|---|---|---|---|"]
-        lines += [f"| {m.natural_hz:.2f} | {'over-damped' if m.damped_hz is None else f'{m.damped_hz:.2f}'} | "
-                  f"{m.damping_ratio:.3f} | {m.dominant_dof} |" for m in ev_modes]
+        lines += [
+            f"| {m.natural_hz:.2f} | {'over-damped' if m.damped_hz is None else f'{m.damped_hz:.2f}'} | "
+            f"{m.damping_ratio:.3f} | {m.dominant_dof} |"
+            for m in ev_modes
+        ]
     lines += ["", "![targets vs fit](fit.png)", ""]
     (rep / "report.md").write_text("\n".join(lines))
 
@@ -569,7 +739,11 @@ def cmd_sweep(args) -> int:
 
     from hav_sim import sweep
 
-    out = validate.output_path("sweep -o", args.output) if args.output is not None else Path("logs") / Path(args.sweep).stem
+    out = (
+        validate.output_path("sweep -o", args.output)
+        if args.output is not None
+        else Path("logs") / Path(args.sweep).stem
+    )
     bar = tqdm(desc="cases", unit="case", file=sys.stderr)
 
     def progress(done, total):
@@ -577,16 +751,34 @@ def cmd_sweep(args) -> int:
         bar.update(done if done is not None else 1)
 
     try:
-        table = sweep.run(args.sweep, out, args.workers, progress, executor=args.executor, scheduler=args.scheduler,
-                          scheduler_timeout_s=args.scheduler_timeout, force=args.force)
+        table = sweep.run(
+            args.sweep,
+            out,
+            args.workers,
+            progress,
+            executor=args.executor,
+            scheduler=args.scheduler,
+            scheduler_timeout_s=args.scheduler_timeout,
+            force=args.force,
+        )
     finally:
         bar.close()
     print(f"wrote {table}, {table.parent / 'summary.json'}")
     return 0
 
 
-COMMANDS = {"sweep": cmd_sweep, "fit": cmd_fit, "sensitivity": cmd_sensitivity, "modes": cmd_modes, "frf": cmd_frf, "handle": cmd_handle, "run": cmd_run, "analyze": cmd_analyze,
-            "vpa": cmd_vpa, "exposure": cmd_exposure}
+COMMANDS = {
+    "sweep": cmd_sweep,
+    "fit": cmd_fit,
+    "sensitivity": cmd_sensitivity,
+    "modes": cmd_modes,
+    "frf": cmd_frf,
+    "handle": cmd_handle,
+    "run": cmd_run,
+    "analyze": cmd_analyze,
+    "vpa": cmd_vpa,
+    "exposure": cmd_exposure,
+}
 
 
 class Terminated(KeyboardInterrupt):
@@ -654,8 +846,10 @@ def _main(argv: list[str] | None) -> int:
     except Exception as exc:  # a bug, not bad input: still one line unless asked
         if os.environ.get("HAV_SIM_DEBUG"):
             traceback.print_exc()
-        print(f"hav-sim: internal error: {type(exc).__name__}: {exc} (set HAV_SIM_DEBUG=1 for a traceback)",
-              file=sys.stderr)
+        print(
+            f"hav-sim: internal error: {type(exc).__name__}: {exc} (set HAV_SIM_DEBUG=1 for a traceback)",
+            file=sys.stderr,
+        )
         return 1
 
 

@@ -143,7 +143,11 @@ def parse(spec: mujoco.MjSpec) -> Annotations:
                 if words[0] == "numeric" and len(words) == 4 and words[2].isdigit():
                     targets.append(Target(words[0], words[1], words[2], words[3]))
                     continue
-                if len(words) != 3 or words[0] not in ("body", "tendon") or words[2] not in ("mass", "stiffness", "damping"):
+                if (
+                    len(words) != 3
+                    or words[0] not in ("body", "tendon")
+                    or words[2] not in ("mass", "stiffness", "damping")
+                ):
                     raise HavSimError(
                         f"model custom text {text.name!r}: each clause must be 'body NAME mass', "
                         "'tendon NAME stiffness|damping' or 'numeric NAME INDEX QUANTITY'"
@@ -167,7 +171,7 @@ def model_text(model: mujoco.MjModel, name: str) -> str | None:
     if tid < 0:
         return None
     adr, size = model.text_adr[tid], model.text_size[tid]
-    return bytes(model.text_data[adr:adr + size]).split(b"\0")[0].decode()
+    return bytes(model.text_data[adr : adr + size]).split(b"\0")[0].decode()
 
 
 def model_numeric(model: mujoco.MjModel, name: str) -> tuple[float, ...] | None:
@@ -176,18 +180,18 @@ def model_numeric(model: mujoco.MjModel, name: str) -> tuple[float, ...] | None:
     if nid < 0:
         return None
     adr, size = model.numeric_adr[nid], model.numeric_size[nid]
-    return tuple(float(v) for v in model.numeric_data[adr:adr + size])
+    return tuple(float(v) for v in model.numeric_data[adr : adr + size])
 
 
 def model_numerics(model: mujoco.MjModel, kind: str) -> dict[str, tuple[float, ...]]:
     """Every ``hav:KIND:NAME`` numeric of a compiled model: NAME -> values, in model order."""
     prefix = f"hav:{kind}:"
     names = (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_NUMERIC, i) for i in range(model.nnumeric))
-    return {n[len(prefix):]: model_numeric(model, n) for n in names if n.startswith(prefix)}
+    return {n[len(prefix) :]: model_numeric(model, n) for n in names if n.startswith(prefix)}
 
 
 def model_texts(model: mujoco.MjModel, kind: str) -> dict[str, str]:
     """Every ``hav:KIND:NAME`` text of a compiled model: NAME -> data, in model order."""
     prefix = f"hav:{kind}:"
     names = (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_TEXT, i) for i in range(model.ntext))
-    return {n[len(prefix):]: model_text(model, n) for n in names if n.startswith(prefix)}
+    return {n[len(prefix) :]: model_text(model, n) for n in names if n.startswith(prefix)}

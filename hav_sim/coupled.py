@@ -116,8 +116,7 @@ def check_operating_point(model: mujoco.MjModel, blows_per_min: float, push_n: f
     """Reject a crank speed outside the tool's range or a non-positive push (one line)."""
     lo, hi = speed_range(model)
     if not lo <= blows_per_min <= hi:
-        raise HavSimError(f"tool.blows_per_min: {blows_per_min:g} is outside the tool's range "
-                          f"{lo:g}-{hi:g} blows/min")
+        raise HavSimError(f"tool.blows_per_min: {blows_per_min:g} is outside the tool's range {lo:g}-{hi:g} blows/min")
     if not push_n > 0:
         raise HavSimError(f"tool.push_n: must be > 0 N (the operator's feed force), got {push_n:g}")
 
@@ -127,8 +126,11 @@ def accumulator_names(model: mujoco.MjModel) -> list[str]:
     els = tool.elements(model)
     names = ["motor_work"]
     names += [f"loss:{e.tendon}" for e in els if e.kind in ("crank", "restitution")]
-    names += [f"loss:{mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_TENDON, i)}" for i in range(model.ntendon)
-              if np.ravel(model.tendon_damping[i])[0] > 0]
+    names += [
+        f"loss:{mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_TENDON, i)}"
+        for i in range(model.ntendon)
+        if np.ravel(model.tendon_damping[i])[0] > 0
+    ]
     vents = {e.params[1] for e in els if e.kind == "vent"}
     for e in els:
         if e.kind == "gas":
@@ -143,9 +145,14 @@ def add_accumulators(spec: mujoco.MjSpec, model: mujoco.MjModel) -> None:
     """Give a tool's stepped specification its accumulator actuators and program space."""
     joint = spec.joints[0].name
     for name in accumulator_names(model):
-        act = spec.add_actuator(name=f"hav_acc:{name}", target=joint, trntype=mujoco.mjtTrn.mjTRN_JOINT,
-                                dyntype=mujoco.mjtDyn.mjDYN_USER, gaintype=mujoco.mjtGain.mjGAIN_FIXED,
-                                biastype=mujoco.mjtBias.mjBIAS_NONE)
+        act = spec.add_actuator(
+            name=f"hav_acc:{name}",
+            target=joint,
+            trntype=mujoco.mjtTrn.mjTRN_JOINT,
+            dyntype=mujoco.mjtDyn.mjDYN_USER,
+            gaintype=mujoco.mjtGain.mjGAIN_FIXED,
+            biastype=mujoco.mjtBias.mjBIAS_NONE,
+        )
         act.gainprm[0] = 0.0
         act.ctrllimited = act.actlimited = mujoco.mjtLimited.mjLIMITED_FALSE
     names = accumulator_names(model)
@@ -154,8 +161,11 @@ def add_accumulators(spec: mujoco.MjSpec, model: mujoco.MjModel) -> None:
 
 def accumulators(model: mujoco.MjModel) -> tuple[dict[str, int], int]:
     """Accumulator name -> index in ``mjData.act``, and the first accumulator's actuator id."""
-    ids = [i for i in range(model.nu)
-           if (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, i) or "").startswith("hav_acc:")]
+    ids = [
+        i
+        for i in range(model.nu)
+        if (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, i) or "").startswith("hav_acc:")
+    ]
     if not ids or ids != list(range(ids[0], ids[0] + len(ids))):
         raise HavSimError("model: the tool's accumulator actuators must be contiguous (add_accumulators)")
     names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, i).split(":", 1)[1] for i in ids]
@@ -222,8 +232,17 @@ def setup(model: mujoco.MjModel, hand_tendons: list[str], blows_per_min: float, 
     tip = (conventions.model_text(model, "hav:workpiece") or "").split()
     acts, first = accumulators(model)
     els = tool.elements(model)
-    ts = ToolSetup(float(blows_per_min), float(push_n), els, list(hand_tendons), acts, np.zeros(0),
-                   impact=blow[0], striker_dof=int(model.jnt_dofadr[sj]), tip=tip[0] if tip else "")
+    ts = ToolSetup(
+        float(blows_per_min),
+        float(push_n),
+        els,
+        list(hand_tendons),
+        acts,
+        np.zeros(0),
+        impact=blow[0],
+        striker_dof=int(model.jnt_dofadr[sj]),
+        tip=tip[0] if tip else "",
+    )
     ts.program = tool.program(model, els, ts.omega, acts, first)
     ts.loss_group = {name: _loss_group(ts, name) for name in acts if name.startswith("loss:")}
     return ts
@@ -325,8 +344,13 @@ class BlowTracker:
         t0 = t1 + (-d1 / (d2 - d1) if d2 != d1 else 1.0) * (t2 - t1)
         vel = v1 if a < 2 else v1 + (v1 - ext[a - 2, 2]) / (t1 - ext[a - 2, 0]) * (t0 - t1)
         on = self.tip is None or self.tip.params[3] - q_a @ self.tip_coef > 0
-        return Blow(float(t0), float(vel), 0.5 * self.m_striker * vel * vel, on_workpiece=bool(on),
-                    contact_step_energy_j=0.5 * self.m_striker * float(v2) ** 2)
+        return Blow(
+            float(t0),
+            float(vel),
+            0.5 * self.m_striker * vel * vel,
+            on_workpiece=bool(on),
+            contact_step_energy_j=0.5 * self.m_striker * float(v2) ** 2,
+        )
 
     def _close_or_carry(self, t, force, ok, a: int, end: int) -> None:
         seg = force[a:end][ok[a:end]]

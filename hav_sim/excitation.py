@@ -29,7 +29,8 @@ import csv
 import dataclasses
 import math
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
+from collections.abc import Callable
 
 import numpy as np
 
@@ -96,10 +97,11 @@ def _one_target(required: bool, **targets: Any) -> tuple[str, float] | None:
     if len(given) > 1 or (required and not given):
         what = "exactly one" if required else "at most one"
         raise HavSimError(
-            f"{'/'.join(given or targets)}: got {len(given)} level targets (allowed: {what} of {', '.join(targets)})")
+            f"{'/'.join(given or targets)}: got {len(given)} level targets (allowed: {what} of {', '.join(targets)})"
+        )
     if not given:
         return None
-    (key, value), = given.items()
+    ((key, value),) = given.items()
     # Far above any tool (a few hundred m/s^2): such a level overflows the simulation,
     # which would then blame its timestep.
     return key, _positive(key, value, "m/s^2", validate.MAX_A_HV_M_S2)
@@ -135,7 +137,8 @@ def _grid_lines(duration: float, band: tuple[float, float]) -> np.ndarray:
     if k2 < k1:
         raise HavSimError(
             f"band_hz: no frequency line k/{duration:g} s in {band[0]:g}-{band[1]:g} Hz "
-            f"(allowed: a band wider than the line spacing {1 / duration:g} Hz)")
+            f"(allowed: a band wider than the line spacing {1 / duration:g} Hz)"
+        )
     return np.arange(k1, k2 + 1)
 
 
@@ -157,8 +160,9 @@ def _loglog(table: np.ndarray, f: np.ndarray) -> np.ndarray:
     return g
 
 
-def _gaussian_lines(duration: float, band: tuple[float, float], level: Callable[[np.ndarray], np.ndarray],
-                    seed: int, field: str) -> tuple[np.ndarray, np.ndarray]:
+def _gaussian_lines(
+    duration: float, band: tuple[float, float], level: Callable[[np.ndarray], np.ndarray], seed: int, field: str
+) -> tuple[np.ndarray, np.ndarray]:
     """Frequencies and complex Gaussian phasors whose expected PSD is ``level(f)``."""
     k = _grid_lines(duration, band)
     f = k / duration
@@ -166,7 +170,8 @@ def _gaussian_lines(duration: float, band: tuple[float, float], level: Callable[
     keep = g > 0
     if not np.any(keep):
         raise HavSimError(
-            f"{field}: zero on every frequency line in {band[0]:g}-{band[1]:g} Hz (allowed: some G > 0 in band)")
+            f"{field}: zero on every frequency line in {band[0]:g}-{band[1]:g} Hz (allowed: some G > 0 in band)"
+        )
     f, g = f[keep], g[keep]
     rng = np.random.default_rng(seed)
     c = rng.standard_normal(f.size) + 1j * rng.standard_normal(f.size)  # E|c|^2 = 2
@@ -174,8 +179,15 @@ def _gaussian_lines(duration: float, band: tuple[float, float], level: Callable[
     return f, np.sqrt(g / duration) * c
 
 
-def random(duration_s: float, band_hz: tuple[float, float] = (2.5, 2500.0), *, seed: int,
-           psd: list | None = None, a_hw: float | None = None, a_rms: float | None = None) -> Excitation:
+def random(
+    duration_s: float,
+    band_hz: tuple[float, float] = (2.5, 2500.0),
+    *,
+    seed: int,
+    psd: list | None = None,
+    a_hw: float | None = None,
+    a_rms: float | None = None,
+) -> Excitation:
     """Gaussian random acceleration, periodic with period ``duration_s``.
 
     Parameters
@@ -205,13 +217,20 @@ def random(duration_s: float, band_hz: tuple[float, float] = (2.5, 2500.0), *, s
     target = _one_target(True, a_hw=a_hw, a_rms=a_rms)
     level = (lambda f: np.ones(f.size)) if table is None else (lambda f: _loglog(table, f))
     f, x = _gaussian_lines(duration, band, level, seed, "psd")
-    description = {"kind": "random", "band_hz": band, "seed": seed, "duration_s": duration,
-                   "psd": "flat" if table is None else table, **_target_description(target)}
+    description = {
+        "kind": "random",
+        "band_hz": band,
+        "seed": seed,
+        "duration_s": duration,
+        "psd": "flat" if table is None else table,
+        **_target_description(target),
+    }
     return Excitation("random", f, _scaled_to_target(x, f, target), duration, duration, description)
 
 
-def psd_table(duration_s: float, table: list, *, seed: int, a_hw: float | None = None,
-              a_rms: float | None = None) -> Excitation:
+def psd_table(
+    duration_s: float, table: list, *, seed: int, a_hw: float | None = None, a_rms: float | None = None
+) -> Excitation:
     """Gaussian random acceleration with a user PSD table (e.g. ISO 10819-style M/H spectra).
 
     Parameters
@@ -237,8 +256,14 @@ def psd_table(duration_s: float, table: list, *, seed: int, a_hw: float | None =
     target = _one_target(False, a_hw=a_hw, a_rms=a_rms)
     band = (float(t[0, 0]), float(t[-1, 0]))
     f, x = _gaussian_lines(duration, band, lambda f: _loglog(t, f), seed, "table")
-    description = {"kind": "psd_table", "band_hz": band, "seed": seed, "duration_s": duration, "table": t,
-                   **_target_description(target)}
+    description = {
+        "kind": "psd_table",
+        "band_hz": band,
+        "seed": seed,
+        "duration_s": duration,
+        "table": t,
+        **_target_description(target),
+    }
     return Excitation("psd_table", f, _scaled_to_target(x, f, target), duration, duration, description)
 
 
@@ -251,9 +276,16 @@ def schroeder_phases(n_lines: int) -> np.ndarray:
     return -np.pi * k * (k - 1) / n_lines
 
 
-def multisine(duration_s: float, band_hz: tuple[float, float] = (2.5, 1000.0), *, resolution_hz: float = 2.5,
-              seed: int | None = None, phases: str = "schroeder", a_hw: float | None = None,
-              a_rms: float | None = None) -> Excitation:
+def multisine(
+    duration_s: float,
+    band_hz: tuple[float, float] = (2.5, 1000.0),
+    *,
+    resolution_hz: float = 2.5,
+    seed: int | None = None,
+    phases: str = "schroeder",
+    a_hw: float | None = None,
+    a_rms: float | None = None,
+) -> Excitation:
     """Periodic multisine, leakage-free by construction.
 
     Parameters
@@ -290,23 +322,37 @@ def multisine(duration_s: float, band_hz: tuple[float, float] = (2.5, 1000.0), *
     if abs(periods - round(periods)) > INTEGER_PERIOD_RTOL * periods or round(periods) < 1:
         raise HavSimError(
             f"duration_s: {duration:g} s is {periods:.10g} periods of 1/resolution_hz = {period:g} s "
-            f"(allowed: an integer number of periods)")
+            f"(allowed: an integer number of periods)"
+        )
     f = _grid_lines(period, band) * resolution
     if phases == "schroeder":
         phi = schroeder_phases(f.size)
     else:
         phi = np.random.default_rng(seed).uniform(-np.pi, np.pi, f.size)
     x = _scaled_to_target(np.exp(1j * phi), f, target)
-    description = {"kind": "multisine", "band_hz": band, "resolution_hz": resolution, "phases": phases,
-                   "seed": seed, "duration_s": duration, **_target_description(target)}
+    description = {
+        "kind": "multisine",
+        "band_hz": band,
+        "resolution_hz": resolution,
+        "phases": phases,
+        "seed": seed,
+        "duration_s": duration,
+        **_target_description(target),
+    }
     return Excitation("multisine", f, x, period, duration, description)
 
 
 # --------------------------------------------------------------------------- sine
 
 
-def sine(duration_s: float, frequency_hz: float, *, amplitude: float | None = None, a_rms: float | None = None,
-         a_hw: float | None = None) -> Excitation:
+def sine(
+    duration_s: float,
+    frequency_hz: float,
+    *,
+    amplitude: float | None = None,
+    a_rms: float | None = None,
+    a_hw: float | None = None,
+) -> Excitation:
     """Sine dwell a(t) = A sin(2 pi f t).
 
     Parameters
@@ -328,10 +374,18 @@ def sine(duration_s: float, frequency_hz: float, *, amplitude: float | None = No
     duration = _positive("duration_s", duration_s, "s")
     f = _positive("frequency_hz", frequency_hz, "Hz")
     name, value = _one_target(True, amplitude=amplitude, a_rms=a_rms, a_hw=a_hw)
-    peak = {"amplitude": value, "a_rms": value * math.sqrt(2.0),
-            "a_hw": value * math.sqrt(2.0) / float(np.abs(w_h(f)))}[name]
-    description = {"kind": "sine", "frequency_hz": f, "amplitude_m_s2": peak, "duration_s": duration,
-                   "target": {f"{name}_m_s2": value}}
+    peak = {
+        "amplitude": value,
+        "a_rms": value * math.sqrt(2.0),
+        "a_hw": value * math.sqrt(2.0) / float(np.abs(w_h(f))),
+    }[name]
+    description = {
+        "kind": "sine",
+        "frequency_hz": f,
+        "amplitude_m_s2": peak,
+        "duration_s": duration,
+        "target": {f"{name}_m_s2": value},
+    }
     # Re(-j A e^{jwt}) = A sin(wt): the dwell starts at zero acceleration
     return Excitation("sine", np.array([f]), np.array([-1j * peak]), None, duration, description)
 
@@ -349,8 +403,16 @@ def _raised_cosine_fade(t: np.ndarray, total: float, fade: float) -> np.ndarray:
     return w
 
 
-def sweep(duration_s: float, band_hz: tuple[float, float], *, a_rms: float | None = None, a_hw: float | None = None,
-          amplitude: float | None = None, fade_s: float = 0.05, sample_rate_hz: float | None = None) -> Excitation:
+def sweep(
+    duration_s: float,
+    band_hz: tuple[float, float],
+    *,
+    a_rms: float | None = None,
+    a_hw: float | None = None,
+    amplitude: float | None = None,
+    fade_s: float = 0.05,
+    sample_rate_hz: float | None = None,
+) -> Excitation:
     """Logarithmic swept sine, band-limited and periodic over its duration.
 
     a(t) = A w(t) sin(2 pi f1 L (exp(t / L) - 1)), L = duration / ln(f2 / f1), whose
@@ -386,7 +448,8 @@ def sweep(duration_s: float, band_hz: tuple[float, float], *, a_rms: float | Non
     fs = 8.0 * f2 if sample_rate_hz is None else _positive("sample_rate_hz", sample_rate_hz, "Hz")
     if fs * SWEEP_KEEP_FRACTION < f2:
         raise HavSimError(
-            f"sample_rate_hz: {fs:g} Hz (allowed: >= f2 / {SWEEP_KEEP_FRACTION} = {f2 / SWEEP_KEEP_FRACTION:g} Hz)")
+            f"sample_rate_hz: {fs:g} Hz (allowed: >= f2 / {SWEEP_KEEP_FRACTION} = {f2 / SWEEP_KEEP_FRACTION:g} Hz)"
+        )
     # a whole number of samples per period keeps the FFT lines at k / duration
     n = max(MIN_RECORD_SAMPLES, round(duration * fs))
     fs = n / duration
@@ -401,16 +464,30 @@ def sweep(duration_s: float, band_hz: tuple[float, float], *, a_rms: float | Non
         x = x * target[1]
     else:
         x = _scaled_to_target(x, f, target)
-    description = {"kind": "sweep", "band_hz": [f1, f2], "fade_s": fade, "sample_rate_hz": fs,
-                   "duration_s": duration, "law": "logarithmic", **_target_description(target)}
+    description = {
+        "kind": "sweep",
+        "band_hz": [f1, f2],
+        "fade_s": fade,
+        "sample_rate_hz": fs,
+        "duration_s": duration,
+        "law": "logarithmic",
+        **_target_description(target),
+    }
     return Excitation("sweep", f, x, duration, duration, description)
 
 
 # --------------------------------------------------------------------------- records
 
 
-def from_samples(samples: Any, sample_rate_hz: float, *, band_hz: tuple[float, float] | None = None,
-                 taper_s: float = 0.05, kind: str = "record", description: dict | None = None) -> Excitation:
+def from_samples(
+    samples: Any,
+    sample_rate_hz: float,
+    *,
+    band_hz: tuple[float, float] | None = None,
+    taper_s: float = 0.05,
+    kind: str = "record",
+    description: dict | None = None,
+) -> Excitation:
     """Excitation that reproduces sampled acceleration, band-limited, on any grid.
 
     The samples are mean-removed and their ends tapered with raised cosines of
@@ -445,7 +522,8 @@ def from_samples(samples: Any, sample_rate_hz: float, *, band_hz: tuple[float, f
         raise HavSimError("samples: non-numeric data (allowed: a 1-D array of numbers, m/s^2)") from None
     if x.ndim != 1 or x.size < MIN_RECORD_SAMPLES:
         raise HavSimError(
-            f"samples: got shape {x.shape} (allowed: a 1-D array of at least {MIN_RECORD_SAMPLES} samples)")
+            f"samples: got shape {x.shape} (allowed: a 1-D array of at least {MIN_RECORD_SAMPLES} samples)"
+        )
     if not np.all(np.isfinite(x)):
         raise HavSimError("samples: non-finite values (allowed: finite numbers, m/s^2)")
     fs = _positive("sample_rate_hz", sample_rate_hz, "Hz")
@@ -469,9 +547,17 @@ def from_samples(samples: Any, sample_rate_hz: float, *, band_hz: tuple[float, f
         if not np.any(keep):
             raise HavSimError(
                 f"band_hz: no line k/{duration:g} s in {band[0]:g}-{band[1]:g} Hz below the Nyquist frequency "
-                f"{fs / 2:g} Hz (allowed: a band that overlaps 0-{fs / 2:g} Hz)")
-    info = {"kind": kind, "sample_rate_hz": fs, "n_samples": n, "duration_s": duration, "taper_s": taper,
-            "band_hz": band, **(description or {})}
+                f"{fs / 2:g} Hz (allowed: a band that overlaps 0-{fs / 2:g} Hz)"
+            )
+    info = {
+        "kind": kind,
+        "sample_rate_hz": fs,
+        "n_samples": n,
+        "duration_s": duration,
+        "taper_s": taper,
+        "band_hz": band,
+        **(description or {}),
+    }
     return Excitation(kind, k[keep] / duration, 2.0 * spectrum[keep] / n, duration, duration, info)
 
 
@@ -518,7 +604,8 @@ def _read_csv(path: Path, channel: Any) -> tuple[np.ndarray, float, str]:
     if not step > 0 or np.max(np.abs(np.diff(time) - step)) > UNIFORM_TIME_RTOL * step:
         raise HavSimError(
             f"path: time column {header[0]!r} of {path.name} is not uniform "
-            f"(allowed: increasing, equal steps to {UNIFORM_TIME_RTOL:g} relative)")
+            f"(allowed: increasing, equal steps to {UNIFORM_TIME_RTOL:g} relative)"
+        )
     return data, 1.0 / step, name
 
 
@@ -539,7 +626,8 @@ def _csv_column(rows: list[list[str]], j: int, name: str, path: Path) -> np.ndar
             cell = row[j] if j < len(row) else "(missing)"
             raise HavSimError(
                 f"path: non-numeric value {_show(cell)} in column {name!r}, data row {i + 1} of {path.name} "
-                f"(allowed: numbers)") from None
+                f"(allowed: numbers)"
+            ) from None
     if not np.all(np.isfinite(values)):
         raise HavSimError(f"path: non-finite values in column {name!r} of {path.name} (allowed: finite numbers)")
     return values
@@ -552,8 +640,7 @@ def _read_wav(path: Path, channel: Any) -> tuple[np.ndarray, float, int]:
         data, fs = soundfile.read(str(path), dtype="float64", always_2d=True)
     except Exception as exc:  # soundfile raises several types for unreadable files
         reason = " ".join(str(exc).replace(str(path), path.name).split())
-        raise HavSimError(
-            f"path: cannot read {path.name}: {reason} (allowed: a WAV file soundfile can read)") from None
+        raise HavSimError(f"path: cannot read {path.name}: {reason} (allowed: a WAV file soundfile can read)") from None
     n_channels = data.shape[1]
     if channel is None and n_channels > 1:
         raise HavSimError(f"channel: {path.name} has {n_channels} channels (allowed: an index 0..{n_channels - 1})")
@@ -580,8 +667,7 @@ def _read_tdms(path: Path, channel: Any) -> tuple[np.ndarray, float | None, str]
             raise HavSimError(f"channel: {path.name} has {len(names)} channels (allowed: one of {listed})")
         channel = next(iter(names))
     if not isinstance(channel, str) or channel not in names:
-        raise HavSimError(
-            f"channel: got {_show(channel)} for {path.name} (allowed: 'group/channel', one of {listed})")
+        raise HavSimError(f"channel: got {_show(channel)} for {path.name} (allowed: 'group/channel', one of {listed})")
     ch = names[channel]
     try:
         data = np.asarray(ch[:], dtype=float)
@@ -598,9 +684,16 @@ def _read_tdms(path: Path, channel: Any) -> tuple[np.ndarray, float | None, str]
     return data, fs, channel
 
 
-def from_record(path: str | Path, *, channel: str | int | None = None, sample_rate_hz: float | None = None,
-                scale: float = 1.0, band_hz: tuple[float, float] | None = None, a_hw: float | None = None,
-                a_rms: float | None = None) -> Excitation:
+def from_record(
+    path: str | Path,
+    *,
+    channel: str | int | None = None,
+    sample_rate_hz: float | None = None,
+    scale: float = 1.0,
+    band_hz: tuple[float, float] | None = None,
+    a_hw: float | None = None,
+    a_rms: float | None = None,
+) -> Excitation:
     """Measured handle acceleration from a file, reproduced band-limited on any grid.
 
     Parameters
@@ -635,7 +728,8 @@ def from_record(path: str | Path, *, channel: str | int | None = None, sample_ra
     suffix = path.suffix.lower()
     if suffix not in RECORD_SUFFIXES:
         raise HavSimError(
-            f"path: unknown file type {path.suffix or '(none)'!r} (allowed: {', '.join(RECORD_SUFFIXES)})")
+            f"path: unknown file type {path.suffix or '(none)'!r} (allowed: {', '.join(RECORD_SUFFIXES)})"
+        )
     if not path.is_file():
         raise HavSimError(f"path: no such file {str(path)!r} (allowed: an existing {suffix} file)")
     factor = _finite("scale", scale, "a finite nonzero number, m/s^2 per file unit")
@@ -660,7 +754,8 @@ def _record_rate(file_rate: float | None, given: float | None, path: Path) -> fl
         raise HavSimError(f"sample_rate_hz: {path.name} gives no sample rate (allowed: a rate > 0 Hz)")
     if file_rate is not None and given is not None and abs(given - file_rate) > UNIFORM_TIME_RTOL * file_rate:
         raise HavSimError(
-            f"sample_rate_hz: got {given:g} Hz but {path.name} says {file_rate:.10g} Hz (allowed: omit it or agree)")
+            f"sample_rate_hz: got {given:g} Hz but {path.name} says {file_rate:.10g} Hz (allowed: omit it or agree)"
+        )
     return file_rate if file_rate is not None else given
 
 
@@ -710,15 +805,18 @@ def from_config(cfg: dict, duration_s: float, seed: int) -> Excitation:
     for key in _REQUIRED.get(kind, ()):
         if key not in cfg:
             raise HavSimError(
-                f"excitation.{key}: required for type {kind!r} (allowed keys: type, {', '.join(allowed)})")
+                f"excitation.{key}: required for type {kind!r} (allowed keys: type, {', '.join(allowed)})"
+            )
     kwargs = {k: v for k, v in cfg.items() if k != "type"}
     try:
         return _build(kind, kwargs, duration, seed)
     except HavSimError as exc:
         text = str(exc)
         if text.startswith("duration_s:"):  # a scenario has no excitation.duration_s to blame
-            raise HavSimError(f"simulation.duration_s - settle_s = {duration:g} s does not suit the excitation "
-                              f"(type {kind!r}):{text[len('duration_s:'):]}") from None
+            raise HavSimError(
+                f"simulation.duration_s - settle_s = {duration:g} s does not suit the excitation "
+                f"(type {kind!r}):{text[len('duration_s:') :]}"
+            ) from None
         raise HavSimError(f"excitation.{text}") from None
 
 
@@ -738,5 +836,6 @@ def _build(kind: str, kwargs: dict, duration: float, seed: int) -> Excitation:
     exc = from_record(kwargs.pop("path"), **kwargs)
     if exc.duration_s < duration * (1 - 1e-9):
         raise HavSimError(
-            f"path: the record is {exc.duration_s:g} s long (allowed: at least the run duration {duration:g} s)")
+            f"path: the record is {exc.duration_s:g} s long (allowed: at least the run duration {duration:g} s)"
+        )
     return exc

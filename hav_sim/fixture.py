@@ -64,7 +64,7 @@ def handle_design(f_max: float, error: float = 0.05, preset: str | None = None) 
 
     out = {"fmax_hz": f_max, "error": error, "preset": base_ps.path.stem}
     for ref, key in (("b", "base"), ("h", "handle")):
-        fn = brentq(lambda x: f_l(x, ref) - f_max, 1.05 * f_max, 20.0 * f_max, xtol=1e-3)
+        fn = brentq(lambda x, ref=ref: f_l(x, ref) - f_max, 1.05 * f_max, 20.0 * f_max, xtol=1e-3)
         out[f"fn_{key}_hz"] = fn
         out[f"ratio_{key}"] = fn / f_max
     out["table_2_4_measured_ratio"] = {"base": 5.4, "handle": 2.6}

@@ -60,8 +60,7 @@ def _check(t: Targets, where: str) -> Targets:
     for k, v in t.magnitude.items():
         if np.any(v <= 0):
             # the fit compares log magnitudes: zero or negative would be log of nothing
-            raise HavSimError(f"{where}: {k}_magnitude has a value {float(v[v <= 0][0]):g} "
-                              "(allowed: magnitudes > 0)")
+            raise HavSimError(f"{where}: {k}_magnitude has a value {float(v[v <= 0][0]):g} (allowed: magnitudes > 0)")
     if "dpmi" not in t.magnitude and not any(k != "dpmi" for k in t.magnitude):
         raise HavSimError(f"{where}: no target responses (columns like dpmi_magnitude, wrist_z_magnitude)")
     return t
@@ -112,8 +111,10 @@ def read_targets(path: str | Path) -> Targets:
         mags = {h[: -len("_magnitude")]: v for h, v in col.items() if h.endswith("_magnitude")}
         phases = {h[: -len("_phase_deg")]: v for h, v in col.items() if h.endswith("_phase_deg")}
         keep = {k: v for k, v in mags.items() if k == "dpmi" or k.endswith(("_z", "_y"))}
-        return _check(Targets(col["frequency_hz"], keep, {k: v for k, v in phases.items() if k in keep}, str(path)),
-                      f"targets {path.name}")
+        return _check(
+            Targets(col["frequency_hz"], keep, {k: v for k, v in phases.items() if k in keep}, str(path)),
+            f"targets {path.name}",
+        )
     if path.suffix.lower() in (".uff", ".unv"):
         import pyuff
 
@@ -124,8 +125,10 @@ def read_targets(path: str | Path) -> Targets:
         sets = [sets] if isinstance(sets, dict) else sets
         frf = [s for s in sets if s.get("type") == 58]
         if not frf:
-            raise HavSimError(f"targets {path.name}: no type-58 (function) records; found types "
-                              f"{sorted({s.get('type') for s in sets})}")
+            raise HavSimError(
+                f"targets {path.name}: no type-58 (function) records; found types "
+                f"{sorted({s.get('type') for s in sets})}"
+            )
         f = np.asarray(frf[0]["x"], dtype=float)
         mags, phases = {}, {}
         for s in frf:
@@ -148,14 +151,18 @@ class _Evaluator:
     change (fixed geometry: the output sites' Jacobians) is read once.
     """
 
-    def __init__(self, asm: assembly.Assembly, ann: conventions.Annotations, targets: Targets,
-                 keys: set[str] | None = None):
+    def __init__(
+        self, asm: assembly.Assembly, ann: conventions.Annotations, targets: Targets, keys: set[str] | None = None
+    ):
         m = linear.derivative_copy(asm.model)
         self.asm, self.targets, self.keys = dataclasses.replace(asm, model=m), targets, keys
         self._data = mujoco.MjData(m)
         # field -> (indices into it, the symbol written there)
-        self._writes: dict[str, tuple[list[int], list[str]]] = {"body": ([], []), "stiffness": ([], []),
-                                                                  "damping": ([], [])}
+        self._writes: dict[str, tuple[list[int], list[str]]] = {
+            "body": ([], []),
+            "stiffness": ([], []),
+            "damping": ([], []),
+        }
         for s in ann.params:
             for t in ann.params[s]:
                 obj = mujoco.mjtObj.mjOBJ_BODY if t.kind == "body" else mujoco.mjtObj.mjOBJ_TENDON
@@ -166,8 +173,11 @@ class _Evaluator:
         lin = linear.linearize(m, asm.driven)
         self._layout = (lin.dof_names, lin.driven, lin.free)
         axes = asm.annotations.axes
-        self._rows = {name: linear.site_jacobian(m, site, axes[axis])
-                      for name, (site, axis) in asm.annotations.outputs.items() if axis in axes}
+        self._rows = {
+            name: linear.site_jacobian(m, site, axes[axis])
+            for name, (site, axis) in asm.annotations.outputs.items()
+            if axis in axes
+        }
         self.lin = lin
         self._reaction_is_dpmi = self._reaction_matches()
 
@@ -204,11 +214,13 @@ class _Evaluator:
         out = {}
         g = biodynamics.grip_motion(self.asm, r)
         if self.asm.annotations.contacts and (want is None or "dpmi" in want):
-            out["dpmi"] = (linear.driven_force(self.lin, f, r.q) / (1j * r.omega * g) if self._reaction_is_dpmi
-                           else biodynamics.dpmi(self.asm, r))
+            out["dpmi"] = (
+                linear.driven_force(self.lin, f, r.q) / (1j * r.omega * g)
+                if self._reaction_is_dpmi
+                else biodynamics.dpmi(self.asm, r)
+            )
         out.update({k: (r.q @ row) / g for k, row in self._rows.items() if want is None or k in want})
         return out
-
 
     @property
     def analytic(self) -> bool:
@@ -316,14 +328,24 @@ def _penalty(v: dict[str, float], limits: dict, eta: float) -> np.ndarray:
         return np.zeros(0)
     hand = sum(v[s] for s in _HAND_MASSES if s in v)
     arm = hand + sum(v[s] for s in ("m_fa", "m_ua") if s in v)
-    return np.array([100.0 * max(0.0, abs(total / limits[key] - 1.0) - eta)
-                     for total, key in ((hand, "hand"), (arm, "hand_arm"))])
+    return np.array(
+        [100.0 * max(0.0, abs(total / limits[key] - 1.0) - eta) for total, key in ((hand, "hand"), (arm, "hand_arm"))]
+    )
 
 
-def fit(model: str, targets: Targets, start: params.ParameterSet, variant: str = "combined",
-        eta: float = 0.2, starts: int = 3, seed: int = 0, weights: dict[str, float] | None = None,
-        fixed: tuple[str, ...] = (), max_nfev: int = 600,
-        characteristic_hz: tuple[float, ...] = ()) -> FitResult:
+def fit(
+    model: str,
+    targets: Targets,
+    start: params.ParameterSet,
+    variant: str = "combined",
+    eta: float = 0.2,
+    starts: int = 3,
+    seed: int = 0,
+    weights: dict[str, float] | None = None,
+    fixed: tuple[str, ...] = (),
+    max_nfev: int = 600,
+    characteristic_hz: tuple[float, ...] = (),
+) -> FitResult:
     """Identify a model's parameters from targets (see module docstring).
 
     Parameters
@@ -348,8 +370,9 @@ def fit(model: str, targets: Targets, start: params.ParameterSet, variant: str =
     base = {k: q.value for k, q in params.resolve(start, ann).items()}
     unknown = [s for s in fixed if s not in ann.params]
     if unknown:
-        raise HavSimError(f"--fixed: {unknown[0]!r} is not a parameter of model {model!r} "
-                          f"(allowed: {', '.join(ann.params)})")
+        raise HavSimError(
+            f"--fixed: {unknown[0]!r} is not a parameter of model {model!r} (allowed: {', '.join(ann.params)})"
+        )
     symbols = [s for s in ann.params if s not in fixed]
     ev = _Evaluator(asm, ann, targets)
     keys = [k for k in targets.magnitude if k in ev.responses(base)]
@@ -361,8 +384,9 @@ def fit(model: str, targets: Targets, start: params.ParameterSet, variant: str =
     anthropometric = any(s in ann.params for s in _SEGMENT_MASSES + _HAND_MASSES)
     limits = _mass_limits(eta) if anthropometric else {}
     lo, hi = _bounds(symbols, base, limits, eta)
-    problem = _Residual(ev, targets, [k for k in keys if k in use], weights, characteristic_hz,
-                        limits, eta, base, symbols)
+    problem = _Residual(
+        ev, targets, [k for k in keys if k in use], weights, characteristic_hz, limits, eta, base, symbols
+    )
     best = _best_start(problem, np.log([base[s] for s in symbols]), lo, hi, starts, seed, max_nfev)
     values = problem.unpack(best.x)
     ev.keys = set(keys)
@@ -370,8 +394,19 @@ def fit(model: str, targets: Targets, start: params.ParameterSet, variant: str =
     rms = {k: float(np.sqrt(np.mean((np.abs(resp[k]) / targets.magnitude[k] - 1.0) ** 2))) for k in keys}
     penalty = float(0.5 * np.sum(_penalty(values, limits, eta) ** 2))
     usable = all(rms[k] <= USABLE_RMS for k in use)
-    return FitResult(values, float(best.cost), rms, variant, starts, bool(best.success), int(best.status),
-                     str(best.message), int(best.nfev), usable, penalty)
+    return FitResult(
+        values,
+        float(best.cost),
+        rms,
+        variant,
+        starts,
+        bool(best.success),
+        int(best.status),
+        str(best.message),
+        int(best.nfev),
+        usable,
+        penalty,
+    )
 
 
 class _Residual:
@@ -446,12 +481,26 @@ def _best_start(residual, x_start, lo, hi, starts: int, seed: int, max_nfev: int
     x_start = np.clip(x_start, lo + 1e-9, hi - 1e-9)
     best = None
     for i in range(starts):
-        x0 = x_start if i == 0 else np.clip(x_start + rng.normal(scale=math.log(1.4), size=x_start.size),
-                                            lo + 1e-9, hi - 1e-9)
+        x0 = (
+            x_start
+            if i == 0
+            else np.clip(x_start + rng.normal(scale=math.log(1.4), size=x_start.size), lo + 1e-9, hi - 1e-9)
+        )
         # tolerances at 1e-8 of the cost and step: well below the noise of any measured
         # target, and reached in a fraction of the evaluations 1e-12 would take
-        res = least_squares(residual, x0, jac=residual.jac, bounds=(lo, hi), method="trf", x_scale="jac",
-                            max_nfev=max_nfev, ftol=1e-8, xtol=1e-8, gtol=1e-8, diff_step=1e-6)
+        res = least_squares(
+            residual,
+            x0,
+            jac=residual.jac,
+            bounds=(lo, hi),
+            method="trf",
+            x_scale="jac",
+            max_nfev=max_nfev,
+            ftol=1e-8,
+            xtol=1e-8,
+            gtol=1e-8,
+            diff_step=1e-6,
+        )
         if best is None or res.cost < best.cost:
             best = res
     return best
@@ -463,13 +512,26 @@ def write_parameter_file(result: FitResult, model: str, path: Path, targets: Tar
     spec = mujoco.MjSpec.from_file(str(models.model_file(model)))
     ann = conventions.parse(spec)
     kinds = params.target_quantities(spec, ann)
-    unit = {"mass": "kg", "damping": "N*s/m", "rotational damping": "N*m*s/rad",
-            "stiffness": "N/m", "rotational stiffness": "N*m/rad"}
+    unit = {
+        "mass": "kg",
+        "damping": "N*s/m",
+        "rotational damping": "N*m*s/rad",
+        "stiffness": "N/m",
+        "rotational stiffness": "N*m/rad",
+    }
     name = spec.modelname or model
-    lines = ["# Parameters identified by hav-sim fit (Eqs. 4.22-4.24)", "[source]",
-             f'document = "hav-sim fit of {Path(targets.source).name}"',
-             f'column = "variant {result.variant}, {result.starts} starts, cost {result.cost:.6g}"', "",
-             "[selection]", f'model = "{name}"', f'basis = "{result.variant}"', "", "[parameters]"]
+    lines = [
+        "# Parameters identified by hav-sim fit (Eqs. 4.22-4.24)",
+        "[source]",
+        f'document = "hav-sim fit of {Path(targets.source).name}"',
+        f'column = "variant {result.variant}, {result.starts} starts, cost {result.cost:.6g}"',
+        "",
+        "[selection]",
+        f'model = "{name}"',
+        f'basis = "{result.variant}"',
+        "",
+        "[parameters]",
+    ]
     for s, v in result.values.items():
         lines.append(f'{s} = "{v:.10g} {unit[kinds[ann.params[s][0]]]}"')
     outputs.write_text(path, "\n".join(lines) + "\n", force)
@@ -483,8 +545,9 @@ def _with_values(model: str, start: params.ParameterSet, values: dict[str, float
     return ev
 
 
-def fitted_responses(model: str, start: params.ParameterSet, values: dict[str, float],
-                     targets: Targets) -> dict[str, np.ndarray]:
+def fitted_responses(
+    model: str, start: params.ParameterSet, values: dict[str, float], targets: Targets
+) -> dict[str, np.ndarray]:
     """The model's DPMI and transmissibilities at the targets' frequencies for given values."""
     return _with_values(model, start, values, targets).responses(values)
 

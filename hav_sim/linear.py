@@ -148,9 +148,9 @@ def base_motion_response(lin: LinearModel, freqs_hz: np.ndarray) -> np.ndarray:
     out[:, b] = 1.0
     # Batched solves, in chunks to bound memory for long line spectra.
     for s0 in range(0, freqs_hz.size, 4096):
-        w = 2.0 * np.pi * freqs_hz[s0:s0 + 4096, None, None]
+        w = 2.0 * np.pi * freqs_hz[s0 : s0 + 4096, None, None]
         D = lin.K[None] - w**2 * lin.M[None] + 1j * w * lin.C[None]
-        out[s0:s0 + 4096, f] = np.linalg.solve(D[:, ix[0], ix[1]], -D[:, f, b][..., None])[..., 0]
+        out[s0 : s0 + 4096, f] = np.linalg.solve(D[:, ix[0], ix[1]], -D[:, f, b][..., None])[..., 0]
     return out
 
 

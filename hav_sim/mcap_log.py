@@ -33,7 +33,8 @@ import struct
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, BinaryIO, Iterable
+from typing import Any, BinaryIO
+from collections.abc import Iterable
 
 import numpy as np
 import zstandard
@@ -78,8 +79,7 @@ _PRIMITIVES = {"sphere": "spheres", "cube": "cubes", "cylinder": "cylinders"}
 _MAGIC = b"\x89MCAP0\r\n"
 
 # What a cut or damaged file raises inside the mcap reader or our decoder.
-_CORRUPT = (McapError, struct.error, ValueError, KeyError, IndexError, EOFError,
-            zstandard.ZstdError, DecodeError)
+_CORRUPT = (McapError, struct.error, ValueError, KeyError, IndexError, EOFError, zstandard.ZstdError, DecodeError)
 
 _WIRE_VARINT, _WIRE_FIXED64, _WIRE_LEN, _WIRE_FIXED32 = 0, 1, 2, 5
 
@@ -260,45 +260,87 @@ def _preview_dtype(n_fields: int) -> np.dtype:
 # ---------------------------------------------------------------- Foxglove JSON schemas
 
 _NUMBER = {"type": "number"}
-_TIME = {"type": "object", "properties": {"sec": {"type": "integer", "minimum": 0},
-                                          "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999}}}
-_DURATION = {"type": "object", "properties": {"sec": {"type": "integer"},
-                                              "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999}}}
+_TIME = {
+    "type": "object",
+    "properties": {
+        "sec": {"type": "integer", "minimum": 0},
+        "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999},
+    },
+}
+_DURATION = {
+    "type": "object",
+    "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999}},
+}
 _VECTOR3 = {"type": "object", "properties": {k: _NUMBER for k in "xyz"}}
 _QUATERNION = {"type": "object", "properties": {k: _NUMBER for k in "xyzw"}}
 _COLOR = {"type": "object", "properties": {k: _NUMBER for k in "rgba"}}
 _POSE = {"type": "object", "properties": {"position": _VECTOR3, "orientation": _QUATERNION}}
 _PRIMITIVE = {"type": "object", "properties": {"pose": _POSE, "size": _VECTOR3, "color": _COLOR}}
-_CYLINDER = {"type": "object", "properties": {**_PRIMITIVE["properties"],
-                                              "bottom_scale": _NUMBER, "top_scale": _NUMBER}}
+_CYLINDER = {
+    "type": "object",
+    "properties": {**_PRIMITIVE["properties"], "bottom_scale": _NUMBER, "top_scale": _NUMBER},
+}
 _ANY_ARRAY = {"type": "array", "items": {"type": "object"}}
 
 FRAME_TRANSFORMS_SCHEMA = {
     "title": "foxglove.FrameTransforms",
     "type": "object",
-    "properties": {"transforms": {"type": "array", "items": {
-        "type": "object",
-        "properties": {"timestamp": _TIME, "parent_frame_id": {"type": "string"},
-                       "child_frame_id": {"type": "string"}, "translation": _VECTOR3,
-                       "rotation": _QUATERNION}}}},
+    "properties": {
+        "transforms": {
+            "type": "array",
+            "items": {
+                "type": "object",
+                "properties": {
+                    "timestamp": _TIME,
+                    "parent_frame_id": {"type": "string"},
+                    "child_frame_id": {"type": "string"},
+                    "translation": _VECTOR3,
+                    "rotation": _QUATERNION,
+                },
+            },
+        }
+    },
 }
 
 SCENE_UPDATE_SCHEMA = {
     "title": "foxglove.SceneUpdate",
     "type": "object",
     "properties": {
-        "deletions": {"type": "array", "items": {"type": "object", "properties": {
-            "timestamp": _TIME, "type": {"type": "integer"}, "id": {"type": "string"}}}},
-        "entities": {"type": "array", "items": {"type": "object", "properties": {
-            "timestamp": _TIME, "frame_id": {"type": "string"}, "id": {"type": "string"},
-            "lifetime": _DURATION, "frame_locked": {"type": "boolean"},
-            "metadata": {"type": "array", "items": {"type": "object", "properties": {
-                "key": {"type": "string"}, "value": {"type": "string"}}}},
-            "arrows": _ANY_ARRAY,
-            "cubes": {"type": "array", "items": _PRIMITIVE},
-            "spheres": {"type": "array", "items": _PRIMITIVE},
-            "cylinders": {"type": "array", "items": _CYLINDER},
-            "lines": _ANY_ARRAY, "triangles": _ANY_ARRAY, "texts": _ANY_ARRAY, "models": _ANY_ARRAY}}},
+        "deletions": {
+            "type": "array",
+            "items": {
+                "type": "object",
+                "properties": {"timestamp": _TIME, "type": {"type": "integer"}, "id": {"type": "string"}},
+            },
+        },
+        "entities": {
+            "type": "array",
+            "items": {
+                "type": "object",
+                "properties": {
+                    "timestamp": _TIME,
+                    "frame_id": {"type": "string"},
+                    "id": {"type": "string"},
+                    "lifetime": _DURATION,
+                    "frame_locked": {"type": "boolean"},
+                    "metadata": {
+                        "type": "array",
+                        "items": {
+                            "type": "object",
+                            "properties": {"key": {"type": "string"}, "value": {"type": "string"}},
+                        },
+                    },
+                    "arrows": _ANY_ARRAY,
+                    "cubes": {"type": "array", "items": _PRIMITIVE},
+                    "spheres": {"type": "array", "items": _PRIMITIVE},
+                    "cylinders": {"type": "array", "items": _CYLINDER},
+                    "lines": _ANY_ARRAY,
+                    "triangles": _ANY_ARRAY,
+                    "texts": _ANY_ARRAY,
+                    "models": _ANY_ARRAY,
+                },
+            },
+        },
     },
 }
 
@@ -379,8 +421,14 @@ def _check_attachments(attachments: Any) -> list[tuple[str, str, bytes]]:
     """(name, media_type, data) triples with unique names."""
     out, names = [], set()
     for item in attachments:
-        if (not isinstance(item, tuple) or len(item) != 3 or not isinstance(item[0], str) or not item[0]
-                or not isinstance(item[1], str) or not isinstance(item[2], (bytes, bytearray, memoryview))):
+        if (
+            not isinstance(item, tuple)
+            or len(item) != 3
+            or not isinstance(item[0], str)
+            or not item[0]
+            or not isinstance(item[1], str)
+            or not isinstance(item[2], (bytes, bytearray, memoryview))
+        ):
             raise HavSimError("attachments: each must be (name, media_type, data bytes)")
         if item[0] in names:
             raise HavSimError(f"attachments: duplicate name {item[0]}")
@@ -463,6 +511,7 @@ def interrupt(exc: BaseException) -> None:
 
 def _whole_records(method):
     """Run a LogWriter method with interrupts deferred to its end."""
+
     @functools.wraps(method)
     def wrapper(self, *args, **kwargs):
         _Deferral.depth += 1
@@ -474,6 +523,7 @@ def _whole_records(method):
                 exc, _Deferral.pending = _Deferral.pending, None
                 if method.__name__ != "close":  # closing already ends the run
                     raise exc
+
     return wrapper
 
 
@@ -509,9 +559,21 @@ class LogWriter:
     still finalized, with status ``complete = "false"`` and the exception as reason.
     """
 
-    def __init__(self, path, groups, *, sample_rate_hz: float, precision: str = "float32",
-                 metadata: dict[str, str], attachments=(), preview=(), preview_decimation: int = 10,
-                 frames=(), force: bool = False, compression: str = "lz4"):
+    def __init__(
+        self,
+        path,
+        groups,
+        *,
+        sample_rate_hz: float,
+        precision: str = "float32",
+        metadata: dict[str, str],
+        attachments=(),
+        preview=(),
+        preview_decimation: int = 10,
+        frames=(),
+        force: bool = False,
+        compression: str = "lz4",
+    ):
         self.path = Path(path)
         self._requested = self.path
         if compression not in COMPRESSIONS:
@@ -615,32 +677,46 @@ class LogWriter:
         ids = {}
         for group in self.groups:
             msg = _block_descriptor(message_name(group.topic), group.channels, field_type)
-            ids[group.topic] = self._protobuf_channel(group.topic, msg, "proto3", {
-                "units": json.dumps({c.name: c.unit for c in group.channels}),
-                "descriptions": json.dumps({c.name: c.description for c in group.channels}),
-                "sample_rate_hz": repr(self.sample_rate_hz),
-                "layout": BLOCK_LAYOUT,
-                "precision": self.precision,
-            })
+            ids[group.topic] = self._protobuf_channel(
+                group.topic,
+                msg,
+                "proto3",
+                {
+                    "units": json.dumps({c.name: c.unit for c in group.channels}),
+                    "descriptions": json.dumps({c.name: c.description for c in group.channels}),
+                    "sample_rate_hz": repr(self.sample_rate_hz),
+                    "layout": BLOCK_LAYOUT,
+                    "precision": self.precision,
+                },
+            )
         if self._preview:
             names = [name for _, _, name in self._preview]
             units = {name: self.groups[i].channels[k].unit for i, k, name in self._preview}
-            ids[PREVIEW_TOPIC] = self._protobuf_channel(PREVIEW_TOPIC, _preview_descriptor(names), "proto2", {
-                "units": json.dumps(units), "layout": "sample",
-                "sample_rate_hz": repr(self.sample_rate_hz / self.preview_decimation),
-            })
+            ids[PREVIEW_TOPIC] = self._protobuf_channel(
+                PREVIEW_TOPIC,
+                _preview_descriptor(names),
+                "proto2",
+                {
+                    "units": json.dumps(units),
+                    "layout": "sample",
+                    "sample_rate_hz": repr(self.sample_rate_hz / self.preview_decimation),
+                },
+            )
             self._preview_dtype = _preview_dtype(len(names))
         if self.frames:
             ids[TF_TOPIC] = self._json_channel(TF_TOPIC, FRAME_TRANSFORMS_SCHEMA)
         return ids  # /scene is registered by set_scene: no empty channel in logs without one
 
-    def _protobuf_channel(self, topic: str, msg: descriptor_pb2.DescriptorProto, syntax: str,
-                          metadata: dict[str, str]) -> int:
+    def _protobuf_channel(
+        self, topic: str, msg: descriptor_pb2.DescriptorProto, syntax: str, metadata: dict[str, str]
+    ) -> int:
         """Register a protobuf schema (binary FileDescriptorSet) and its channel."""
         schema_id = self._writer.register_schema(
-            name=f"{PACKAGE}.{msg.name}", encoding="protobuf", data=_file_descriptor_set(msg, syntax))
-        return self._writer.register_channel(topic=topic, message_encoding="protobuf",
-                                             schema_id=schema_id, metadata=metadata)
+            name=f"{PACKAGE}.{msg.name}", encoding="protobuf", data=_file_descriptor_set(msg, syntax)
+        )
+        return self._writer.register_channel(
+            topic=topic, message_encoding="protobuf", schema_id=schema_id, metadata=metadata
+        )
 
     def _json_channel(self, topic: str, schema: dict) -> int:
         """Register a Foxglove JSON schema and its channel."""
@@ -653,8 +729,9 @@ class LogWriter:
         """Add one message with log and publish time ``t_ns``."""
         channel_id = self._channel_ids[topic]
         self._sequence[channel_id] += 1
-        self._writer.add_message(channel_id=channel_id, log_time=t_ns, data=data,
-                                 publish_time=t_ns, sequence=self._sequence[channel_id])
+        self._writer.add_message(
+            channel_id=channel_id, log_time=t_ns, data=data, publish_time=t_ns, sequence=self._sequence[channel_id]
+        )
 
     def _check_open(self) -> None:
         """Refuse writes after close (the summary is already written)."""
@@ -693,8 +770,9 @@ class LogWriter:
         """Each group's block as (nch, n), C-contiguous, in the wire dtype."""
         if not isinstance(blocks, dict) or set(blocks) != {g.topic for g in self.groups}:
             got = sorted(blocks) if isinstance(blocks, dict) else type(blocks).__name__
-            raise HavSimError(f"write_block: blocks must have exactly the topics "
-                              f"{', '.join(g.topic for g in self.groups)}; got {got}")
+            raise HavSimError(
+                f"write_block: blocks must have exactly the topics {', '.join(g.topic for g in self.groups)}; got {got}"
+            )
         columns = []
         for group in self.groups:
             arr = _float_array(f"write_block: {group.topic}", blocks[group.topic], (None, len(group.channels)))
@@ -724,7 +802,7 @@ class LogWriter:
         times_ns = np.rint((t0_s + index / self.sample_rate_hz) * 1e9).astype(np.int64).tolist()
         buffer, size = records.tobytes(), records.dtype.itemsize
         for j, t_ns in enumerate(times_ns):
-            self._add(PREVIEW_TOPIC, t_ns, buffer[j * size:(j + 1) * size])
+            self._add(PREVIEW_TOPIC, t_ns, buffer[j * size : (j + 1) * size])
 
     @_whole_records
     def write_poses(self, t_s: np.ndarray, positions: np.ndarray, quaternions: np.ndarray) -> None:
@@ -750,10 +828,16 @@ class LogWriter:
             raise HavSimError("write_poses: t_s must be finite and >= 0")
         for t_ns, p_row, q_row in zip(np.rint(t * 1e9).astype(np.int64).tolist(), pos.tolist(), quat.tolist()):
             stamp = _stamp(t_ns)
-            transforms = [{"timestamp": stamp, "parent_frame_id": "world", "child_frame_id": frame,
-                           "translation": {"x": p[0], "y": p[1], "z": p[2]},
-                           "rotation": {"x": q[1], "y": q[2], "z": q[3], "w": q[0]}}
-                          for frame, p, q in zip(self.frames, p_row, q_row)]
+            transforms = [
+                {
+                    "timestamp": stamp,
+                    "parent_frame_id": "world",
+                    "child_frame_id": frame,
+                    "translation": {"x": p[0], "y": p[1], "z": p[2]},
+                    "rotation": {"x": q[1], "y": q[2], "z": q[3], "w": q[0]},
+                }
+                for frame, p, q in zip(self.frames, p_row, q_row)
+            ]
             self._add(TF_TOPIC, t_ns, _json_bytes({"transforms": transforms}))
 
     @_whole_records
@@ -813,28 +897,39 @@ class LogWriter:
     def _scene_entity(self, prim: Any) -> dict:
         """One ``foxglove.SceneEntity`` holding one primitive, locked to its frame."""
         if not isinstance(prim, dict) or not isinstance(prim.get("id"), str) or prim.get("type") not in _PRIMITIVES:
-            raise HavSimError(f"set_scene: each primitive needs a string 'id' and a 'type' in "
-                              f"{', '.join(_PRIMITIVES)}; got {prim!r}")
+            raise HavSimError(
+                f"set_scene: each primitive needs a string 'id' and a 'type' in {', '.join(_PRIMITIVES)}; got {prim!r}"
+            )
         frame = prim.get("frame_id", "world")
         if frame != "world" and frame not in self.frames:
             raise HavSimError(f"set_scene: {prim['id']}: frame_id {frame!r} is neither 'world' nor one of frames")
         pose = prim.get("pose", {})
         try:
             shape = {
-                "pose": {"position": _components(pose.get("position", {}), "xyz", 0.0),
-                         "orientation": _components(pose.get("orientation", {}), "xyzw", 0.0, w=1.0)},
+                "pose": {
+                    "position": _components(pose.get("position", {}), "xyz", 0.0),
+                    "orientation": _components(pose.get("orientation", {}), "xyzw", 0.0, w=1.0),
+                },
                 "size": _components(prim["size"], "xyz", None),
                 "color": _components(prim.get("color", {}), "rgba", 0.6, a=1.0),
             }
         except (KeyError, TypeError, ValueError, AttributeError):
-            raise HavSimError(f"set_scene: {prim['id']}: pose, size and color must be dicts of numbers "
-                              f"(size needs x, y, z)") from None
+            raise HavSimError(
+                f"set_scene: {prim['id']}: pose, size and color must be dicts of numbers (size needs x, y, z)"
+            ) from None
         if prim["type"] == "cylinder":
             shape.update(bottom_scale=1.0, top_scale=1.0)
-        entity = {"timestamp": _stamp(0), "frame_id": frame, "id": prim["id"], "lifetime": {"sec": 0, "nsec": 0},
-                  "frame_locked": True, "metadata": []}
-        entity.update({key: [] for key in ("arrows", "cubes", "spheres", "cylinders",
-                                           "lines", "triangles", "texts", "models")})
+        entity = {
+            "timestamp": _stamp(0),
+            "frame_id": frame,
+            "id": prim["id"],
+            "lifetime": {"sec": 0, "nsec": 0},
+            "frame_locked": True,
+            "metadata": [],
+        }
+        entity.update(
+            {key: [] for key in ("arrows", "cubes", "spheres", "cylinders", "lines", "triangles", "texts", "models")}
+        )
         entity[_PRIMITIVES[prim["type"]]].append(shape)
         return entity
 
@@ -854,9 +949,12 @@ class LogWriter:
         if self._closed:
             return
         self._closed = True
-        status = {"complete": "true" if complete else "false", "reason": " ".join(str(reason).split()),
-                  "samples": str(self._samples),
-                  "end_time_s": "" if self._end_time_s is None else repr(self._end_time_s)}
+        status = {
+            "complete": "true" if complete else "false",
+            "reason": " ".join(str(reason).split()),
+            "samples": str(self._samples),
+            "end_time_s": "" if self._end_time_s is None else repr(self._end_time_s),
+        }
         try:
             self._writer.add_metadata(STATUS_METADATA, status)
             self._writer.finish()
@@ -951,8 +1049,11 @@ class _BlockTopic:
         for fd in fds.file:
             for msg in fd.message_type:
                 if fd.package == package and msg.name == name:
-                    return {f.number: (f.name, _WIRE_DTYPES[f.type]) for f in msg.field
-                            if f.label == _FieldType.LABEL_REPEATED and f.type in _WIRE_DTYPES}
+                    return {
+                        f.number: (f.name, _WIRE_DTYPES[f.type])
+                        for f in msg.field
+                        if f.label == _FieldType.LABEL_REPEATED and f.type in _WIRE_DTYPES
+                    }
         raise ValueError(f"schema {schema.name} of {self.topic} has no message {name}")
 
     def add(self, data: bytes) -> None:
@@ -976,10 +1077,12 @@ class _BlockTopic:
         if order.size == 0:
             return {name: np.empty(0) for name in names}, np.empty(0)
         parts = [self.parts[j] for j in order]
-        times = np.concatenate([self.t0[j] + np.arange(p[0].size) / self.sample_rate_hz
-                                for j, p in zip(order, parts)])
-        channels = {name: np.concatenate([p[k] for p in parts], dtype=np.float64)
-                    for k, name in enumerate(names) if keep is None or keep(name)}
+        times = np.concatenate([self.t0[j] + np.arange(p[0].size) / self.sample_rate_hz for j, p in zip(order, parts)])
+        channels = {
+            name: np.concatenate([p[k] for p in parts], dtype=np.float64)
+            for k, name in enumerate(names)
+            if keep is None or keep(name)
+        }
         return channels, times
 
 
@@ -1003,8 +1106,12 @@ class _Contents:
 
 def _is_block_channel(schema: Schema | None, channel: McapChannel) -> bool:
     """A hav-sim block topic: protobuf with ``layout = block`` metadata."""
-    return (schema is not None and schema.encoding == "protobuf" and channel.message_encoding == "protobuf"
-            and channel.metadata.get("layout") == BLOCK_LAYOUT)
+    return (
+        schema is not None
+        and schema.encoding == "protobuf"
+        and channel.message_encoding == "protobuf"
+        and channel.metadata.get("layout") == BLOCK_LAYOUT
+    )
 
 
 def _ends_with_magic(f: BinaryIO) -> bool:
@@ -1027,8 +1134,7 @@ def _read_indexed(f: BinaryIO) -> _Contents | None:
         summary = reader.get_summary()
         if summary is None or not summary.chunk_indexes:
             return None
-        topics = [c.topic for c in summary.channels.values()
-                  if _is_block_channel(summary.schemas.get(c.schema_id), c)]
+        topics = [c.topic for c in summary.channels.values() if _is_block_channel(summary.schemas.get(c.schema_id), c)]
         for meta in reader.iter_metadata():
             contents.metadata[meta.name] = dict(meta.metadata)
         for att in reader.iter_attachments():
@@ -1067,7 +1173,7 @@ def _read_block_messages(f: BinaryIO, summary, contents: _Contents) -> None:
                 # Message record: opcode (1), length (8), channel (2), sequence (4),
                 # log time (8), publish time (8), then the payload.
                 length = struct.unpack_from("<Q", raw, moff + 1)[0]
-                topic.add(raw[moff + 31:moff + 9 + length])
+                topic.add(raw[moff + 31 : moff + 9 + length])
 
 
 def _record_body(f: BinaryIO, offset: int) -> bytes:
@@ -1124,8 +1230,7 @@ def _read_stream(f: BinaryIO, path: Path) -> _Contents:
                 contents.attachments[record.name] = bytes(record.data)
             good = f.tell()
     except _CORRUPT as exc:
-        contents.damage = (f"truncated or damaged after byte {good} of {path.stat().st_size} "
-                           f"({type(exc).__name__})")
+        contents.damage = f"truncated or damaged after byte {good} of {path.stat().st_size} ({type(exc).__name__})"
     return contents
 
 
@@ -1166,8 +1271,16 @@ def _assemble(path: Path, contents: _Contents, keep=None) -> Log:
     if not contents.blocks:
         why = f" (it is {contents.damage})" if contents.damage else ""
         raise HavSimError(f"input: {path} has no hav-sim block topics{why}")
-    log = Log(channels={}, units={}, time_s={}, sample_rate_hz=0.0, metadata=contents.metadata,
-              attachments=contents.attachments, complete=False, warnings=[])
+    log = Log(
+        channels={},
+        units={},
+        time_s={},
+        sample_rate_hz=0.0,
+        metadata=contents.metadata,
+        attachments=contents.attachments,
+        complete=False,
+        warnings=[],
+    )
     rates = set()
     for topic in sorted(contents.blocks.values(), key=lambda b: b.topic):
         channels, times = topic.assemble(keep)
@@ -1184,8 +1297,7 @@ def _assemble(path: Path, contents: _Contents, keep=None) -> Log:
     # A damaged file is never complete, even when the status record survived the cut.
     log.complete = contents.damage is None and status is not None and status.get("complete") == "true"
     if contents.damage:
-        log.warnings.append(f"input: {path} is {contents.damage}; read the complete chunks before it "
-                            f"({_extent(log)})")
+        log.warnings.append(f"input: {path} is {contents.damage}; read the complete chunks before it ({_extent(log)})")
     elif status is None:
         log.warnings.append(f"input: {path} has no {STATUS_METADATA} record; the run may not have finished")
     for message in log.warnings:

@@ -18,8 +18,9 @@ from numpy.lib.stride_tricks import sliding_window_view
 from hav_sim.errors import HavSimError
 
 
-def cross_spectra(reference: np.ndarray, outputs: np.ndarray, fs: float, resolution_hz: float,
-                  overlap: float = 0.5) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def cross_spectra(
+    reference: np.ndarray, outputs: np.ndarray, fs: float, resolution_hz: float, overlap: float = 0.5
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """One-sided Welch spectra G_xx, G_xy, G_yy (mean-removed Hann segments).
 
     Parameters
@@ -42,8 +43,10 @@ def cross_spectra(reference: np.ndarray, outputs: np.ndarray, fs: float, resolut
     nperseg = int(round(fs / resolution_hz))
     n = reference.shape[0]
     if nperseg < 8 or nperseg > n:
-        raise HavSimError(f"--resolution: {resolution_hz:g} Hz needs {nperseg} samples per segment, "
-                          f"but the analysed window holds {n}; use a resolution of at least {fs / n:.3g} Hz")
+        raise HavSimError(
+            f"--resolution: {resolution_hz:g} Hz needs {nperseg} samples per segment, "
+            f"but the analysed window holds {n}; use a resolution of at least {fs / n:.3g} Hz"
+        )
     step = max(1, int(round(nperseg * (1.0 - overlap))))
     from scipy.signal import get_window  # scipy.signal costs a run's start-up ~0.5 s; only analyses need it
 
@@ -61,7 +64,7 @@ def cross_spectra(reference: np.ndarray, outputs: np.ndarray, fs: float, resolut
     # A few segments at a time: small temporaries are reused by the allocator instead of
     # being mapped afresh (page faults cost more than the FFTs on these machines).
     for s0 in range(0, nseg, 8):
-        part = segs[:, s0:s0 + 8]
+        part = segs[:, s0 : s0 + 8]
         spec = np.fft.rfft(part * win, axis=2)
         # Removing each segment's mean after the FFT (FFT is linear) saves a pass.
         spec -= part.mean(axis=2)[..., None] * win_fft
@@ -128,7 +131,7 @@ def third_octave_centers(f_lo: float, f_hi: float) -> np.ndarray:
 
 def third_octave_edges(centers: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Lower and upper band edges f_c 10^(-1/20), f_c 10^(1/20)."""
-    return centers * 10 ** -0.05, centers * 10 ** 0.05
+    return centers * 10**-0.05, centers * 10**0.05
 
 
 def mean_power(x: np.ndarray, n_batches: int = 10) -> tuple[float, float]:
@@ -140,8 +143,9 @@ def mean_power(x: np.ndarray, n_batches: int = 10) -> tuple[float, float]:
     return float(x.mean()), float(batches.std(ddof=1) / np.sqrt(n_batches))
 
 
-def bin_lines(f: np.ndarray, per_line: np.ndarray, width_hz: float, f_lo: float, f_hi: float
-              ) -> tuple[np.ndarray, np.ndarray]:
+def bin_lines(
+    f: np.ndarray, per_line: np.ndarray, width_hz: float, f_lo: float, f_hi: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Narrow-band density from a line spectrum: per-line values summed in bins of ``width_hz``.
 
     Returns bin centres and density (value per Hz); the bins tile [f_lo, f_hi], so the

@@ -97,8 +97,9 @@ def modes(lin: LinearModel) -> list[Mode]:
     out = []
     for m in range(n):
         shape = phi[:, m] / phi[np.argmax(np.abs(phi[:, m])), m]
-        out.append(Mode(float(wn[m] / (2 * np.pi)), damped[m], float(zeta[m]), shape,
-                        names[int(np.argmax(np.abs(shape)))]))
+        out.append(
+            Mode(float(wn[m] / (2 * np.pi)), damped[m], float(zeta[m]), shape, names[int(np.argmax(np.abs(shape)))])
+        )
     return sorted(out, key=lambda md: -md.natural_hz)
 
 

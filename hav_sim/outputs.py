@@ -44,7 +44,7 @@ class OutputLock:
         self.what = what
         self._fd: int | None = None
 
-    def acquire(self) -> "OutputLock":
+    def acquire(self) -> OutputLock:
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
@@ -58,8 +58,10 @@ class OutputLock:
                 os.close(fd)
                 if exc.errno not in (errno.EAGAIN, errno.EACCES):
                     raise
-                raise HavSimError(f"{self.what}: {self.path} is being written by another hav-sim process "
-                                  f"(pid {holder}); wait for it to finish or choose another output") from None
+                raise HavSimError(
+                    f"{self.what}: {self.path} is being written by another hav-sim process "
+                    f"(pid {holder}); wait for it to finish or choose another output"
+                ) from None
             # The holder before us may have removed the lock file after we opened it:
             # then our lock is on a file nobody else sees; take the one on disk instead.
             try:
@@ -81,7 +83,7 @@ class OutputLock:
         os.close(self._fd)
         self._fd = None
 
-    def __enter__(self) -> "OutputLock":
+    def __enter__(self) -> OutputLock:
         return self.acquire()
 
     def __exit__(self, *exc) -> None:

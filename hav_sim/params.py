@@ -137,7 +137,7 @@ def _check_selection_words(path: Path, sel: dict, doc: dict) -> None:
     if "inherits" in sel and not isinstance(sel["inherits"], str):
         raise validate.fail(f"{path.name}: selection.inherits", sel["inherits"], "a parameter file name")
     if not isinstance(doc.get("source", {}), dict):
-        raise validate.fail(f"{path.name}: source", doc["source"], "a table, e.g. [source] table = \"Table 4.4\"")
+        raise validate.fail(f"{path.name}: source", doc["source"], 'a table, e.g. [source] table = "Table 4.4"')
 
 
 def load(path: str | Path, _chain: tuple[Path, ...] = ()) -> ParameterSet:
@@ -201,8 +201,12 @@ def available(folder: Path) -> list[ParameterSet]:
 
 
 def _describe(ps: ParameterSet) -> str:
-    bits = [ps.basis or "", f"grip {ps.grip_n:g} N" if ps.grip_n is not None else "",
-            f"push {ps.push_n:g} N" if ps.push_n is not None else "", ps.stage or ""]
+    bits = [
+        ps.basis or "",
+        f"grip {ps.grip_n:g} N" if ps.grip_n is not None else "",
+        f"push {ps.push_n:g} N" if ps.push_n is not None else "",
+        ps.stage or "",
+    ]
     return "/".join(b for b in bits if b) or ps.path.stem
 
 
@@ -260,8 +264,12 @@ def select(
 
 
 def _describe_request(basis, grip_n, push_n, stage) -> str:
-    bits = [f"basis {basis}" if basis else "", f"grip {grip_n:g} N" if grip_n is not None else "",
-            f"push {push_n:g} N" if push_n is not None else "", f"stage {stage}" if stage else ""]
+    bits = [
+        f"basis {basis}" if basis else "",
+        f"grip {grip_n:g} N" if grip_n is not None else "",
+        f"push {push_n:g} N" if push_n is not None else "",
+        f"stage {stage}" if stage else "",
+    ]
     return ", ".join(b for b in bits if b) or "defaults"
 
 
@@ -326,7 +334,9 @@ def resolve(ps: ParameterSet, ann: Annotations) -> dict[str, Quantity]:
         )
     missing = [k for k in ann.params if k not in values]
     if missing:
-        raise HavSimError(f"{ps.path.name}: parameters.{missing[0]} is missing (model {ps.model!r} needs {', '.join(ann.params)})")
+        raise HavSimError(
+            f"{ps.path.name}: parameters.{missing[0]} is missing (model {ps.model!r} needs {', '.join(ann.params)})"
+        )
     for symbol, q in values.items():
         if q.value <= 0:
             raise HavSimError(f"{ps.path.name}: parameters.{symbol} must be positive, got {q.text!r}")

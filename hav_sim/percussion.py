@@ -220,8 +220,12 @@ def _ringing(value: Any) -> tuple[tuple[float, float, float], ...]:
         raise HavSimError(f"ringing: got {_show(value)} (allowed: {allowed})")
     modes = []
     for mode in value:
-        if isinstance(mode, (str, bytes)) or not hasattr(mode, "__len__") or len(mode) != 3 \
-                or not all(_is_real(v) and math.isfinite(float(v)) for v in mode):
+        if (
+            isinstance(mode, (str, bytes))
+            or not hasattr(mode, "__len__")
+            or len(mode) != 3
+            or not all(_is_real(v) and math.isfinite(float(v)) for v in mode)
+        ):
             raise HavSimError(f"ringing: got {_show(mode)} (allowed: {allowed})")
         f, zeta, rel = (float(v) for v in mode)
         if not (f > 0 and 0 < zeta < 1 and rel >= 0):
@@ -236,8 +240,19 @@ def _parts_ratio(freqs: np.ndarray, phasors: np.ndarray) -> tuple[float, float]:
     return float(p.sum()), float((np.abs(w_h(freqs)) ** 2 * p).sum())
 
 
-def _calibrate(freqs: np.ndarray, phasors: np.ndarray, low: np.ndarray, a_rms: float, a_hw: float, *,
-               who: str, low_name: str, high_name: str, shape: str, allowed: str) -> tuple[np.ndarray, float, float]:
+def _calibrate(
+    freqs: np.ndarray,
+    phasors: np.ndarray,
+    low: np.ndarray,
+    a_rms: float,
+    a_hw: float,
+    *,
+    who: str,
+    low_name: str,
+    high_name: str,
+    shape: str,
+    allowed: str,
+) -> tuple[np.ndarray, float, float]:
     """Scale the low lines by A and the others by B so that a_rms and a_hw hold exactly.
 
     Returns the scaled phasors and (A, B). For the error message: ``who`` starts it, the
@@ -264,7 +279,8 @@ def _calibrate(freqs: np.ndarray, phasors: np.ndarray, low: np.ndarray, a_rms: f
         raise HavSimError(
             f"{who}: a_rms/a_hw = {a_rms:g}/{a_hw:g} m/s^2 cannot be reached with this {shape}; "
             f"a_hw/a_rms = {ratio:.4g} must lie strictly between that of the {low_name} ({r_low:.4g}) "
-            f"and that of the {high_name} ({r_high:.4g}), {why} (allowed: {allowed})")
+            f"and that of the {high_name} ({r_high:.4g}), {why} (allowed: {allowed})"
+        )
     scale = np.where(low, math.sqrt(a2), math.sqrt(b2))
     return phasors * scale, math.sqrt(a2), math.sqrt(b2)
 
@@ -277,8 +293,9 @@ def _largest_line_hz(freqs: np.ndarray, phasors: np.ndarray, below_hz: float) ->
 # --------------------------------------------------------------------------- chipping hammer
 
 
-def _blow_train(n_blows: int, period: float, duration: float, jitter: float, subharmonic: float,
-                rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+def _blow_train(
+    n_blows: int, period: float, duration: float, jitter: float, subharmonic: float, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray]:
     """Blow instants in [0, duration) and blow strengths.
 
     Timing and strength jitter are normal draws with std ``jitter`` (times in units of
@@ -296,8 +313,15 @@ def _blow_train(n_blows: int, period: float, duration: float, jitter: float, sub
     return instants, alternation * (1.0 + jitter * strength)
 
 
-def _impacts(t: np.ndarray, fs: float, duration: float, instants: np.ndarray, strengths: np.ndarray,
-             pulse_s: float, modes: tuple[tuple[float, float, float], ...]) -> np.ndarray:
+def _impacts(
+    t: np.ndarray,
+    fs: float,
+    duration: float,
+    instants: np.ndarray,
+    strengths: np.ndarray,
+    pulse_s: float,
+    modes: tuple[tuple[float, float, float], ...],
+) -> np.ndarray:
     """Periodic sum of the blows' half-sine pulses and modal ringing, sampled at ``t``."""
     n = t.size
     y = np.zeros(n)
@@ -318,16 +342,18 @@ def _impacts(t: np.ndarray, fs: float, duration: float, instants: np.ndarray, st
         wrap = 1.0 / (1.0 - np.exp(s * duration))
         length = min(duration, -math.log(RINGING_FLOOR) / (zeta * wn))
 
-        def ring(tau: np.ndarray, s: complex = s, wrap: complex = wrap, rel: float = rel,
-                 length: float = length) -> np.ndarray:
+        def ring(
+            tau: np.ndarray, s: complex = s, wrap: complex = wrap, rel: float = rel, length: float = length
+        ) -> np.ndarray:
             return np.where(tau < length, rel * (np.exp(s * tau) * wrap).imag, 0.0)
 
         _add_windows(y, fs, first, instants, strengths, length, ring)
     return y
 
 
-def _add_windows(y: np.ndarray, fs: float, first: np.ndarray, instants: np.ndarray, strengths: np.ndarray,
-                 length_s: float, shape) -> None:
+def _add_windows(
+    y: np.ndarray, fs: float, first: np.ndarray, instants: np.ndarray, strengths: np.ndarray, length_s: float, shape
+) -> None:
     """Add strength x shape(tau) over each blow's window of ``length_s`` into ``y``, in place."""
     n = y.size
     m = min(n, int(math.ceil(length_s * fs)) + 1)
@@ -339,8 +365,9 @@ def _add_windows(y: np.ndarray, fs: float, first: np.ndarray, instants: np.ndarr
         np.add.at(y, idx % n, strengths[sl, None] * shape(tau))
 
 
-def _recoil(t: np.ndarray, duration: float, instants: np.ndarray, impulses: np.ndarray, moments: np.ndarray,
-            amplitude: float) -> np.ndarray:
+def _recoil(
+    t: np.ndarray, duration: float, instants: np.ndarray, impulses: np.ndarray, moments: np.ndarray, amplitude: float
+) -> np.ndarray:
     """The housing's smooth recoil over each blow interval, sampled at ``t``.
 
     Within the interval D from a blow to the next, with phase phi = 2 pi tau / D:
@@ -372,10 +399,19 @@ def _recoil(t: np.ndarray, duration: float, instants: np.ndarray, impulses: np.n
     return piston - impulse[j] / d * (1.0 - np.cos(phase)) + g * np.sin(phase)
 
 
-def chipping_hammer(duration_s: float, *, blow_rate_hz: float, a_rms: float, a_hw: float, seed: int,
-                    jitter: float = 0.02, sample_rate_hz: float = 20000.0,
-                    ringing: Any = ((1400.0, 0.04, 1.0), (3100.0, 0.03, 0.5)), pulse_ms: float = 0.6,
-                    subharmonic: float = 0.15) -> Excitation:
+def chipping_hammer(
+    duration_s: float,
+    *,
+    blow_rate_hz: float,
+    a_rms: float,
+    a_hw: float,
+    seed: int,
+    jitter: float = 0.02,
+    sample_rate_hz: float = 20000.0,
+    ringing: Any = ((1400.0, 0.04, 1.0), (3100.0, 0.03, 0.5)),
+    pulse_ms: float = 0.6,
+    subharmonic: float = 0.15,
+) -> Excitation:
     """Handle acceleration of an electro-pneumatic chipping hammer, periodic over the run.
 
     Each blow is a half-sine impact pulse of width ``pulse_ms`` followed by the decaying
@@ -440,12 +476,24 @@ def chipping_hammer(duration_s: float, *, blow_rate_hz: float, a_rms: float, a_h
     linear in A^2 and B^2 and both targets hold exactly. The low part is scaled as a
     whole, so its shape, and with it the recoil-made peak at the blow rate, survives.
     """
-    return _hammer(None, duration_s, blow_rate_hz, a_rms, a_hw, seed, jitter, sample_rate_hz, ringing, pulse_ms,
-                   subharmonic)
+    return _hammer(
+        None, duration_s, blow_rate_hz, a_rms, a_hw, seed, jitter, sample_rate_hz, ringing, pulse_ms, subharmonic
+    )
 
 
-def _hammer(preset_name: str | None, duration_s: Any, blow_rate_hz: Any, a_rms: Any, a_hw: Any, seed: Any,
-            jitter: Any, sample_rate_hz: Any, ringing: Any, pulse_ms: Any, subharmonic: Any) -> Excitation:
+def _hammer(
+    preset_name: str | None,
+    duration_s: Any,
+    blow_rate_hz: Any,
+    a_rms: Any,
+    a_hw: Any,
+    seed: Any,
+    jitter: Any,
+    sample_rate_hz: Any,
+    ringing: Any,
+    pulse_ms: Any,
+    subharmonic: Any,
+) -> Excitation:
     """:func:`chipping_hammer`, recording ``preset_name`` (None: user parameters)."""
     duration = _positive("duration_s", duration_s, "s")
     rate = _positive("blow_rate_hz", blow_rate_hz, "Hz")
@@ -465,7 +513,8 @@ def _hammer(preset_name: str | None, duration_s: Any, blow_rate_hz: Any, a_rms: 
     if n_blows < 2:
         raise HavSimError(
             f"duration_s: {duration:g} s holds {duration * rate:.3g} blows at {rate:g} Hz "
-            f"(allowed: at least 2 blow periods, duration_s >= {1.5 / rate:.4g} s)")
+            f"(allowed: at least 2 blow periods, duration_s >= {1.5 / rate:.4g} s)"
+        )
     f_blow = n_blows / duration
     period = 1.0 / f_blow
     n = round(duration * fs_nominal)
@@ -474,14 +523,17 @@ def _hammer(preset_name: str | None, duration_s: Any, blow_rate_hz: Any, a_rms: 
     if KEEP_FRACTION * fs <= f_split:
         raise HavSimError(
             f"sample_rate_hz: {fs_nominal:g} Hz keeps lines only up to {KEEP_FRACTION * fs:g} Hz "
-            f"(allowed: > {f_split / KEEP_FRACTION:g} Hz, so that lines above 10 x blow rate = {f_split:g} Hz exist)")
+            f"(allowed: > {f_split / KEEP_FRACTION:g} Hz, so that lines above 10 x blow rate = {f_split:g} Hz exist)"
+        )
     if pulse_s > period / 2:
         raise HavSimError(
-            f"pulse_ms: got {_show(pulse_ms)} (allowed: 0 < pulse_ms <= half a blow period = {500 * period:g} ms)")
+            f"pulse_ms: got {_show(pulse_ms)} (allowed: 0 < pulse_ms <= half a blow period = {500 * period:g} ms)"
+        )
     if pulse_s * fs < MIN_PULSE_SAMPLES:
         raise HavSimError(
             f"pulse_ms: got {_show(pulse_ms)}, {pulse_s * fs:.3g} samples at {fs:g} Hz "
-            f"(allowed: pulse_ms >= {1e3 * MIN_PULSE_SAMPLES / fs:g} ms, or a higher sample_rate_hz)")
+            f"(allowed: pulse_ms >= {1e3 * MIN_PULSE_SAMPLES / fs:g} ms, or a higher sample_rate_hz)"
+        )
 
     rng = np.random.default_rng(seed)
     instants, strengths = _blow_train(n_blows, period, duration, jit, sub, rng)
@@ -507,15 +559,24 @@ def _hammer(preset_name: str | None, duration_s: Any, blow_rate_hz: Any, a_rms: 
     freqs, x = k[keep] / duration, 2.0 * spectrum[keep] / n
     low = freqs < f_split * (1 - 1e-12)  # the 10th harmonic itself belongs to the high part
     x, scale_low, scale_high = _calibrate(
-        freqs, x, low, a_rms, a_hw, who="chipping_hammer", low_name=f"lines below {f_split:g} Hz",
-        high_name=f"lines at or above {f_split:g} Hz", shape="pulse shape",
-        allowed="a_hw/a_rms in that range, or change pulse_ms, ringing or blow_rate_hz")
+        freqs,
+        x,
+        low,
+        a_rms,
+        a_hw,
+        who="chipping_hammer",
+        low_name=f"lines below {f_split:g} Hz",
+        high_name=f"lines at or above {f_split:g} Hz",
+        shape="pulse shape",
+        allowed="a_hw/a_rms in that range, or change pulse_ms, ringing or blow_rate_hz",
+    )
     peak = _largest_line_hz(freqs, x, PEAK_SEARCH_HZ)
     if abs(peak - f_blow) > 0.5 / duration:
         raise HavSimError(
             f"chipping_hammer: the largest line below {PEAK_SEARCH_HZ:g} Hz is at {peak:g} Hz, not at the blow "
             f"rate {f_blow:g} Hz (allowed: parameters whose spectrum peaks at the blow rate; lower subharmonic, "
-            f"or raise blow_rate_hz above {PEAK_SEARCH_HZ / SPLIT_FACTOR:g} Hz)")
+            f"or raise blow_rate_hz above {PEAK_SEARCH_HZ / SPLIT_FACTOR:g} Hz)"
+        )
 
     preset = None if preset_name is None else CHIPPING_HAMMER_PRESETS[preset_name]
     description = {
@@ -523,8 +584,9 @@ def _hammer(preset_name: str | None, duration_s: Any, blow_rate_hz: Any, a_rms: 
         "preset": preset_name,
         "source": preset.source if preset else "user parameters",
         "tool": HAMMER_TOOL,
-        "condition": None if preset is None else {k: v for k, v in asdict(preset).items()
-                                                   if k not in ("a_rms", "a_hw", "source")},
+        "condition": None
+        if preset is None
+        else {k: v for k, v in asdict(preset).items() if k not in ("a_rms", "a_hw", "source")},
         "blow_rate_hz": f_blow,
         "blow_rate_nominal_hz": rate,
         "blows_per_min": 60.0 * f_blow,
@@ -545,10 +607,17 @@ def _hammer(preset_name: str | None, duration_s: Any, blow_rate_hz: Any, a_rms: 
     return Excitation(HAMMER_KIND, freqs, x, duration, duration, description)
 
 
-def chipping_hammer_preset(name: str, duration_s: float, seed: int, *, jitter: float = 0.02,
-                           sample_rate_hz: float = 20000.0,
-                           ringing: Any = ((1400.0, 0.04, 1.0), (3100.0, 0.03, 0.5)), pulse_ms: float = 0.6,
-                           subharmonic: float = 0.15) -> Excitation:
+def chipping_hammer_preset(
+    name: str,
+    duration_s: float,
+    seed: int,
+    *,
+    jitter: float = 0.02,
+    sample_rate_hz: float = 20000.0,
+    ringing: Any = ((1400.0, 0.04, 1.0), (3100.0, 0.03, 0.5)),
+    pulse_ms: float = 0.6,
+    subharmonic: float = 0.15,
+) -> Excitation:
     """A Table 5.1 chipping-hammer condition (:data:`CHIPPING_HAMMER_PRESETS`).
 
     Parameters
@@ -568,15 +637,24 @@ def chipping_hammer_preset(name: str, duration_s: float, seed: int, *, jitter: f
         Blow rate and a_rms, a_hw of the preset, met exactly.
     """
     p = _preset(CHIPPING_HAMMER_PRESETS, name, "chipping_hammer")
-    return _hammer(name, duration_s, p.blow_rate_hz, p.a_rms, p.a_hw, seed, jitter, sample_rate_hz, ringing,
-                   pulse_ms, subharmonic)
+    return _hammer(
+        name, duration_s, p.blow_rate_hz, p.a_rms, p.a_hw, seed, jitter, sample_rate_hz, ringing, pulse_ms, subharmonic
+    )
 
 
 # --------------------------------------------------------------------------- tools
 
 
-def tool_spectrum(duration_s: float, *, operating_hz: float, a_hw: float, a_rms: float, seed: int,
-                  harmonics: int = 6, broadband: Any = (10.0, 2500.0)) -> Excitation:
+def tool_spectrum(
+    duration_s: float,
+    *,
+    operating_hz: float,
+    a_hw: float,
+    a_rms: float,
+    seed: int,
+    harmonics: int = 6,
+    broadband: Any = (10.0, 2500.0),
+) -> Excitation:
     """Band-limited spectral model of a power tool: tonal lines plus flat broadband.
 
     Parameters
@@ -615,8 +693,16 @@ def tool_spectrum(duration_s: float, *, operating_hz: float, a_hw: float, a_rms:
     return _tool(None, duration_s, operating_hz, a_hw, a_rms, seed, harmonics, broadband)
 
 
-def _tool(preset_name: str | None, duration_s: Any, operating_hz: Any, a_hw: Any, a_rms: Any, seed: Any,
-          harmonics: Any, broadband: Any) -> Excitation:
+def _tool(
+    preset_name: str | None,
+    duration_s: Any,
+    operating_hz: Any,
+    a_hw: Any,
+    a_rms: Any,
+    seed: Any,
+    harmonics: Any,
+    broadband: Any,
+) -> Excitation:
     """:func:`tool_spectrum`, recording ``preset_name`` (None: user parameters)."""
     duration = _positive("duration_s", duration_s, "s")
     f_op_nominal = _positive("operating_hz", operating_hz, "Hz")
@@ -628,7 +714,8 @@ def _tool(preset_name: str | None, duration_s: Any, operating_hz: Any, a_hw: Any
     k_op = round(f_op_nominal * duration)
     if k_op < 1:
         raise HavSimError(
-            f"operating_hz: got {_show(operating_hz)} (allowed: >= {0.5 / duration:g} Hz, one line 1/duration_s)")
+            f"operating_hz: got {_show(operating_hz)} (allowed: >= {0.5 / duration:g} Hz, one line 1/duration_s)"
+        )
     tonal = k_op * np.arange(1, n_harm + 1)
     k1 = max(1, math.ceil(band[0] * duration * (1 - 1e-12)))
     k2 = math.floor(band[1] * duration * (1 + 1e-12))
@@ -636,7 +723,8 @@ def _tool(preset_name: str | None, duration_s: Any, operating_hz: Any, a_hw: Any
     if broad.size == 0:
         raise HavSimError(
             f"broadband: {band[0]:g}-{band[1]:g} Hz holds no line k/{duration:g} s besides the tonal ones "
-            f"(allowed: a band wider than the line spacing {1 / duration:g} Hz)")
+            f"(allowed: a band wider than the line spacing {1 / duration:g} Hz)"
+        )
     rng = np.random.default_rng(seed)
     tonal_x = np.exp(1j * rng.uniform(-np.pi, np.pi, n_harm)) / np.arange(1, n_harm + 1)
     broad_x = np.exp(1j * rng.uniform(-np.pi, np.pi, broad.size))
@@ -647,10 +735,18 @@ def _tool(preset_name: str | None, duration_s: Any, operating_hz: Any, a_hw: Any
     low = np.concatenate([np.ones(n_harm, bool), np.zeros(broad.size, bool)])[order]
     f_op = k_op / duration
     x, scale_tonal, scale_broad = _calibrate(
-        freqs, x, low, a_rms, a_hw, who="tool", low_name=f"tonal lines ({n_harm} x {f_op:g} Hz)",
-        high_name=f"broadband part ({band[0]:g}-{band[1]:g} Hz)", shape="tonal/broadband split",
+        freqs,
+        x,
+        low,
+        a_rms,
+        a_hw,
+        who="tool",
+        low_name=f"tonal lines ({n_harm} x {f_op:g} Hz)",
+        high_name=f"broadband part ({band[0]:g}-{band[1]:g} Hz)",
+        shape="tonal/broadband split",
         allowed="a_hw/a_rms in that range, or move the broadband edges (a higher band lowers its "
-                "a_hw/a_rms) or change harmonics")
+        "a_hw/a_rms) or change harmonics",
+    )
 
     preset = None if preset_name is None else TOOL_PRESETS[preset_name]
     description = {
@@ -672,8 +768,7 @@ def _tool(preset_name: str | None, duration_s: Any, operating_hz: Any, a_hw: Any
     return Excitation(TOOL_KIND, freqs, x, duration, duration, description)
 
 
-def tool_preset(name: str, duration_s: float, seed: int, *, harmonics: int = 6,
-                broadband: Any = None) -> Excitation:
+def tool_preset(name: str, duration_s: float, seed: int, *, harmonics: int = 6, broadband: Any = None) -> Excitation:
     """A Table 5.7 tool (:data:`TOOL_PRESETS`).
 
     Parameters
@@ -695,8 +790,16 @@ def tool_preset(name: str, duration_s: float, seed: int, *, harmonics: int = 6,
         Operating frequency, a_hw and a_rms of the preset, met exactly.
     """
     p = _preset(TOOL_PRESETS, name, "tool")
-    return _tool(name, duration_s, p.operating_hz, p.a_hw, p.a_rms, seed, harmonics,
-                 p.broadband if broadband is None else broadband)
+    return _tool(
+        name,
+        duration_s,
+        p.operating_hz,
+        p.a_hw,
+        p.a_rms,
+        seed,
+        harmonics,
+        p.broadband if broadband is None else broadband,
+    )
 
 
 # --------------------------------------------------------------------------- configuration
@@ -707,8 +810,10 @@ CONFIG_KEYS = {
     "chipping_hammer": ("preset", "blow_rate_hz", "blows_per_min", "a_rms", "a_hw", *_HAMMER_SHAPE),
     "tool": ("preset", "operating_hz", "a_hw", "a_rms", *_TOOL_SHAPE),
 }
-_EXPLICIT = {"chipping_hammer": ("blow_rate_hz", "blows_per_min", "a_rms", "a_hw"),
-             "tool": ("operating_hz", "a_hw", "a_rms")}
+_EXPLICIT = {
+    "chipping_hammer": ("blow_rate_hz", "blows_per_min", "a_rms", "a_hw"),
+    "tool": ("operating_hz", "a_hw", "a_rms"),
+}
 
 
 def from_config(cfg: dict, duration_s: float, seed: int) -> Excitation:
@@ -745,19 +850,22 @@ def from_config(cfg: dict, duration_s: float, seed: int) -> Excitation:
         for key in explicit:
             if key in cfg:
                 raise HavSimError(
-                    f"excitation.{key}: given together with preset (allowed: either preset or {', '.join(explicit)})")
+                    f"excitation.{key}: given together with preset (allowed: either preset or {', '.join(explicit)})"
+                )
     else:
         required = ("a_rms", "a_hw") if kind == "chipping_hammer" else explicit
         if kind == "chipping_hammer" and ("blow_rate_hz" in cfg) == ("blows_per_min" in cfg):
             raise HavSimError(
                 "excitation.blow_rate_hz: give exactly one of blow_rate_hz, blows_per_min "
-                f"(allowed: with a_rms and a_hw, or a preset: {', '.join(CHIPPING_HAMMER_PRESETS)})")
+                f"(allowed: with a_rms and a_hw, or a preset: {', '.join(CHIPPING_HAMMER_PRESETS)})"
+            )
         for key in required:
             if key not in cfg:
                 presets = CHIPPING_HAMMER_PRESETS if kind == "chipping_hammer" else TOOL_PRESETS
                 raise HavSimError(
                     f"excitation.{key}: required for type {kind!r} without a preset "
-                    f"(allowed: {', '.join(explicit)}, or a preset: {', '.join(presets)})")
+                    f"(allowed: {', '.join(explicit)}, or a preset: {', '.join(presets)})"
+                )
     duration = _positive("duration_s", duration_s, "s")  # the run's, not an excitation key
     kwargs = {k: v for k, v in cfg.items() if k != "type"}
     kwargs.setdefault("seed", seed)

@@ -141,11 +141,11 @@ class Excitation:
             self._check_nyquist(dt)
             return self._motion_fft(n_period, n, offset)
         if self.frequencies_hz.size > DIRECT_MAX_COMPONENTS:
-            ratio = ("no period" if self.period_s is None
-                     else f"period_s/dt = {self.period_s / dt:.10g}, not an integer")
+            ratio = "no period" if self.period_s is None else f"period_s/dt = {self.period_s / dt:.10g}, not an integer"
             raise HavSimError(
                 f"dt: {dt:g} s gives {ratio}, and direct summation is limited to {DIRECT_MAX_COMPONENTS} "
-                f"components (this excitation has {self.frequencies_hz.size}; allowed: dt = period_s / N)")
+                f"components (this excitation has {self.frequencies_hz.size}; allowed: dt = period_s / N)"
+            )
         return self._motion_direct(dt, n, offset)
 
     def _fft_length(self, dt: float) -> int | None:
@@ -160,7 +160,8 @@ class Excitation:
         if f_max >= nyquist:
             raise HavSimError(
                 f"dt: the band reaches {f_max:g} Hz, not below the Nyquist frequency {nyquist:g} Hz of dt = {dt:g} s "
-                f"(allowed: dt < {0.5 / f_max:g} s)")
+                f"(allowed: dt < {0.5 / f_max:g} s)"
+            )
 
     def _motion_phasors(self, shift: np.ndarray) -> np.ndarray:
         """Phasors of z, v, a (rows) after multiplying by ``shift``."""
@@ -188,7 +189,7 @@ class Excitation:
         for i0 in range(0, n, chunk):
             t = offset + dt * np.arange(i0, min(n, i0 + chunk))
             e = np.exp(2j * np.pi * np.outer(t, self.frequencies_hz))
-            out[:, i0:i0 + t.size] = (e @ zva.T).real.T
+            out[:, i0 : i0 + t.size] = (e @ zva.T).real.T
         return out[0], out[1], out[2]
 
     # ---- levels and spectra
@@ -244,7 +245,7 @@ def _tile(one_period: np.ndarray, n: int) -> np.ndarray:
     out = np.empty(n)
     for i0 in range(0, n, one_period.size):
         m = min(one_period.size, n - i0)
-        out[i0:i0 + m] = one_period[:m]
+        out[i0 : i0 + m] = one_period[:m]
     return out
 
 
@@ -264,6 +265,5 @@ def config_kind(cfg: Any, config_keys: dict[str, tuple[str, ...]]) -> tuple[str,
     allowed = config_keys[kind]
     for key in cfg:
         if key != "type" and key not in allowed:
-            raise HavSimError(
-                f"excitation.{key}: unknown key for type {kind!r} (allowed: type, {', '.join(allowed)})")
+            raise HavSimError(f"excitation.{key}: unknown key for type {kind!r} (allowed: type, {', '.join(allowed)})")
     return kind, allowed

@@ -85,8 +85,9 @@ def equalize(asm: assembly.Assembly, target: excitation.Excitation) -> excitatio
     """
     r = biodynamics.respond(asm, target.frequencies_hz)
     to_cap = biodynamics.grip_motion(asm, r)
-    return replace(target, phasors=target.phasors / to_cap,
-                   description={**target.description, "equalized_at": "grip (cap)"})
+    return replace(
+        target, phasors=target.phasors / to_cap, description={**target.description, "equalized_at": "grip (cap)"}
+    )
 
 
 def assemble(scn: Scenario) -> assembly.Assembly:
@@ -151,15 +152,23 @@ def build(scn: Scenario) -> Prepared:
 
 
 def versions() -> dict[str, str]:
-    return {"hav_sim": __version__, "mujoco": mujoco.__version__, "numpy": np.__version__,
-            "scipy": scipy.__version__, "mcap": getattr(mcap, "__version__", "unknown"),
-            "python": platform.python_version(), "platform": platform.platform()}
+    return {
+        "hav_sim": __version__,
+        "mujoco": mujoco.__version__,
+        "numpy": np.__version__,
+        "scipy": scipy.__version__,
+        "mcap": getattr(mcap, "__version__", "unknown"),
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+    }
 
 
 def _metadata(prep: Prepared) -> dict[str, str]:
     scn, asm, dm = prep.scenario, prep.assembly, prep.driven
-    param_info = {role: {"file": str(ps.path), "source": ps.source, "values_si": asm.values[role]}
-                  for role, ps in asm.parameter_sets.items()}
+    param_info = {
+        role: {"file": str(ps.path), "source": ps.source, "values_si": asm.values[role]}
+        for role, ps in asm.parameter_sets.items()
+    }
     meta = {
         "scenario_name": scn.name,
         "scenario_path": str(scn.path or ""),
@@ -180,19 +189,25 @@ def _metadata(prep: Prepared) -> dict[str, str]:
         "contacts": json.dumps({k: list(v[1]) for k, v in asm.annotations.contacts.items()}),
         "dampers": json.dumps({t["name"]: t["c"] for t in simulate.logged_dampers(dm)}),
         "versions": json.dumps(versions()),
-        "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "created_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
         "command": " ".join(sys.argv),
     }
     if dm.tool is not None:
-        meta["push_preload"] = ("hand-arm tendon rest lengths shifted so the arm presses the handle with push_n "
-                                "at qpos = 0")
+        meta["push_preload"] = (
+            "hand-arm tendon rest lengths shifted so the arm presses the handle with push_n at qpos = 0"
+        )
     return meta
 
 
 def _tool_summary(prep: Prepared) -> dict:
     ts = prep.driven.tool
-    return {"kind": "tool", "tool": Path(prep.scenario.tool.model).stem, "blows_per_min": ts.blows_per_min,
-            "crank_hz": ts.crank_hz, "push_n": ts.push_n}
+    return {
+        "kind": "tool",
+        "tool": Path(prep.scenario.tool.model).stem,
+        "blows_per_min": ts.blows_per_min,
+        "crank_hz": ts.crank_hz,
+        "push_n": ts.push_n,
+    }
 
 
 def _attachments(prep: Prepared) -> list[tuple[str, str, bytes]]:
@@ -216,9 +231,13 @@ def _scene(dm: simulate.DrivenModel) -> list[dict]:
     """Foxglove scene primitives for the model's geoms, attached to their bodies' frames."""
     m = dm.assembly.model
     prims = []
-    kinds = {int(mujoco.mjtGeom.mjGEOM_SPHERE): "sphere", int(mujoco.mjtGeom.mjGEOM_CAPSULE): "cylinder",
-             int(mujoco.mjtGeom.mjGEOM_CYLINDER): "cylinder", int(mujoco.mjtGeom.mjGEOM_BOX): "cube",
-             int(mujoco.mjtGeom.mjGEOM_ELLIPSOID): "sphere"}
+    kinds = {
+        int(mujoco.mjtGeom.mjGEOM_SPHERE): "sphere",
+        int(mujoco.mjtGeom.mjGEOM_CAPSULE): "cylinder",
+        int(mujoco.mjtGeom.mjGEOM_CYLINDER): "cylinder",
+        int(mujoco.mjtGeom.mjGEOM_BOX): "cube",
+        int(mujoco.mjtGeom.mjGEOM_ELLIPSOID): "sphere",
+    }
     for g in range(m.ngeom):
         kind = kinds.get(int(m.geom_type[g]))
         body = int(m.geom_bodyid[g])
@@ -230,13 +249,24 @@ def _scene(dm: simulate.DrivenModel) -> list[dict]:
         elif kind == "cube":
             size = {"x": 2 * sx, "y": 2 * sy, "z": 2 * sz}
         else:  # capsule or cylinder: radius, half-length
-            size = {"x": 2 * sx, "y": 2 * sx, "z": 2 * sy + (2 * sx if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_CAPSULE else 0)}
+            size = {
+                "x": 2 * sx,
+                "y": 2 * sx,
+                "z": 2 * sy + (2 * sx if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_CAPSULE else 0),
+            }
         w, x, y, z = m.geom_quat[g]
         px, py, pz = m.geom_pos[g]
         r, gg, b, a = m.geom_rgba[g]
-        prims.append({"frame_id": mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, body), "id": f"geom{g}", "type": kind,
-                      "pose": {"position": {"x": px, "y": py, "z": pz}, "orientation": {"x": x, "y": y, "z": z, "w": w}},
-                      "size": size, "color": {"r": r, "g": gg, "b": b, "a": a}})
+        prims.append(
+            {
+                "frame_id": mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, body),
+                "id": f"geom{g}",
+                "type": kind,
+                "pose": {"position": {"x": px, "y": py, "z": pz}, "orientation": {"x": x, "y": y, "z": z, "w": w}},
+                "size": size,
+                "color": {"r": r, "g": gg, "b": b, "a": a},
+            }
+        )
     return prims
 
 
@@ -258,12 +288,18 @@ def _poses(dm: simulate.DrivenModel, q: np.ndarray, amplification: float):
 def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     w1, x1, y1, z1 = a.T
     w2, x2, y2, z2 = b.T
-    return np.column_stack([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
+    return np.column_stack(
+        [
+            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+        ]
+    )
 
 
 def default_output(scn: Scenario) -> Path:
-    stamp = _dt.datetime.now(_dt.timezone.utc).strftime("%Y%m%dT%H%M%SZ")
+    stamp = _dt.datetime.now(_dt.UTC).strftime("%Y%m%dT%H%M%SZ")
     return Path("logs") / f"{scn.name}-{stamp}.mcap"
 
 
@@ -291,18 +327,33 @@ def run_scenario(scn: Scenario, out: Path, force: bool = False, progress=None) -
     preview = [(topic, c.name) for topic in topics for c in groups[topic]]
     pose_every = int(round(sim.output_rate_hz / lc.pose_rate_hz))
     t_wall = time.perf_counter()
-    writer = LogWriter(out, [Group(topic, tuple(chans)) for topic, chans in groups.items()],
-                       sample_rate_hz=sim.output_rate_hz, precision=lc.precision,
-                       metadata=_metadata(prep), attachments=_attachments(prep), preview=preview,
-                       preview_decimation=int(round(sim.output_rate_hz / lc.preview_rate_hz)),
-                       frames=[b["name"] for b in dm.bodies], force=force, compression=lc.compression)
+    writer = LogWriter(
+        out,
+        [Group(topic, tuple(chans)) for topic, chans in groups.items()],
+        sample_rate_hz=sim.output_rate_hz,
+        precision=lc.precision,
+        metadata=_metadata(prep),
+        attachments=_attachments(prep),
+        preview=preview,
+        preview_decimation=int(round(sim.output_rate_hz / lc.preview_rate_hz)),
+        frames=[b["name"] for b in dm.bodies],
+        force=force,
+        compression=lc.compression,
+    )
     tool_log = _ToolLog(prep, writer) if dm.tool is not None else None
     energy = None
     with writer:
         writer.set_scene(_scene(dm))
         try:
-            for block in simulate.run(dm, prep.excitation, sim.duration_s, sim.output_rate_hz, lc.block_s, progress,
-                                      tool_log.state if tool_log else None):
+            for block in simulate.run(
+                dm,
+                prep.excitation,
+                sim.duration_s,
+                sim.output_rate_hz,
+                lc.block_s,
+                progress,
+                tool_log.state if tool_log else None,
+            ):
                 writer.write_block(block.t0, block.data)
                 idx = np.arange(0, block.q.shape[0], pose_every)
                 pos, quat = _poses(dm, block.q[idx], lc.pose_amplification)
@@ -328,15 +379,18 @@ def run_scenario(scn: Scenario, out: Path, force: bool = False, progress=None) -
 
 #: JSON schema of the per-blow messages on ``/hav/blows`` (Foxglove-readable).
 BLOW_SCHEMA = {
-    "title": "hav_sim.Blow", "type": "object",
+    "title": "hav_sim.Blow",
+    "type": "object",
     "properties": {
         "time_s": {"type": "number", "description": "contact onset, s"},
         "impact_velocity_m_s": {"type": "number", "description": "striker velocity at impact, m/s"},
         "energy_j": {"type": "number", "description": "blow energy (striker kinetic energy at impact), J"},
         "peak_force_n": {"type": "number", "description": "peak striker-chisel contact force, N"},
         "duration_s": {"type": "number", "description": "contact duration, s"},
-        "contact_step_energy_j": {"type": "number",
-                                  "description": "striker kinetic energy at the first step inside the contact, J"},
+        "contact_step_energy_j": {
+            "type": "number",
+            "description": "striker kinetic energy at the first step inside the contact, J",
+        },
         "interval_s": {"type": "number", "description": "time since the previous blow, s"},
     },
 }
@@ -354,7 +408,7 @@ class _ToolLog:
     def block(self, block: simulate.Block) -> None:
         self.handle.append(block.data["/hav/drive"][:, 2])
         blows = self.state.blows
-        for i, b in enumerate(blows[self.written:], start=self.written):
+        for i, b in enumerate(blows[self.written :], start=self.written):
             interval = b.time_s - blows[i - 1].time_s if i > 0 else 0.0
             self.writer.write_event("/hav/blows", BLOW_SCHEMA, b.time_s, {**b.__dict__, "interval_s": interval})
         self.written = len(blows)
@@ -363,18 +417,31 @@ class _ToolLog:
         sim, ts, state = self.prep.scenario.simulation, self.prep.driven.tool, self.state
         stats = blow_statistics(state.blows, sim.settle_s, ts.crank_hz)
         warnings = _tool_warnings(stats, state, ts)
-        self.writer.add_metadata("hav_sim.tool", {
-            "blow_statistics": json.dumps(stats), "warnings": json.dumps(warnings),
-            "energy_ledger_j": json.dumps({"motor_work": state.energy_in_j, "stored_change": state.stored_change_j,
-                                           "dissipated": state.dissipated_j, "residual": state.residual_j}),
-            "vent_open_fraction": repr(state.vent_open_fraction),
-            "retainer_fraction": repr(state.retainer_fraction),
-            "buffer_open_fraction": repr(state.buffer_open_fraction)})
-        lines = [f"blows: {stats['blows']} after the settle time, "
-                 f"{stats.get('blow_rate_hz', 0):.3f} Hz at a crank frequency of {ts.crank_hz:.3f} Hz; "
-                 f"blow energy {stats.get('energy_j_mean', 0):.2f} J, impact velocity "
-                 f"{stats.get('impact_velocity_m_s_mean', 0):.2f} m/s, "
-                 f"peak force {stats.get('peak_force_n_mean', 0) / 1e3:.1f} kN"]
+        self.writer.add_metadata(
+            "hav_sim.tool",
+            {
+                "blow_statistics": json.dumps(stats),
+                "warnings": json.dumps(warnings),
+                "energy_ledger_j": json.dumps(
+                    {
+                        "motor_work": state.energy_in_j,
+                        "stored_change": state.stored_change_j,
+                        "dissipated": state.dissipated_j,
+                        "residual": state.residual_j,
+                    }
+                ),
+                "vent_open_fraction": repr(state.vent_open_fraction),
+                "retainer_fraction": repr(state.retainer_fraction),
+                "buffer_open_fraction": repr(state.buffer_open_fraction),
+            },
+        )
+        lines = [
+            f"blows: {stats['blows']} after the settle time, "
+            f"{stats.get('blow_rate_hz', 0):.3f} Hz at a crank frequency of {ts.crank_hz:.3f} Hz; "
+            f"blow energy {stats.get('energy_j_mean', 0):.2f} J, impact velocity "
+            f"{stats.get('impact_velocity_m_s_mean', 0):.2f} m/s, "
+            f"peak force {stats.get('peak_force_n_mean', 0) / 1e3:.1f} kN"
+        ]
         return lines + [f"warning: {w}" for w in warnings]
 
     def handle_vibration(self) -> tuple[float, float]:
@@ -382,7 +449,7 @@ class _ToolLog:
         from hav_sim import weighting
 
         sim = self.prep.scenario.simulation
-        acc = np.concatenate(self.handle)[int(round(sim.settle_s * sim.output_rate_hz)):]
+        acc = np.concatenate(self.handle)[int(round(sim.settle_s * sim.output_rate_hz)) :]
         return weighting.a_hw_of_lines(*metrics.line_spectrum(acc, sim.output_rate_hz))
 
 
@@ -397,26 +464,38 @@ def blow_statistics(blows: list, t_from: float, crank_hz: float) -> dict:
     vel = np.array([b.impact_velocity_m_s for b in sel])
     peak = np.array([b.peak_force_n for b in sel])
     rate = (len(sel) - 1) / (times[-1] - times[0])
-    return {"blows": len(sel), "crank_hz": crank_hz, "blow_rate_hz": float(rate),
-            "blows_per_revolution": float(rate / crank_hz),
-            "energy_j_mean": float(energy.mean()), "energy_j_std": float(energy.std()),
-            "contact_step_energy_j_mean": float(first_step.mean()),
-            "impact_velocity_m_s_mean": float(vel.mean()), "peak_force_n_mean": float(peak.mean()),
-            "interval_s_cv": float(np.std(np.diff(times)) / np.mean(np.diff(times))),
-            "on_workpiece_fraction": float(np.mean([b.on_workpiece for b in sel]))}
+    return {
+        "blows": len(sel),
+        "crank_hz": crank_hz,
+        "blow_rate_hz": float(rate),
+        "blows_per_revolution": float(rate / crank_hz),
+        "energy_j_mean": float(energy.mean()),
+        "energy_j_std": float(energy.std()),
+        "contact_step_energy_j_mean": float(first_step.mean()),
+        "impact_velocity_m_s_mean": float(vel.mean()),
+        "peak_force_n_mean": float(peak.mean()),
+        "interval_s_cv": float(np.std(np.diff(times)) / np.mean(np.diff(times))),
+        "on_workpiece_fraction": float(np.mean([b.on_workpiece for b in sel])),
+    }
 
 
 def _tool_warnings(stats: dict, state, ts) -> list[str]:
     """Operating problems worth a line in the log and on the command line."""
     out = []
     if state.vent_open_fraction > 0.05:
-        out.append(f"the idle port was open {100 * state.vent_open_fraction:.0f} % of the time: the push force "
-                   f"{ts.push_n:g} N is too small to keep the tool on the workpiece (it lifts off and idles)")
+        out.append(
+            f"the idle port was open {100 * state.vent_open_fraction:.0f} % of the time: the push force "
+            f"{ts.push_n:g} N is too small to keep the tool on the workpiece (it lifts off and idles)"
+        )
     if state.retainer_fraction > 0.0:
-        out.append(f"the chisel hung on its retainer {100 * state.retainer_fraction:.1f} % of the time: "
-                   f"the tool jumps off the workpiece at {ts.push_n:g} N push")
+        out.append(
+            f"the chisel hung on its retainer {100 * state.retainer_fraction:.1f} % of the time: "
+            f"the tool jumps off the workpiece at {ts.push_n:g} N push"
+        )
     bpr = stats.get("blows_per_revolution")
     if bpr is None or abs(bpr - 1.0) > 0.01:
-        out.append(f"irregular operation: {stats['blows']} blows, "
-                   f"{bpr if bpr is not None else 0:.3g} blows per crank revolution (a working hammer strikes once)")
+        out.append(
+            f"irregular operation: {stats['blows']} blows, "
+            f"{bpr if bpr is not None else 0:.3g} blows per crank revolution (a working hammer strikes once)"
+        )
     return out

@@ -18,7 +18,8 @@ from __future__ import annotations
 import textwrap
 from functools import partial
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
+from collections.abc import Callable
 
 import numpy as np
 from matplotlib.axes import Axes
@@ -95,8 +96,9 @@ def _title(result: dict[str, Any], what: str) -> str:
     return head + "\n" + textwrap.fill(str(params), 110)
 
 
-def _figure(result: dict[str, Any], what: str, nrows: int = 1, ncols: int = 1,
-            size: tuple[float, float] = (9.0, 6.5)) -> tuple[Figure, np.ndarray]:
+def _figure(
+    result: dict[str, Any], what: str, nrows: int = 1, ncols: int = 1, size: tuple[float, float] = (9.0, 6.5)
+) -> tuple[Figure, np.ndarray]:
     """A constrained-layout figure with its title and a flat array of axes."""
     fig = Figure(figsize=size, layout="constrained")
     axes = np.atleast_1d(fig.subplots(nrows, ncols, squeeze=False).ravel())
@@ -119,8 +121,7 @@ def _legend(ax: Axes, **kwargs: Any) -> None:
 # --------------------------------------------------------------------------- FRF figures
 
 
-def _magnitude_phase(axes: np.ndarray, f: Any, curve: dict[str, Any] | None, label: str,
-                     style: dict[str, Any]) -> None:
+def _magnitude_phase(axes: np.ndarray, f: Any, curve: dict[str, Any] | None, label: str, style: dict[str, Any]) -> None:
     """One FRF on a log-log magnitude axis and a semilog-x phase axis."""
     if not curve or curve.get("magnitude") is None:
         return
@@ -237,15 +238,22 @@ def transmissibility_figure(result: dict[str, Any], scale: str = "linear") -> Fi
             colour = f"C{sites.index(site) % 10}"
             _transmissibility_curve(ax, f, curve, f"{site} {a}, estimated", {**_ESTIMATED, "color": colour}, scale)
             if model.get("frequency_hz") is not None and name in model_curves:
-                _transmissibility_curve(ax, model["frequency_hz"], model_curves[name], f"{site} {a}, model",
-                                        {**_MODEL, "color": colour}, scale)
+                _transmissibility_curve(
+                    ax,
+                    model["frequency_hz"],
+                    model_curves[name],
+                    f"{site} {a}, model",
+                    {**_MODEL, "color": colour},
+                    scale,
+                )
         _label(ax, FREQ_LABEL, f"Transmissibility along {axis}_h {DIMENSIONLESS}")
         _legend(ax, ncols=2)
     return fig
 
 
-def _transmissibility_curve(ax: Axes, f: Any, curve: dict[str, Any], label: str, style: dict[str, Any],
-                            scale: str) -> None:
+def _transmissibility_curve(
+    ax: Axes, f: Any, curve: dict[str, Any], label: str, style: dict[str, Any], scale: str
+) -> None:
     x, y = _array(f), _array(curve["magnitude"])
     if style.get("marker"):
         style = {**style, "markevery": _markevery(len(x))}
@@ -294,8 +302,7 @@ def coherence_figure(result: dict[str, Any]) -> Figure:
     ax = axes[0]
     x = _array(f)
     for i, (name, (values, style)) in enumerate(curves.items()):
-        ax.semilogx(np.where(x > 0, x, np.nan), _array(values), style, color=f"C{i % 10}", label=name,
-                    linewidth=1.2)
+        ax.semilogx(np.where(x > 0, x, np.nan), _array(values), style, color=f"C{i % 10}", label=name, linewidth=1.2)
     ax.set_ylim(0.0, 1.05)
     _label(ax, FREQ_LABEL, f"Coherence γ² {DIMENSIONLESS}")
     _legend(ax, ncols=2, loc="lower left")
@@ -416,8 +423,15 @@ def _vpa_bars(ax: Axes, result: dict[str, Any], names: list[str]) -> None:
 
     if time:
         err = values(sigma) if sigma else None
-        ax.bar(x - width / 2, values(time), width, yerr=err, capsize=3, color="C0",
-               label=f"time domain, ±1σ (total {_total(time)} mW)")
+        ax.bar(
+            x - width / 2,
+            values(time),
+            width,
+            yerr=err,
+            capsize=3,
+            color="C0",
+            label=f"time domain, ±1σ (total {_total(time)} mW)",
+        )
     if freq:
         ax.bar(x + width / 2, values(freq), width, color="C1", label=f"frequency domain (total {_total(freq)} mW)")
     if result.get("vpa_dpmi_mw") is not None:
@@ -446,8 +460,13 @@ def _difference_bars(ax: Axes, result: dict[str, Any], names: list[str]) -> None
     diffs = [percent_difference(t, f) for _, t, f in rows]
     heights = _array(diffs)
     x = np.arange(len(rows))
-    bars = ax.bar(x, np.nan_to_num(heights), 0.6, color=["C2" if i < len(names) else "C3" for i in x],
-                  label="(time − frequency) / frequency")
+    bars = ax.bar(
+        x,
+        np.nan_to_num(heights),
+        0.6,
+        color=["C2" if i < len(names) else "C3" for i in x],
+        label="(time − frequency) / frequency",
+    )
     ax.bar_label(bars, ["—" if d is None else f"{d:+.1f}" for d in diffs], fontsize=7, padding=2)
     ax.axhline(0.0, color="k", linewidth=0.8)
     ax.set_xticks(x, [r[0] for r in rows])
@@ -509,12 +528,20 @@ def excitation_psd_figure(result: dict[str, Any]) -> Figure:
     ax = axes[0]
     _band_span(ax, result)
     a_rms, a_hw = result.get("a_rms"), result.get("a_hw")
-    ax.loglog(*_log_safe(f, _array(_require(result, "excitation_psd", "psd"))), color="C0", linewidth=1.0,
-              label="unweighted" + (f", a_rms = {a_rms:.2f} m/s²" if a_rms is not None else ""))
+    ax.loglog(
+        *_log_safe(f, _array(_require(result, "excitation_psd", "psd"))),
+        color="C0",
+        linewidth=1.0,
+        label="unweighted" + (f", a_rms = {a_rms:.2f} m/s²" if a_rms is not None else ""),
+    )
     weighted = _get(result, "excitation_psd", "psd_weighted")
     if weighted is not None:
-        ax.loglog(*_log_safe(f, _array(weighted)), color="C3", linewidth=1.0,
-                  label="W_h-weighted" + (f", a_hw = {a_hw:.2f} m/s²" if a_hw is not None else ""))
+        ax.loglog(
+            *_log_safe(f, _array(weighted)),
+            color="C3",
+            linewidth=1.0,
+            label="W_h-weighted" + (f", a_hw = {a_hw:.2f} m/s²" if a_hw is not None else ""),
+        )
     _label(ax, FREQ_LABEL, "Acceleration PSD ((m/s²)²/Hz)")
     _legend(ax, loc="lower left")
     return fig
@@ -540,8 +567,9 @@ def third_octave_acceleration_figure(result: dict[str, Any]) -> Figure:
     ax.loglog(*_log_safe(centres, rms), "o-", color="C0", markersize=3, linewidth=1.0, label="unweighted")
     weighted = _get(result, "third_octave_acceleration", "weighted_rms")
     if weighted is not None:
-        ax.loglog(*_log_safe(centres, _array(weighted)), "s-", color="C3", markersize=3, linewidth=1.0,
-                  label="W_h-weighted")
+        ax.loglog(
+            *_log_safe(centres, _array(weighted)), "s-", color="C3", markersize=3, linewidth=1.0, label="W_h-weighted"
+        )
     _label(ax, "One-third-octave band centre frequency (Hz)", "Band rms acceleration (m/s²)")
     _legend(ax, loc="lower left")
     return fig
@@ -566,23 +594,35 @@ def _has_frf(result: dict[str, Any], key: str) -> bool:
 _FIGURES: dict[str, tuple[Callable[[dict[str, Any]], Figure], Callable[[dict[str, Any]], bool]]] = {
     "dpmi": (dpmi_figure, lambda r: _has_frf(r, "dpmi")),
     "apparent_mass": (apparent_mass_figure, lambda r: _has_frf(r, "apparent_mass")),
-    "transmissibility_linear": (partial(transmissibility_figure, scale="linear"),
-                                lambda r: _has_frf(r, "transmissibility")),
-    "transmissibility_log": (partial(transmissibility_figure, scale="log"),
-                             lambda r: _has_frf(r, "transmissibility")),
+    "transmissibility_linear": (
+        partial(transmissibility_figure, scale="linear"),
+        lambda r: _has_frf(r, "transmissibility"),
+    ),
+    "transmissibility_log": (partial(transmissibility_figure, scale="log"), lambda r: _has_frf(r, "transmissibility")),
     "coherence": (coherence_figure, lambda r: _has(r, "frf", "frequency_hz") and bool(_coherence_curves(r))),
-    "vpa_spectra": (vpa_spectra_figure,
-                    lambda r: _has(r, "vpa_spectra", "frequency_hz")
-                    and (_has(r, "vpa_spectra", "time_w_per_hz") or _has(r, "vpa_spectra", "frequency_w_per_hz"))),
+    "vpa_spectra": (
+        vpa_spectra_figure,
+        lambda r: (
+            _has(r, "vpa_spectra", "frequency_hz")
+            and (_has(r, "vpa_spectra", "time_w_per_hz") or _has(r, "vpa_spectra", "frequency_w_per_hz"))
+        ),
+    ),
     "vpa_distribution": (vpa_bar_figure, lambda r: _has(r, "vpa_time_mw") or _has(r, "vpa_frequency_mw")),
-    "vpa_third_octave": (vpa_third_octave_figure,
-                         lambda r: _has(r, "vpa_third_octave", "center_hz")
-                         and (_has(r, "vpa_third_octave", "time_mw") or _has(r, "vpa_third_octave", "frequency_mw"))),
-    "excitation_psd": (excitation_psd_figure,
-                       lambda r: _has(r, "excitation_psd", "frequency_hz") and _has(r, "excitation_psd", "psd")),
-    "acceleration_third_octave": (third_octave_acceleration_figure,
-                                  lambda r: _has(r, "third_octave_acceleration", "center_hz")
-                                  and _has(r, "third_octave_acceleration", "rms")),
+    "vpa_third_octave": (
+        vpa_third_octave_figure,
+        lambda r: (
+            _has(r, "vpa_third_octave", "center_hz")
+            and (_has(r, "vpa_third_octave", "time_mw") or _has(r, "vpa_third_octave", "frequency_mw"))
+        ),
+    ),
+    "excitation_psd": (
+        excitation_psd_figure,
+        lambda r: _has(r, "excitation_psd", "frequency_hz") and _has(r, "excitation_psd", "psd"),
+    ),
+    "acceleration_third_octave": (
+        third_octave_acceleration_figure,
+        lambda r: _has(r, "third_octave_acceleration", "center_hz") and _has(r, "third_octave_acceleration", "rms"),
+    ),
 }
 
 #: Every figure name :func:`make_figures` knows, in the order it writes them.
@@ -626,8 +666,14 @@ def make_figures(result: dict[str, Any], outdir: Path, fmt: str = "png", dpi: in
     return written
 
 
-def fit_figure(frequency_hz, targets: dict, fitted: dict, title: str, target_phase: dict | None = None,
-               fitted_phase: dict | None = None) -> Figure:
+def fit_figure(
+    frequency_hz,
+    targets: dict,
+    fitted: dict,
+    title: str,
+    target_phase: dict | None = None,
+    fitted_phase: dict | None = None,
+) -> Figure:
     """Target vs fitted responses (hav-sim fit): magnitude, and phase where the target has one.
 
     One row per response; a second column shows the phase (deg) of the responses whose
@@ -687,7 +733,9 @@ def vpa_vs_ahw_figure(a_hw, vpa_mw, fit: tuple[float, float, float] | None, titl
     grid = np.geomspace(lo, hi, 50)
     if fit is not None:
         a, b, r2 = fit
-        ax.loglog(grid, a * grid**b, "-", color="C0", label=f"fit: VPA = {a:.4g} $a_{{hw}}^{{{b:.3g}}}$, $R^2$ = {r2:.3f}")
+        ax.loglog(
+            grid, a * grid**b, "-", color="C0", label=f"fit: VPA = {a:.4g} $a_{{hw}}^{{{b:.3g}}}$, $R^2$ = {r2:.3f}"
+        )
     for (name, (a, b)), colour in zip(THESIS_VPA_LAWS.items(), ("C1", "C2")):
         ax.loglog(grid, a * grid**b, "--", color=colour, label=f"{name}: {a:g} $a_{{hw}}^{{{b:g}}}$")
     _label(ax, "$a_{hw}$ (m/s²)", "total VPA (mW)")

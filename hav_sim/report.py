@@ -22,8 +22,17 @@ from urllib.parse import quote
 SUBSTRUCTURES = ("fingers", "palm", "hand_back", "wrist", "elbow", "shoulder", "trunk")
 
 #: The keys of ``summary.json``, in the order written.
-SUMMARY_KEYS = ("a_rms", "a_hw", "band_hz", "vpa_time_mw", "vpa_frequency_mw", "vpa_dpmi_mw",
-                "frf", "warnings", "complete")
+SUMMARY_KEYS = (
+    "a_rms",
+    "a_hw",
+    "band_hz",
+    "vpa_time_mw",
+    "vpa_frequency_mw",
+    "vpa_dpmi_mw",
+    "frf",
+    "warnings",
+    "complete",
+)
 
 #: Captions of the figures :func:`hav_sim.plots.make_figures` names; others use their name.
 FIGURE_CAPTIONS = {
@@ -175,8 +184,7 @@ def vpa_table(result: dict[str, Any]) -> str:
     dpmi_total = result.get("vpa_dpmi_mw")
     if not time and not freq and dpmi_total is None:
         return "_No VPA values in this result._"
-    lines = ["| substructure | time domain (mW) | frequency domain (mW) | difference (%) |",
-             "|---|---:|---:|---:|"]
+    lines = ["| substructure | time domain (mW) | frequency domain (mW) | difference (%) |", "|---|---:|---:|---:|"]
     for name, row in _vpa_values(result):
         label = {"total": "**total**"}.get(name, substructure_label(name))
         lines.append(_vpa_row(label, *row))
@@ -266,8 +274,11 @@ def _completeness_lines(result: dict[str, Any]) -> list[str]:
     """The visible warning for a truncated or stopped log, and the analysis warnings."""
     lines = []
     if result.get("complete") is False:
-        lines += ["> **⚠ WARNING: incomplete log.** The run stopped or the file is truncated; "
-                  "every value below comes from the recorded part only.", ""]
+        lines += [
+            "> **⚠ WARNING: incomplete log.** The run stopped or the file is truncated; "
+            "every value below comes from the recorded part only.",
+            "",
+        ]
     warnings = result.get("warnings") or []
     if warnings:
         lines += ["## Warnings", ""] + [f"- ⚠ {w}" for w in warnings] + [""]
@@ -279,36 +290,47 @@ def _setup_rows(result: dict[str, Any]) -> list[tuple[str, str]]:
     location = result.get("location")
     window = result.get("window_s")
     resolution = _finite(result.get("resolution_hz"))
-    rows = [("scenario", result.get("scenario") or _DASH),
-            ("parameter set", result.get("parameters") or _DASH),
-            ("log", f"`{result['log']}`" if result.get("log") else _DASH),
-            ("log complete", complete),
-            ("analysis band", _range(result.get("band_hz"), "Hz")),
-            ("analysis window", _range(window, "s")),
-            ("frequency resolution", f"{resolution:g} Hz" if resolution is not None else _DASH),
-            ("response location", _LOCATIONS.get(location, location) if location else _DASH)]
+    rows = [
+        ("scenario", result.get("scenario") or _DASH),
+        ("parameter set", result.get("parameters") or _DASH),
+        ("log", f"`{result['log']}`" if result.get("log") else _DASH),
+        ("log complete", complete),
+        ("analysis band", _range(result.get("band_hz"), "Hz")),
+        ("analysis window", _range(window, "s")),
+        ("frequency resolution", f"{resolution:g} Hz" if resolution is not None else _DASH),
+        ("response location", _LOCATIONS.get(location, location) if location else _DASH),
+    ]
     return rows
 
 
 def _excitation_lines(result: dict[str, Any]) -> list[str]:
-    rows = [("a_rms (unweighted)", f"{_fmt(result.get('a_rms'))} m/s²"),
-            ("a_hw (ISO 5349-1 W_h)", f"{_fmt(result.get('a_hw'))} m/s²")]
+    rows = [
+        ("a_rms (unweighted)", f"{_fmt(result.get('a_rms'))} m/s²"),
+        ("a_hw (ISO 5349-1 W_h)", f"{_fmt(result.get('a_hw'))} m/s²"),
+    ]
     lines = ["## Excitation", ""] + _table(rows) + [""]
     exposure = result.get("exposure")
     if exposure:
-        rows = [("daily exposure", f"{_fmt(exposure.get('hours'))} h"),
-                ("A(8)", f"{_fmt(exposure.get('a8_m_s2'))} m/s²"),
-                ("verdict", exposure.get("verdict") or _DASH)]
+        rows = [
+            ("daily exposure", f"{_fmt(exposure.get('hours'))} h"),
+            ("A(8)", f"{_fmt(exposure.get('a8_m_s2'))} m/s²"),
+            ("verdict", exposure.get("verdict") or _DASH),
+        ]
         lines += ["### Daily exposure (ISO 5349-1)", ""] + _table(rows) + [""]
     return lines
 
 
 def _vpa_lines(result: dict[str, Any]) -> list[str]:
-    return ["## Vibration power absorption", "",
-            vpa_table(result), "",
-            "Time domain: dissipated power of the logged damper velocities (± the 1σ statistical "
-            "uncertainty of the estimate). Frequency domain: the model under the logged PSD "
-            "(Eq. 5.1). Difference = (time − frequency) / frequency.", ""]
+    return [
+        "## Vibration power absorption",
+        "",
+        vpa_table(result),
+        "",
+        "Time domain: dissipated power of the logged damper velocities (± the 1σ statistical "
+        "uncertainty of the estimate). Frequency domain: the model under the logged PSD "
+        "(Eq. 5.1). Difference = (time − frequency) / frequency.",
+        "",
+    ]
 
 
 def _figure_lines(figures: dict[str, Path] | None, outdir: Path) -> list[str]:

@@ -87,15 +87,17 @@ class Scenario:
     tool: ToolConfig | None = None
     overrides: dict = field(default_factory=dict)
 
-    def with_overrides(self, **changes: Any) -> "Scenario":
+    def with_overrides(self, **changes: Any) -> Scenario:
         """Apply command-line overrides (duration_s, settle_s, seed, integrator, timestep_s)."""
         given = {k: v for k, v in changes.items() if v is not None}
         if not given:
             return self
         fixed = self.excitation.get("seed")
         if "seed" in given and fixed is not None and given["seed"] != fixed:
-            raise HavSimError(f"--seed: the scenario fixes excitation.seed = {fixed}, which the excitation would "
-                              f"use instead of {given['seed']} (allowed: --seed {fixed}, or remove excitation.seed)")
+            raise HavSimError(
+                f"--seed: the scenario fixes excitation.seed = {fixed}, which the excitation would "
+                f"use instead of {given['seed']} (allowed: --seed {fixed}, or remove excitation.seed)"
+            )
         sim = _simulation({**self.simulation.__dict__, **given}, "command line")
         return replace(self, simulation=sim, overrides={**self.overrides, **given})
 
@@ -103,8 +105,17 @@ class Scenario:
 _TYPES = {float: (int, float), int: (int,), str: (str,), bool: (bool,)}
 
 
-def _get(table: dict, key: str, kind: type, where: str, default=None, choices=None, positive=False, minimum=None,
-         maximum=None):
+def _get(
+    table: dict,
+    key: str,
+    kind: type,
+    where: str,
+    default=None,
+    choices=None,
+    positive=False,
+    minimum=None,
+    maximum=None,
+):
     if key not in table:
         return default
     value = table[key]
@@ -152,12 +163,16 @@ def _model(t: dict, base: Path | None) -> ModelConfig:
             raise HavSimError('model.hand_arm: "none" (the bare handle) needs model.drive = "fixture"')
         hand = None
         if any(k in t for k in ("fit", "grip_n", "push_n", "stage", "params")):
-            raise HavSimError('model.hand_arm: "none" takes no hand-arm parameters (fit, grip_n, push_n, stage, params)')
+            raise HavSimError(
+                'model.hand_arm: "none" takes no hand-arm parameters (fit, grip_n, push_n, stage, params)'
+            )
     elif hand not in models.HAND_ARM_MODELS:
         candidate = (base / hand) if base is not None and not Path(hand).is_absolute() else Path(hand)
         if not (candidate.suffix == ".xml" and candidate.is_file()):
-            raise HavSimError(f"model.hand_arm: unknown model {hand!r}; choose one of "
-                              f"{', '.join(models.HAND_ARM_MODELS)}, none (bare handle) or the path of an MJCF .xml file")
+            raise HavSimError(
+                f"model.hand_arm: unknown model {hand!r}; choose one of "
+                f"{', '.join(models.HAND_ARM_MODELS)}, none (bare handle) or the path of an MJCF .xml file"
+            )
         hand = str(candidate.resolve())
     par = _get(t, "params", str, w)
     if par is not None:
@@ -169,7 +184,7 @@ def _model(t: dict, base: Path | None) -> ModelConfig:
     fn = _get(t, "handle_fn_hz", float, w, minimum=validate.MIN_HANDLE_FN_HZ, maximum=validate.MAX_HANDLE_FN_HZ)
     equalize = _get(t, "equalize", bool, w, False)
     if drive != "fixture" and (handle is not None or fn is not None or equalize):
-        raise HavSimError("model.handle, model.handle_fn_hz and model.equalize need model.drive = \"fixture\"")
+        raise HavSimError('model.handle, model.handle_fn_hz and model.equalize need model.drive = "fixture"')
     if drive == "tool" and hand is None:
         raise HavSimError('model.hand_arm: a free-running tool (model.drive = "tool") needs a hand-arm model')
     return ModelConfig(
@@ -191,7 +206,7 @@ def _timestep(t: dict, where: str, default: float | str) -> float | str:
     if t.get("timestep_s") == "auto":
         return "auto"
     if isinstance(t.get("timestep_s"), str):
-        raise HavSimError(f"{where}.timestep_s: {t['timestep_s']!r} is not allowed; give \"auto\" or a time in s")
+        raise HavSimError(f'{where}.timestep_s: {t["timestep_s"]!r} is not allowed; give "auto" or a time in s')
     h = _get(t, "timestep_s", float, where, default, positive=True)
     if isinstance(h, float) and h < validate.MIN_TIMESTEP_S:
         raise HavSimError(f"{where}.timestep_s: must be >= {validate.MIN_TIMESTEP_S:g} s, got {h!r}")
@@ -207,18 +222,21 @@ def _simulation(t: dict, where: str = "simulation") -> SimulationConfig:
         seed=_get(t, "seed", int, where, d.seed, minimum=0),
         integrator=_get(t, "integrator", str, where, d.integrator, choices=INTEGRATORS),
         timestep_s=_timestep(t, where, d.timestep_s),
-        output_rate_hz=_get(t, "output_rate_hz", float, where, d.output_rate_hz, positive=True,
-                            maximum=validate.MAX_OUTPUT_RATE_HZ),
+        output_rate_hz=_get(
+            t, "output_rate_hz", float, where, d.output_rate_hz, positive=True, maximum=validate.MAX_OUTPUT_RATE_HZ
+        ),
     )
-    validate.run_size(sim.duration_s, sim.output_rate_hz, None if sim.timestep_s == "auto" else sim.timestep_s,
-                      where)
+    validate.run_size(sim.duration_s, sim.output_rate_hz, None if sim.timestep_s == "auto" else sim.timestep_s, where)
     if sim.settle_s >= sim.duration_s:
-        raise HavSimError(f"{where}.settle_s: must be shorter than duration_s = {sim.duration_s:g} s, "
-                          f"got {sim.settle_s:g} s")
+        raise HavSimError(
+            f"{where}.settle_s: must be shorter than duration_s = {sim.duration_s:g} s, got {sim.settle_s:g} s"
+        )
     ratio = 1.0 if sim.timestep_s == "auto" else 1.0 / (sim.timestep_s * sim.output_rate_hz)
     if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
-        raise HavSimError(f"{where}.output_rate_hz: must divide the step rate 1/timestep_s = "
-                          f"{1 / sim.timestep_s:g} Hz by a whole number, got {sim.output_rate_hz:g} Hz")
+        raise HavSimError(
+            f"{where}.output_rate_hz: must divide the step rate 1/timestep_s = "
+            f"{1 / sim.timestep_s:g} Hz by a whole number, got {sim.output_rate_hz:g} Hz"
+        )
     return sim
 
 
@@ -232,19 +250,22 @@ def _log(t: dict, sim: SimulationConfig) -> LogConfig:
         compression=_get(t, "compression", str, w, d.compression, choices=COMPRESSIONS),
         preview_rate_hz=_get(t, "preview_rate_hz", float, w, d.preview_rate_hz, positive=True),
         pose_rate_hz=_get(t, "pose_rate_hz", float, w, d.pose_rate_hz, positive=True),
-        pose_amplification=_get(t, "pose_amplification", float, w, d.pose_amplification, positive=True,
-                                maximum=1e6),
+        pose_amplification=_get(t, "pose_amplification", float, w, d.pose_amplification, positive=True, maximum=1e6),
     )
     for key in ("preview_rate_hz", "pose_rate_hz"):
         rate = getattr(log, key)
         ratio = sim.output_rate_hz / rate
         if rate > sim.output_rate_hz or abs(ratio - round(ratio)) > 1e-9 * ratio:
-            raise HavSimError(f"log.{key}: must divide simulation.output_rate_hz = {sim.output_rate_hz:g} Hz "
-                              f"by a whole number, got {rate:g} Hz")
+            raise HavSimError(
+                f"log.{key}: must divide simulation.output_rate_hz = {sim.output_rate_hz:g} Hz "
+                f"by a whole number, got {rate:g} Hz"
+            )
     per_block = log.block_s * sim.output_rate_hz
     if abs(per_block - round(per_block)) > 1e-9 * per_block or round(per_block) < 1:
-        raise HavSimError(f"log.block_s: must hold a whole number of output samples "
-                          f"(1/{sim.output_rate_hz:g} s each), got {log.block_s:g} s")
+        raise HavSimError(
+            f"log.block_s: must hold a whole number of output samples "
+            f"(1/{sim.output_rate_hz:g} s each), got {log.block_s:g} s"
+        )
     return log
 
 
@@ -256,15 +277,20 @@ def _tool(t: Any, base: Path | None) -> ToolConfig:
     if name not in models.TOOL_MODELS:
         candidate = (base / name) if base is not None and not Path(name).is_absolute() else Path(name)
         if not (candidate.suffix == ".xml" and candidate.is_file()):
-            raise HavSimError(f"tool.model: unknown tool {name!r}; choose one of {', '.join(models.TOOL_MODELS)} "
-                              "or the path of an MJCF .xml file")
+            raise HavSimError(
+                f"tool.model: unknown tool {name!r}; choose one of {', '.join(models.TOOL_MODELS)} "
+                "or the path of an MJCF .xml file"
+            )
         name = str(candidate.resolve())
     par = _get(t, "params", str, w)
     if par is not None:
         par = _existing_file(base, par, "tool.params")
-    return ToolConfig(model=name, params=par,
-                      blows_per_min=_get(t, "blows_per_min", float, w, d.blows_per_min, positive=True),
-                      push_n=_get(t, "push_n", float, w, d.push_n, positive=True))
+    return ToolConfig(
+        model=name,
+        params=par,
+        blows_per_min=_get(t, "blows_per_min", float, w, d.blows_per_min, positive=True),
+        push_n=_get(t, "push_n", float, w, d.push_n, positive=True),
+    )
 
 
 def _excitation(t: Any, sim: SimulationConfig) -> dict:
@@ -274,8 +300,10 @@ def _excitation(t: Any, sim: SimulationConfig) -> dict:
     nyquist = sim.output_rate_hz / 2.0
     if isinstance(band, list) and len(band) == 2 and all(isinstance(b, (int, float)) for b in band):
         if band[1] >= nyquist:
-            raise HavSimError(f"excitation.band_hz: upper edge {band[1]:g} Hz is at or above the Nyquist frequency "
-                              f"{nyquist:g} Hz of simulation.output_rate_hz; lower it or raise the output rate")
+            raise HavSimError(
+                f"excitation.band_hz: upper edge {band[1]:g} Hz is at or above the Nyquist frequency "
+                f"{nyquist:g} Hz of simulation.output_rate_hz; lower it or raise the output rate"
+            )
     f = t.get("frequency_hz")
     if isinstance(f, (int, float)) and not isinstance(f, bool) and f >= nyquist:
         raise HavSimError(f"excitation.frequency_hz: {f:g} Hz is at or above the Nyquist frequency {nyquist:g} Hz")
@@ -287,7 +315,7 @@ def _name(doc: dict, path: Path | None) -> str:
     if "name" in doc:
         return validate.name("scenario.name", _get(doc, "name", str, "scenario"))
     stem = re.sub(r"[^A-Za-z0-9._+-]", "_", path.stem if path else "scenario").lstrip("._-+")
-    return stem[:validate.MAX_NAME_CHARS] or "scenario"
+    return stem[: validate.MAX_NAME_CHARS] or "scenario"
 
 
 def _seed_in_one_place(doc: dict, sim: SimulationConfig) -> SimulationConfig:
@@ -302,8 +330,10 @@ def _seed_in_one_place(doc: dict, sim: SimulationConfig) -> SimulationConfig:
     seed = validate.count("excitation.seed", exc["seed"], 0)
     given = doc.get("simulation", {})
     if isinstance(given, dict) and "seed" in given and given["seed"] != seed:
-        raise HavSimError(f"excitation.seed: {seed} conflicts with simulation.seed = {given['seed']!r} "
-                          "(allowed: the seed in one of the two tables, or the same value in both)")
+        raise HavSimError(
+            f"excitation.seed: {seed} conflicts with simulation.seed = {given['seed']!r} "
+            "(allowed: the seed in one of the two tables, or the same value in both)"
+        )
     return replace(sim, seed=seed)
 
 
@@ -323,8 +353,10 @@ def parse(text: str, path: Path | None = None) -> Scenario:
     tool = None
     if model.drive == "tool":
         if "excitation" in doc:
-            raise HavSimError('scenario.excitation: a free-running tool (model.drive = "tool") is its own '
-                              "excitation; remove [excitation]")
+            raise HavSimError(
+                'scenario.excitation: a free-running tool (model.drive = "tool") is its own '
+                "excitation; remove [excitation]"
+            )
         tool = _tool(doc.get("tool", {}), base)
     elif "tool" in doc:
         raise HavSimError('scenario.tool: [tool] needs model.drive = "tool"')

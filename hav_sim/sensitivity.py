@@ -45,8 +45,9 @@ def responses(model: str, ps: params.ParameterSet, freqs_hz: np.ndarray) -> dict
     return {**coords, "dpmi": biodynamics.dpmi(asm, r), **biodynamics.transmissibility(asm, r)}
 
 
-def log_sensitivity(model: str, ps: params.ParameterSet, freqs_hz: np.ndarray, step: float = 0.2
-                    ) -> dict[str, dict[str, np.ndarray]]:
+def log_sensitivity(
+    model: str, ps: params.ParameterSet, freqs_hz: np.ndarray, step: float = 0.2
+) -> dict[str, dict[str, np.ndarray]]:
     """Eq. 4.25 for every parameter of the set: ``S[symbol][response]`` over frequency."""
     nominal = responses(model, ps, freqs_hz)
     out = {}
@@ -60,8 +61,9 @@ def log_sensitivity(model: str, ps: params.ParameterSet, freqs_hz: np.ndarray, s
 MASS_RESPONSES = ("finger_z", "palm_z", "forearm_z", "upper_arm_z")
 
 
-def summary(sens: dict[str, dict[str, np.ndarray]], freqs_hz: np.ndarray, threshold: float = 0.11,
-            mass_responses=MASS_RESPONSES) -> dict:
+def summary(
+    sens: dict[str, dict[str, np.ndarray]], freqs_hz: np.ndarray, threshold: float = 0.11, mass_responses=MASS_RESPONSES
+) -> dict:
     """Table 4.2-style summary: where each parameter matters, and which never do.
 
     ``insensitive`` judges Eq. 4.25 on the masses' responses, as the thesis does; the
@@ -81,16 +83,20 @@ def summary(sens: dict[str, dict[str, np.ndarray]], freqs_hz: np.ndarray, thresh
         significant[symbol], max_abs[symbol] = {}, {}
         for resp, s in per.items():
             max_abs[symbol][resp] = float(np.max(np.abs(s)))
-            bands = [list(b) for b in BANDS
-                     if np.any(np.abs(s[(freqs_hz >= b[0]) & (freqs_hz <= b[1])]) > threshold)]
+            bands = [list(b) for b in BANDS if np.any(np.abs(s[(freqs_hz >= b[0]) & (freqs_hz <= b[1])]) > threshold)]
             if bands:
                 significant[symbol][resp] = bands
+
     def worst(k, keys):
         return max(max_abs[k][r] for r in keys if r in max_abs[k])
 
     masses = [r for r in mass_responses if r in next(iter(max_abs.values()))]
-    trans = [r for r in next(iter(max_abs.values())) if r.endswith(("_z", "_y")) and r in
-             ("wrist_z", "elbow1_z", "elbow2_z", "shoulder_z", "wrist_y", "elbow1_y", "elbow2_y", "shoulder_y")]
+    trans = [
+        r
+        for r in next(iter(max_abs.values()))
+        if r.endswith(("_z", "_y"))
+        and r in ("wrist_z", "elbow1_z", "elbow2_z", "shoulder_z", "wrist_y", "elbow1_y", "elbow2_y", "shoulder_y")
+    ]
     ranking = sorted(([k, worst(k, masses)] for k in sens), key=lambda kv: kv[1])
     return {
         "threshold": threshold,
@@ -103,8 +109,9 @@ def summary(sens: dict[str, dict[str, np.ndarray]], freqs_hz: np.ndarray, thresh
     }
 
 
-def variation_effects(model: str, ps: params.ParameterSet, freqs_hz: np.ndarray,
-                      changes=(-0.2, -0.15, -0.1, -0.05, 0.05, 0.1, 0.15, 0.2)) -> dict:
+def variation_effects(
+    model: str, ps: params.ParameterSet, freqs_hz: np.ndarray, changes=(-0.2, -0.15, -0.1, -0.05, 0.05, 0.1, 0.15, 0.2)
+) -> dict:
     """Largest relative change of each response magnitude for +-5/10/15/20 % per parameter."""
     nominal = responses(model, ps, freqs_hz)
     out = {}
@@ -112,13 +119,15 @@ def variation_effects(model: str, ps: params.ParameterSet, freqs_hz: np.ndarray,
         out[symbol] = {}
         for c in changes:
             changed = responses(model, _perturbed(ps, symbol, 1.0 + c), freqs_hz)
-            out[symbol][f"{100 * c:+.0f}%"] = {k: float(np.max(np.abs(np.abs(changed[k]) / np.abs(v) - 1.0)))
-                                              for k, v in nominal.items()}
+            out[symbol][f"{100 * c:+.0f}%"] = {
+                k: float(np.max(np.abs(np.abs(changed[k]) / np.abs(v) - 1.0))) for k, v in nominal.items()
+            }
     return out
 
 
 def eigen_sensitivity(model: str, ps: params.ParameterSet, step: float = 0.2) -> dict[str, list[float | None]]:
     """Relative change of each mode's damped frequency (natural-frequency order) per parameter."""
+
     def damped(p):
         asm = assembly.handle_driven(model, p)
         return [m.damped_hz for m in modal.modes(linear.linearize(asm.model, asm.driven))]

@@ -56,7 +56,7 @@ from __future__ import annotations
 import contextlib
 import copy
 from dataclasses import dataclass, field, replace
-from typing import Iterator
+from collections.abc import Iterator
 
 import mujoco
 import numpy as np
@@ -156,8 +156,9 @@ class ToolPoint:
     push_n: float
 
 
-def prepare(asm: Assembly, integrator: str = "RK4", timestep: float | None = 1e-5,
-            tool_point: ToolPoint | None = None) -> DrivenModel:
+def prepare(
+    asm: Assembly, integrator: str = "RK4", timestep: float | None = 1e-5, tool_point: ToolPoint | None = None
+) -> DrivenModel:
     """Build the stepped model of an assembly: driven joint removed, tool elements bound, sensors added.
 
     A prescribed base motion (``asm.driven``), a free-running tool (``tool_point``) and
@@ -173,10 +174,14 @@ def prepare(asm: Assembly, integrator: str = "RK4", timestep: float | None = 1e-
         the explicit stability limit of the assembled model.
     """
     if integrator not in INTEGRATORS:
-        raise HavSimError(f"simulation.integrator: {integrator!r} is not allowed; choose one of {', '.join(INTEGRATORS)}")
+        raise HavSimError(
+            f"simulation.integrator: {integrator!r} is not allowed; choose one of {', '.join(INTEGRATORS)}"
+        )
     if tool_point is not None and integrator != "RK4":
-        raise HavSimError("simulation.integrator: a free-running tool is stepped with RK4 only "
-                          "(its contact and cushion forces are evaluated at each RK4 stage)")
+        raise HavSimError(
+            "simulation.integrator: a free-running tool is stepped with RK4 only "
+            "(its contact and cushion forces are evaluated at each RK4 stage)"
+        )
     if asm.driven is None and tool_point is None:
         raise HavSimError("model: nothing drives this assembly (no driven joint and no tool)")
     full = asm.model
@@ -197,8 +202,11 @@ def prepare(asm: Assembly, integrator: str = "RK4", timestep: float | None = 1e-
     spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
     ann = asm.annotations
     grip_site = next(iter(ann.contacts.values()))[0] if ann.contacts else _site_on_grip(full)
-    site_names = sorted({s for s, _ in ann.outputs.values()} | {s for s, _ in ann.contacts.values()}
-                        | ({grip_site} if grip_site else set()))
+    site_names = sorted(
+        {s for s, _ in ann.outputs.values()}
+        | {s for s, _ in ann.contacts.values()}
+        | ({grip_site} if grip_site else set())
+    )
     tendon_names = [_name(full, mujoco.mjtObj.mjOBJ_TENDON, t) for t in range(full.ntendon)]
     _add_sensors(spec, site_names, tendon_names)
     model = _compile(spec, asm.name)
@@ -234,24 +242,33 @@ def _add_force_actuators(spec: mujoco.MjSpec) -> None:
     """One integrator-dynamics actuator per coordinate (activation = base-motion force,
     control = its slope; see the module notes)."""
     for joint in list(spec.joints):
-        act = spec.add_actuator(name=f"hav_force:{joint.name}", target=joint.name,
-                                trntype=mujoco.mjtTrn.mjTRN_JOINT, dyntype=mujoco.mjtDyn.mjDYN_INTEGRATOR,
-                                gaintype=mujoco.mjtGain.mjGAIN_FIXED, biastype=mujoco.mjtBias.mjBIAS_NONE)
+        act = spec.add_actuator(
+            name=f"hav_force:{joint.name}",
+            target=joint.name,
+            trntype=mujoco.mjtTrn.mjTRN_JOINT,
+            dyntype=mujoco.mjtDyn.mjDYN_INTEGRATOR,
+            gaintype=mujoco.mjtGain.mjGAIN_FIXED,
+            biastype=mujoco.mjtBias.mjBIAS_NONE,
+        )
         act.gainprm[0] = 1.0
         act.ctrllimited = act.actlimited = mujoco.mjtLimited.mjLIMITED_FALSE
 
 
 def _add_sensors(spec: mujoco.MjSpec, site_names: list[str], tendon_names: list[str]) -> None:
     for s in site_names:
-        spec.add_sensor(name=f"acc:{s}", type=mujoco.mjtSensor.mjSENS_FRAMELINACC,
-                        objtype=mujoco.mjtObj.mjOBJ_SITE, objname=s)
-        spec.add_sensor(name=f"vel:{s}", type=mujoco.mjtSensor.mjSENS_FRAMELINVEL,
-                        objtype=mujoco.mjtObj.mjOBJ_SITE, objname=s)
+        spec.add_sensor(
+            name=f"acc:{s}", type=mujoco.mjtSensor.mjSENS_FRAMELINACC, objtype=mujoco.mjtObj.mjOBJ_SITE, objname=s
+        )
+        spec.add_sensor(
+            name=f"vel:{s}", type=mujoco.mjtSensor.mjSENS_FRAMELINVEL, objtype=mujoco.mjtObj.mjOBJ_SITE, objname=s
+        )
     for t in tendon_names:
-        spec.add_sensor(name=f"len:{t}", type=mujoco.mjtSensor.mjSENS_TENDONPOS, objtype=mujoco.mjtObj.mjOBJ_TENDON,
-                        objname=t)
-        spec.add_sensor(name=f"vel:{t}", type=mujoco.mjtSensor.mjSENS_TENDONVEL, objtype=mujoco.mjtObj.mjOBJ_TENDON,
-                        objname=t)
+        spec.add_sensor(
+            name=f"len:{t}", type=mujoco.mjtSensor.mjSENS_TENDONPOS, objtype=mujoco.mjtObj.mjOBJ_TENDON, objname=t
+        )
+        spec.add_sensor(
+            name=f"vel:{t}", type=mujoco.mjtSensor.mjSENS_TENDONVEL, objtype=mujoco.mjtObj.mjOBJ_TENDON, objname=t
+        )
 
 
 def _driven_model(asm: Assembly, model: mujoco.MjModel, integrator: str, grip_site, lin) -> DrivenModel:
@@ -270,11 +287,19 @@ def _driven_model(asm: Assembly, model: mujoco.MjModel, integrator: str, grip_si
     b = lin.driven
     zero = np.zeros(model.nv)
     forces = [i for i in range(model.nu) if _name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, i).startswith("hav_force:")]
-    return DrivenModel(asm, model, integrator, grip_site,
-                       coupling_z=lin.K[ix] @ e + lin.K[order, b] if b is not None else zero,
-                       coupling_v=lin.C[ix] @ e + lin.C[order, b] if b is not None else zero,
-                       coupling_a=lin.M[ix] @ e if b is not None else zero, frame=e, lin=lin, mass=mass,
-                       actuator_dof=model.jnt_dofadr[model.actuator_trnid[forces, 0]].copy())
+    return DrivenModel(
+        asm,
+        model,
+        integrator,
+        grip_site,
+        coupling_z=lin.K[ix] @ e + lin.K[order, b] if b is not None else zero,
+        coupling_v=lin.C[ix] @ e + lin.C[order, b] if b is not None else zero,
+        coupling_a=lin.M[ix] @ e if b is not None else zero,
+        frame=e,
+        lin=lin,
+        mass=mass,
+        actuator_dof=model.jnt_dofadr[model.actuator_trnid[forces, 0]].copy(),
+    )
 
 
 def _describe(dm: DrivenModel, full: mujoco.MjModel, site_names: list[str], tendon_names: list[str]) -> None:
@@ -285,16 +310,25 @@ def _describe(dm: DrivenModel, full: mujoco.MjModel, site_names: list[str], tend
     for t in tendon_names:
         coef = linear.tendon_coefficients(full, t)
         k, c = linear.tendon_stiffness_damping(full, t)
-        rotational = all(full.jnt_type[full.dof_jntid[i]] == int(mujoco.mjtJoint.mjJNT_HINGE)
-                         for i in np.nonzero(coef)[0])
-        dm.tendons.append({
-            # beta: the tendon's term on the driven coordinate (input power);
-            # gamma: its stretch per unit translation of the moving frame.
-            "name": t, "tid": mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TENDON, t), "k": k, "c": c, "beta": float(coef[b]) if b is not None else 0.0,
-            "gamma": float(coef @ e_full), "coef_full": coef,
-            "len": _sensor(model, f"len:{t}"), "vel": _sensor(model, f"vel:{t}"),
-            "rate_unit": "rad/s" if rotational else "m/s",
-        })
+        rotational = all(
+            full.jnt_type[full.dof_jntid[i]] == int(mujoco.mjtJoint.mjJNT_HINGE) for i in np.nonzero(coef)[0]
+        )
+        dm.tendons.append(
+            {
+                # beta: the tendon's term on the driven coordinate (input power);
+                # gamma: its stretch per unit translation of the moving frame.
+                "name": t,
+                "tid": mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TENDON, t),
+                "k": k,
+                "c": c,
+                "beta": float(coef[b]) if b is not None else 0.0,
+                "gamma": float(coef @ e_full),
+                "coef_full": coef,
+                "len": _sensor(model, f"len:{t}"),
+                "vel": _sensor(model, f"vel:{t}"),
+                "rate_unit": "rad/s" if rotational else "m/s",
+            }
+        )
     fdata = mujoco.MjData(full)
     mujoco.mj_forward(full, fdata)
     data = mujoco.MjData(model)
@@ -307,7 +341,8 @@ def _describe(dm: DrivenModel, full: mujoco.MjModel, site_names: list[str], tend
         jac_stepped = np.zeros((3, model.nv))
         mujoco.mj_jacSite(model, data, jac_stepped, None, mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, s))
         dm.sites[s] = {
-            "adr": _sensor(model, f"acc:{s}"), "vel": _sensor(model, f"vel:{s}"),
+            "adr": _sensor(model, f"acc:{s}"),
+            "vel": _sensor(model, f"vel:{s}"),
             "frame": jac @ e_full,  # site motion per unit translation of the moving frame
             "mass": float(full.body_mass[full.site_bodyid[sid]]),
             "per_force": jac_stepped @ inv_mass,  # site acceleration per unit generalized force (see run())
@@ -317,8 +352,15 @@ def _describe(dm: DrivenModel, full: mujoco.MjModel, site_names: list[str], tend
     for bid in range(1, full.nbody):
         jp, jr = np.zeros((3, full.nv)), np.zeros((3, full.nv))
         mujoco.mj_jacBody(full, fdata, jp, jr, bid)
-        dm.bodies.append({"name": _name(full, mujoco.mjtObj.mjOBJ_BODY, bid), "pos": fdata.xpos[bid].copy(),
-                          "quat": fdata.xquat[bid].copy(), "jacp": jp, "jacr": jr})
+        dm.bodies.append(
+            {
+                "name": _name(full, mujoco.mjtObj.mjOBJ_BODY, bid),
+                "pos": fdata.xpos[bid].copy(),
+                "quat": fdata.xquat[bid].copy(),
+                "jacp": jp,
+                "jacr": jr,
+            }
+        )
 
 
 def _frame_vector(model: mujoco.MjModel, ann: conventions.Annotations, driven: str) -> np.ndarray:
@@ -362,8 +404,15 @@ def _skip_empty_constraint_stage(model: mujoco.MjModel) -> None:
     has any of them keeps both.
     """
     touching = np.any(model.geom_contype) or np.any(model.geom_conaffinity)
-    if model.neq or touching or np.any(model.jnt_limited) or np.any(model.tendon_limited) or model.ntendon and np.any(
-            model.tendon_frictionloss) or np.any(model.dof_frictionloss):
+    if (
+        model.neq
+        or touching
+        or np.any(model.jnt_limited)
+        or np.any(model.tendon_limited)
+        or model.ntendon
+        and np.any(model.tendon_frictionloss)
+        or np.any(model.dof_frictionloss)
+    ):
         return
     model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT) | int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
 
@@ -442,9 +491,11 @@ def auto_timestep(dm: DrivenModel, forcing_hz: float, output_rate_hz: float) -> 
         per_mode = (120.0 * ACCURACY_TOL * zeta) ** 0.25 / np.where(mag > 0, mag, np.inf)
         limits["modes"] = float(per_mode.min())
         worst = int(np.argmin(per_mode))
-        detail = {"forcing": f"10 (f h)^4 <= {ACCURACY_TOL:g} at f = {f_acc:g} Hz",
-                  "modes": f"(|lambda| h)^4 / 120 <= {ACCURACY_TOL:g} zeta for the mode at "
-                           f"{mag[worst] / (2 * np.pi):.4g} Hz, zeta = {zeta[worst]:.3g}"}
+        detail = {
+            "forcing": f"10 (f h)^4 <= {ACCURACY_TOL:g} at f = {f_acc:g} Hz",
+            "modes": f"(|lambda| h)^4 / 120 <= {ACCURACY_TOL:g} zeta for the mode at "
+            f"{mag[worst] / (2 * np.pi):.4g} Hz, zeta = {zeta[worst]:.3g}",
+        }
     else:
         limits["modes"] = ACCURACY_TOL / (_EULER_MODE_GAIN * float(mag.max()))
         detail = {"modes": f"5 |lambda_max| h <= {ACCURACY_TOL:g}, |lambda_max| = {mag.max():.4g} /s"}
@@ -458,9 +509,10 @@ def _step_within(limits: dict[str, float], detail: dict[str, str], output_rate_h
     period = 1.0 / output_rate_hz
     n = max(1, int(np.ceil(period / limits[which] * (1 - 1e-9))))
     h = period / n
-    return h, (f"{h:.6g} s = output period / {n}; set by the {which} limit {limits[which]:.3g} s "
-               f"({detail[which]}); other limits: "
-               + ", ".join(f"{k} {v:.3g} s" for k, v in limits.items() if k != which))
+    return h, (
+        f"{h:.6g} s = output period / {n}; set by the {which} limit {limits[which]:.3g} s "
+        f"({detail[which]}); other limits: " + ", ".join(f"{k} {v:.3g} s" for k, v in limits.items() if k != which)
+    )
 
 
 #: Steps per contact time of the stiffest tool contact that ``timestep_s = "auto"`` takes.
@@ -490,8 +542,10 @@ def tool_timestep(dm: DrivenModel, output_rate_hz: float) -> tuple[float, str]:
             times[e.tendon] = np.pi * np.sqrt(1.0 / float(row @ inv_mass @ row) / e.params[1])
     stiffest = min(times, key=times.get)
     limits = {"contact": times[stiffest] / CONTACT_STEPS, "stability": 0.5 * stability_limit(dm)}
-    detail = {"contact": f"{CONTACT_STEPS} steps per {times[stiffest] * 1e6:.4g} us contact of {stiffest}",
-              "stability": f"half the RK4 stability limit {2 * limits['stability']:.3g} s"}
+    detail = {
+        "contact": f"{CONTACT_STEPS} steps per {times[stiffest] * 1e6:.4g} us contact of {stiffest}",
+        "stability": f"half the RK4 stability limit {2 * limits['stability']:.3g} s",
+    }
     return _step_within(limits, detail, output_rate_hz)
 
 
@@ -505,8 +559,10 @@ def set_timestep(dm: DrivenModel, timestep: float) -> None:
     """
     limit = stability_limit(dm)
     if timestep > limit:
-        raise HavSimError(f"simulation.timestep_s: {timestep:g} s is above the {dm.integrator} stability limit "
-                          f"{limit:.3g} s of this assembly; use a smaller timestep or \"auto\"")
+        raise HavSimError(
+            f"simulation.timestep_s: {timestep:g} s is above the {dm.integrator} stability limit "
+            f'{limit:.3g} s of this assembly; use a smaller timestep or "auto"'
+        )
     dm.model.opt.timestep = timestep
 
 
@@ -532,10 +588,13 @@ def channel_groups(dm: DrivenModel) -> dict[str, list[Channel]]:
             Channel("grip_vel_z", "m/s", "velocity of the gripped surface (driving point)"),
         ],
         "/hav/acceleration": [Channel("grip_acc_z", "m/s^2", "acceleration of the gripped surface (driving point)")]
-        + [Channel(_output_channel(n), "m/s^2", f"absolute acceleration at site {s}")
-           for n, (s, _) in _outputs(dm).items()],
-        "/hav/force": [Channel(f"{c}_force_z", "N", f"force of the handle on the {c} (driving point)")
-                       for c in ann.contacts]
+        + [
+            Channel(_output_channel(n), "m/s^2", f"absolute acceleration at site {s}")
+            for n, (s, _) in _outputs(dm).items()
+        ],
+        "/hav/force": [
+            Channel(f"{c}_force_z", "N", f"force of the handle on the {c} (driving point)") for c in ann.contacts
+        ]
         + ([Channel("driving_point_force_z", "N", "total force of the handle on the hand")] if ann.contacts else [])
         + [Channel(f"{n}_force_z", "N", f"force passed through link {t}") for n, t in ann.forces.items()],
         "/hav/damper": [],
@@ -552,12 +611,17 @@ def channel_groups(dm: DrivenModel) -> dict[str, list[Channel]]:
 def _energy_channels(tool_run: bool) -> list[Channel]:
     """The ledger: the drive's (trapezoid over the samples) or a tool's (RK4-integrated, by loss group)."""
     source, what = ("motor (crank)", "motor work") if tool_run else ("the drive", "energy put in by the drive")
-    out = [Channel("power_in_w", "W", f"power put in by {source}"),
-           Channel("dissipation_w", "W", "power dissipated by every damper" + (" and contact" if tool_run else "")),
-           Channel("stored_energy_j", "J", "kinetic + spring" + (" + preload + cushion + drive-train" if tool_run
-                                                                  else "") + " energy"),
-           Channel("energy_in_j", "J", f"{what}, cumulative" + (" (RK4-integrated)" if tool_run else "")),
-           Channel("energy_residual_j", "J", "input - dissipated - stored-energy change, cumulative")]
+    out = [
+        Channel("power_in_w", "W", f"power put in by {source}"),
+        Channel("dissipation_w", "W", "power dissipated by every damper" + (" and contact" if tool_run else "")),
+        Channel(
+            "stored_energy_j",
+            "J",
+            "kinetic + spring" + (" + preload + cushion + drive-train" if tool_run else "") + " energy",
+        ),
+        Channel("energy_in_j", "J", f"{what}, cumulative" + (" (RK4-integrated)" if tool_run else "")),
+        Channel("energy_residual_j", "J", "input - dissipated - stored-energy change, cumulative"),
+    ]
     if tool_run:
         out += [Channel(f"loss_{g}_j", "J", d) for g, d in coupled.LOSS_DESCRIPTIONS.items()]
     return out
@@ -595,8 +659,15 @@ class Ledger:
     peak_kinetic: float = 0.0
 
 
-def run(dm: DrivenModel, exc: Excitation | None, duration_s: float, output_rate_hz: float,
-        block_s: float = 0.1, progress=None, state: coupled.RunState | None = None) -> Iterator[Block]:
+def run(
+    dm: DrivenModel,
+    exc: Excitation | None,
+    duration_s: float,
+    output_rate_hz: float,
+    block_s: float = 0.1,
+    progress=None,
+    state: coupled.RunState | None = None,
+) -> Iterator[Block]:
     """Step the model and yield blocks of output channels.
 
     Parameters
@@ -636,7 +707,7 @@ def run(dm: DrivenModel, exc: Excitation | None, duration_s: float, output_rate_
         t_now = stop * decim * h
         # Output samples are the states before steps s0, s0 + decim, ...: t_k = k h; the
         # sensors of a step are computed from the state at its start.
-        at_out = np.vstack([before[None], states[decim - 1:-1:decim]])
+        at_out = np.vstack([before[None], states[decim - 1 : -1 : decim]])
         smp = _Sampled(dm, at_out, sens[::decim], drive, slice(start, stop), knots[:-1:decim])
         block = _motion_channels(dm, groups, smp)
         if tool_run is None:
@@ -657,8 +728,8 @@ class _Sampled:
     def __init__(self, dm: DrivenModel, at_out, sens, drive, sl: slice, knots):
         m = dm.model
         self.state, self.sens = at_out, sens
-        self.q, self.qd = at_out[:, 1:1 + m.nq], at_out[:, 1 + m.nq:1 + m.nq + m.nv]
-        self.act = at_out[:, 1 + m.nq + m.nv:1 + m.nq + m.nv + m.na]
+        self.q, self.qd = at_out[:, 1 : 1 + m.nq], at_out[:, 1 + m.nq : 1 + m.nq + m.nv]
+        self.act = at_out[:, 1 + m.nq + m.nv : 1 + m.nq + m.nv + m.na]
         n = at_out.shape[0]
         if drive is not None:
             z, v, a = (x[sl] for x in drive)
@@ -670,7 +741,7 @@ class _Sampled:
             grip = dm.lin.dof_names.index(conventions.GRIP_JOINT)
             info = dm.sites[dm.grip_site]
             z, v = self.q[:, grip], self.qd[:, grip]
-            a = sens[:, info["adr"]:info["adr"] + 3] @ dm.assembly.annotations.axes["z"]
+            a = sens[:, info["adr"] : info["adr"] + 3] @ dm.assembly.annotations.axes["z"]
             self.force_error = np.zeros((n, m.nv))
         self.z, self.v, self.a = z, v, a
         self.q_full = np.zeros((n, dm.lin.M.shape[0]))
@@ -724,8 +795,9 @@ class Stepper:
         MuJoCo's full physics state after the last step taken.
     """
 
-    def __init__(self, dm: DrivenModel, exc: Excitation | None, n_steps: int, sensors: bool = True,
-                 tool_forces: bool = True):
+    def __init__(
+        self, dm: DrivenModel, exc: Excitation | None, n_steps: int, sensors: bool = True, tool_forces: bool = True
+    ):
         self.dm = dm
         m = dm.model
         if not sensors:
@@ -734,8 +806,9 @@ class Stepper:
         self.model, self.data = m, mujoco.MjData(m)
         self.state = np.zeros(mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS))
         act0 = 1 + m.nq + m.nv
-        self._force_ids = np.array([i for i in range(m.nu) if _name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, i)
-                                    .startswith("hav_force:")], int)
+        self._force_ids = np.array(
+            [i for i in range(m.nu) if _name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, i).startswith("hav_force:")], int
+        )
         self._force_act = act0 + m.actuator_actadr[self._force_ids]
         self._zva = None
         if exc is not None:
@@ -745,7 +818,7 @@ class Stepper:
         if dm.tool is not None:
             for joint, value in coupled.initial_positions(m).items():
                 self.state[1 + m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, joint)]] = value
-            self.state[act0:act0 + m.na] += coupled.initial_act(dm.tool, m.na)
+            self.state[act0 : act0 + m.na] += coupled.initial_act(dm.tool, m.na)
             self.data.userdata[:] = dm.tool.program
 
     def advance(self, s0: int, s1: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -770,7 +843,7 @@ class Stepper:
         ctrl = np.zeros((s1 - s0, m.nu))
         knots = np.zeros((s1 - s0 + 1, m.nv))
         if self._zva is not None:
-            z, v, a = (x[s0:s1 + 1] for x in self._zva)
+            z, v, a = (x[s0 : s1 + 1] for x in self._zva)
             knots = dm.forcing(z, v, a)
             force = knots[:, dm.actuator_dof]
             # Restarting the activations at each block's first knot keeps rounding from accumulating.
@@ -779,12 +852,20 @@ class Stepper:
         with native.installed() if self._tool else contextlib.nullcontext():
             if self._tool:
                 self.data.userdata[tool.KERNEL_STAGE] = 0.0  # each rollout starts with a step's first stage
-            states, sens = rollout.rollout(m, self.data, self.state[None], ctrl[None],
-                                           control_spec=int(mujoco.mjtState.mjSTATE_CTRL), nstep=s1 - s0)
+            states, sens = rollout.rollout(
+                m,
+                self.data,
+                self.state[None],
+                ctrl[None],
+                control_spec=int(mujoco.mjtState.mjSTATE_CTRL),
+                nstep=s1 - s0,
+            )
         states = states[0]
         if not np.all(np.isfinite(states[-1])) or self.data.warning[_BADQACC].number > 0:
-            raise HavSimError(f"simulation diverged near t = {s1 * dm.timestep:.6g} s (non-finite state or bad qacc); "
-                              "reduce simulation.timestep_s")
+            raise HavSimError(
+                f"simulation diverged near t = {s1 * dm.timestep:.6g} s (non-finite state or bad qacc); "
+                "reduce simulation.timestep_s"
+            )
         self.state = states[-1].copy()
         return states, sens[0], knots
 
@@ -798,8 +879,12 @@ def _motion_channels(dm: DrivenModel, groups, smp: _Sampled) -> dict[str, np.nda
     """Drive, acceleration, force and damper channels of one block (any configuration)."""
     ann, sens = dm.assembly.annotations, smp.sens
     n = sens.shape[0]
-    acc = {s: sens[:, info["adr"]:info["adr"] + 3] + np.outer(smp.a, info["frame"])
-           + smp.force_error @ info["per_force"].T for s, info in dm.sites.items()}
+    acc = {
+        s: sens[:, info["adr"] : info["adr"] + 3]
+        + np.outer(smp.a, info["frame"])
+        + smp.force_error @ info["per_force"].T
+        for s, info in dm.sites.items()
+    }
     smp.length, smp.rate, smp.stretch, smp.tension = {}, {}, {}, {}
     for t in dm.tendons:
         lo, hi = dm.model.tendon_lengthspring[t["tid"]]
@@ -811,12 +896,13 @@ def _motion_channels(dm: DrivenModel, groups, smp: _Sampled) -> dict[str, np.nda
     grip_site = dm.grip_site
     if grip_site:
         info = dm.sites[grip_site]
-        grip_vel = (sens[:, info["vel"]:info["vel"] + 3] + np.outer(smp.v, info["frame"])) @ axis_z
+        grip_vel = (sens[:, info["vel"] : info["vel"] + 3] + np.outer(smp.v, info["frame"])) @ axis_z
     else:
         grip_vel = smp.v
     out = {"/hav/drive": np.column_stack([smp.z, smp.v, smp.a, grip_vel])}
-    out["/hav/acceleration"] = np.column_stack([acc[grip_site] @ axis_z if grip_site else smp.a]
-                                               + [acc[site] @ axis for site, axis in _outputs(dm).values()])
+    out["/hav/acceleration"] = np.column_stack(
+        [acc[grip_site] @ axis_z if grip_site else smp.a] + [acc[site] @ axis for site, axis in _outputs(dm).values()]
+    )
     grip_dof = dm.lin.dof_names.index(conventions.GRIP_JOINT) if conventions.GRIP_JOINT in dm.lin.dof_names else None
     by_name = {t["name"]: t for t in dm.tendons}
     cols = []
@@ -854,8 +940,10 @@ def _shaker_energy(dm: DrivenModel, smp: _Sampled, ledger: Ledger, dt_out: float
     # A passive system's kinetic energy never exceeds the energy put in (plus what it
     # started with); growth far beyond that is a numerical or model instability.
     if ledger.peak_kinetic > 10.0 * (ledger.peak_input + abs(ledger.stored0)) + 1e-12:
-        raise HavSimError(f"simulation diverged near t = {t_now:.6g} s (kinetic energy grew beyond the energy "
-                          "put in); reduce simulation.timestep_s")
+        raise HavSimError(
+            f"simulation diverged near t = {t_now:.6g} s (kinetic energy grew beyond the energy "
+            "put in); reduce simulation.timestep_s"
+        )
     residual = cum_in - cum_d - (stored - ledger.stored0)
     return np.column_stack([power_in, dissipation, stored, cum_in, residual])
 
@@ -885,12 +973,17 @@ class _ToolRun:
         m = self.dm.model
         nq, nv, na = m.nq, m.nv, m.na
         starts = np.vstack([before[None], states[:-1]])  # the state at the start of every step
-        act_after = states[:, 1 + nq + nv:1 + nq + nv + na]
-        self.tracker.feed(starts[:, 0], starts[:, 1:1 + nq], starts[:, 1 + nq:1 + nq + nv], act_after)
+        act_after = states[:, 1 + nq + nv : 1 + nq + nv + na]
+        self.tracker.feed(starts[:, 0], starts[:, 1 : 1 + nq], starts[:, 1 + nq : 1 + nq + nv], act_after)
         tool_smp = coupled.Samples(
-            t=smp.state[:, 0], q=smp.q, v=smp.qd, act=smp.act, act_next=act_after[::decim][:len(smp.z)],
+            t=smp.state[:, 0],
+            q=smp.q,
+            v=smp.qd,
+            act=smp.act,
+            act_next=act_after[::decim][: len(smp.z)],
             length=np.column_stack([smp.length[n] for n in self.names]),
-            rate=np.column_stack([smp.rate[n] for n in self.names]))
+            rate=np.column_stack([smp.rate[n] for n in self.names]),
+        )
         block["/hav/tool"], block["/hav/energy"], vented = self._channels(tool_smp)
         self._check(block["/hav/energy"], t_now)
         self._tally(tool_smp, vented)
@@ -909,41 +1002,62 @@ class _ToolRun:
         ds = ds * ts.omega
         f_drive = kd * (sd - s.length[:, crank.tid]) + cd * (ds - s.rate[:, crank.tid])
         zeros = np.zeros(len(s.t))
-        tool_cols = np.column_stack([s.length[:, crank.tid], s.v[:, ts.striker_dof], pressure,
-                                     contact.get(ts.impact, zeros), contact.get(ts.tip, zeros),
-                                     contact.get("nose_buffer", zeros), f_drive, f_drive * ds])
+        tool_cols = np.column_stack(
+            [
+                s.length[:, crank.tid],
+                s.v[:, ts.striker_dof],
+                pressure,
+                contact.get(ts.impact, zeros),
+                contact.get(ts.tip, zeros),
+                contact.get("nose_buffer", zeros),
+                f_drive,
+                f_drive * ds,
+            ]
+        )
         k = np.array([t["k"] for t in self.dm.tendons])
         c = np.array([t["c"] for t in self.dm.tendons])
         lo, hi = m.tendon_lengthspring[:, 0], m.tendon_lengthspring[:, 1]
         stretch = np.minimum(s.length - lo, 0.0) + np.maximum(s.length - hi, 0.0)
         kinetic = 0.5 * np.einsum("ij,jk,ik->i", s.v, self.dm.mass, s.v)
-        stored = kinetic + 0.5 * (k * stretch * stretch).sum(axis=1) + 0.5 * kd * (sd - s.length[:, crank.tid]) ** 2 \
+        stored = (
+            kinetic
+            + 0.5 * (k * stretch * stretch).sum(axis=1)
+            + 0.5 * kd * (sd - s.length[:, crank.tid]) ** 2
             + np.where(vented, 0.0, tool.gas_energy(s.length[:, gas.tid], area, length0, p0, n, charge))
+        )
         # Dissipation power from the logged velocities (display); the cumulative columns are
         # the RK4-integrated losses.
         diss_w = (c * s.rate * s.rate).sum(axis=1) + cd * (ds - s.rate[:, crank.tid]) ** 2
         for e in ts.elements:
             if e.kind == "restitution":
-                diss_w -= (contact[e.tendon] - e.params[1] * np.maximum(e.params[3] - s.length[:, e.tid], 0.0)) \
-                    * s.rate[:, e.tid]
-        losses = {g: sum((s.act[:, ts.act[name]] for name, gg in ts.loss_group.items() if gg == g), zeros)
-                  for g in tuple(coupled.LOSS_DESCRIPTIONS)}
+                diss_w -= (
+                    contact[e.tendon] - e.params[1] * np.maximum(e.params[3] - s.length[:, e.tid], 0.0)
+                ) * s.rate[:, e.tid]
+        losses = {
+            g: sum((s.act[:, ts.act[name]] for name, gg in ts.loss_group.items() if gg == g), zeros)
+            for g in tuple(coupled.LOSS_DESCRIPTIONS)
+        }
         work = s.act[:, ts.act["motor_work"]]
         if self.stored0 is None:
             self.stored0 = float(stored[0])
         residual = work - sum(losses.values()) - (stored - self.stored0)
-        energy = np.column_stack([f_drive * ds, diss_w, stored, work, residual]
-                                 + [losses[g] for g in tuple(coupled.LOSS_DESCRIPTIONS)])
+        energy = np.column_stack(
+            [f_drive * ds, diss_w, stored, work, residual] + [losses[g] for g in tuple(coupled.LOSS_DESCRIPTIONS)]
+        )
         return tool_cols, energy, vented
 
     def _check(self, energy: np.ndarray, t_now: float) -> None:
         if np.abs(energy[:, 2]).max() > 100.0 * (abs(energy[:, 3]).max() + abs(self.stored0) + 1.0):
-            raise HavSimError(f"simulation diverged near t = {t_now:.6g} s (stored energy grew beyond the motor "
-                              "work); reduce simulation.timestep_s")
+            raise HavSimError(
+                f"simulation diverged near t = {t_now:.6g} s (stored energy grew beyond the motor "
+                "work); reduce simulation.timestep_s"
+            )
         collapsed = float(self.stepper.data.userdata[tool.KERNEL_COLLAPSED])
         if collapsed >= 0.0:
-            raise HavSimError(f"the air cushion collapsed (volume below {tool.MIN_VOLUME_RATIO:g} of its length at "
-                              f"p0) at t = {collapsed:.6g} s; the tool parameters are outside the model's validity")
+            raise HavSimError(
+                f"the air cushion collapsed (volume below {tool.MIN_VOLUME_RATIO:g} of its length at "
+                f"p0) at t = {collapsed:.6g} s; the tool parameters are outside the model's validity"
+            )
         st = self.state
         st.energy_in_j = float(energy[-1, 3])
         st.residual_j = float(energy[-1, 4])

@@ -81,8 +81,10 @@ def load(path: str | Path) -> tuple[Path, dict, list[dict[str, object]]]:
         for key in case:
             section, _, name = key.partition(".")
             if section not in _SECTIONS or not name:
-                raise HavSimError(f"sweep: key {key!r} is not in the scenario schema; "
-                                  f"use 'table.key' with table one of {', '.join(_SECTIONS)}")
+                raise HavSimError(
+                    f"sweep: key {key!r} is not in the scenario schema; "
+                    f"use 'table.key' with table one of {', '.join(_SECTIONS)}"
+                )
     # Validate every case, parameter-set selection included, before anything runs.
     from hav_sim import pipeline
 
@@ -143,10 +145,15 @@ def _plan(out: Path, ids: list[str], force: bool) -> list[int]:
             foreign.append(_case_name(i))
     ours = len(ids) - len(todo)
     if not force and (foreign or (ours == 0 and outputs.existing_outputs(out, RESULT_FILES))):
-        what = (f"results of a different sweep (in {', '.join(foreign[:3])}{' ...' if len(foreign) > 3 else ''})"
-                if foreign else "another sweep's results.csv or summary.json")
-        raise HavSimError(f"sweep -o: {out} holds {what}; use --force to rerun the changed cases there, "
-                          "or choose another output folder")
+        what = (
+            f"results of a different sweep (in {', '.join(foreign[:3])}{' ...' if len(foreign) > 3 else ''})"
+            if foreign
+            else "another sweep's results.csv or summary.json"
+        )
+        raise HavSimError(
+            f"sweep -o: {out} holds {what}; use --force to rerun the changed cases there, "
+            "or choose another output folder"
+        )
     return todo
 
 
@@ -176,8 +183,13 @@ def run_case(base: Path, base_doc: dict, case: dict, index: int, out_dir: Path) 
     log = out_dir / f"{name}.mcap"
     pipeline.run_scenario(scn, log, force=True)
     r = analysis.analyze(log)
-    row = {"case": name, "case_id": case_identity(base_doc, case), **{k: v for k, v in case.items()},
-           "a_rms": r["a_rms"], "a_hw": r["a_hw"]}
+    row = {
+        "case": name,
+        "case_id": case_identity(base_doc, case),
+        **{k: v for k, v in case.items()},
+        "a_rms": r["a_rms"],
+        "a_hw": r["a_hw"],
+    }
     for domain in ("time", "frequency"):
         for k, v in r.get(f"vpa_{domain}_mw", {}).items():
             row[f"vpa_{domain}_{k}_mw"] = v
@@ -193,9 +205,16 @@ def run_case(base: Path, base_doc: dict, case: dict, index: int, out_dir: Path) 
     return row
 
 
-def run(sweep_path: str | Path, out_dir: str | Path, workers: int = 1, progress=None,
-        executor: str = "processes", scheduler: str | None = None,
-        scheduler_timeout_s: float = SCHEDULER_TIMEOUT_S, force: bool = False) -> Path:
+def run(
+    sweep_path: str | Path,
+    out_dir: str | Path,
+    workers: int = 1,
+    progress=None,
+    executor: str = "processes",
+    scheduler: str | None = None,
+    scheduler_timeout_s: float = SCHEDULER_TIMEOUT_S,
+    force: bool = False,
+) -> Path:
     """Run every unfinished case of a sweep; write the table and the summary.
 
     Parameters
@@ -238,15 +257,23 @@ def run(sweep_path: str | Path, out_dir: str | Path, workers: int = 1, progress=
         todo = _plan(out, ids, force)
         if progress:
             progress(len(cases) - len(todo), len(cases))
-        _run_cases([(base, base_doc, cases[i], i, out) for i in todo], workers, executor, scheduler,
-                   scheduler_timeout_s, progress, len(cases))
+        _run_cases(
+            [(base, base_doc, cases[i], i, out) for i in todo],
+            workers,
+            executor,
+            scheduler,
+            scheduler_timeout_s,
+            progress,
+            len(cases),
+        )
         table = write_table(out, ids)
         write_summary(out, table)
     return table
 
 
-def _run_cases(tasks: list[tuple], workers: int, executor: str, scheduler: str | None, timeout_s: float,
-               progress, total: int) -> None:
+def _run_cases(
+    tasks: list[tuple], workers: int, executor: str, scheduler: str | None, timeout_s: float, progress, total: int
+) -> None:
     """Run the cases on the chosen executor."""
     if executor == "dask":
         _run_dask(tasks, workers, scheduler, timeout_s, progress, total)
@@ -273,17 +300,20 @@ def _run_dask(tasks: list[tuple], workers: int, scheduler: str | None, timeout_s
         if scheduler is None:
             # One single-threaded worker process per core asked for: a case is one
             # MuJoCo rollout, which would not share a process's GIL-free time any better.
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                   host="127.0.0.1", dashboard_address=None)
+            cluster = LocalCluster(
+                n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+            )
             client = Client(cluster)
         else:
             try:
                 client = Client(scheduler, timeout=timeout_s)
             except (OSError, TimeoutError, ValueError) as exc:
                 reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-                raise HavSimError(f"--scheduler: cannot reach the Dask scheduler at {scheduler} within "
-                                  f"{timeout_s:g} s ({reason}); give the address of a running scheduler, "
-                                  "e.g. tcp://host:8786, or leave --scheduler out for a local cluster") from None
+                raise HavSimError(
+                    f"--scheduler: cannot reach the Dask scheduler at {scheduler} within "
+                    f"{timeout_s:g} s ({reason}); give the address of a running scheduler, "
+                    "e.g. tcp://host:8786, or leave --scheduler out for a local cluster"
+                ) from None
         with client:
             # pure=False: a case writes files, so Dask must not deduplicate or cache it.
             futures = [client.submit(run_case, *task, pure=False) for task in tasks]
@@ -307,15 +337,21 @@ def write_summary(out: Path, table: Path) -> Path:
 
     with open(table, newline="") as f:
         rows = list(csv.DictReader(f))
-    pts = [(float(r["a_hw"]), float(r["vpa_time_total_mw"])) for r in rows
-           if r.get("a_hw") and r.get("vpa_time_total_mw")]
+    pts = [
+        (float(r["a_hw"]), float(r["vpa_time_total_mw"])) for r in rows if r.get("a_hw") and r.get("vpa_time_total_mw")
+    ]
     x, y = np.array([p[0] for p in pts]), np.array([p[1] for p in pts])
     summary = {"cases": len(rows), "vpa_vs_ahw": None, "vpa_vs_ahw_reason": ""}
     fit = None
     try:
         fit = metrics.power_law_fit(x, y)
-        summary["vpa_vs_ahw"] = {"a": fit[0], "b": fit[1], "r2": fit[2], "n": len(pts),
-                                 "law": "vpa_time_total_mw = a * a_hw ** b (least squares in log space)"}
+        summary["vpa_vs_ahw"] = {
+            "a": fit[0],
+            "b": fit[1],
+            "r2": fit[2],
+            "n": len(pts),
+            "law": "vpa_time_total_mw = a * a_hw ** b (least squares in log space)",
+        }
     except HavSimError as exc:
         summary["vpa_vs_ahw_reason"] = str(exc)
     summary["thesis"] = {k: {"a": a, "b": b} for k, (a, b) in plots.THESIS_VPA_LAWS.items()}

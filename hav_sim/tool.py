@@ -178,7 +178,7 @@ class Element:
 def _tendon_terms(model: mujoco.MjModel, tid: int) -> tuple[np.ndarray, np.ndarray]:
     adr, num = model.tendon_adr[tid], model.tendon_num[tid]
     dofs = np.array([model.jnt_dofadr[model.wrap_objid[w]] for w in range(adr, adr + num)], int)
-    return dofs, np.array(model.wrap_prm[adr:adr + num], float)
+    return dofs, np.array(model.wrap_prm[adr : adr + num], float)
 
 
 def elements(model: mujoco.MjModel) -> list[Element]:
@@ -205,8 +205,10 @@ def elements(model: mujoco.MjModel) -> list[Element]:
         words = data.split()
         travel = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TENDON, words[0]) if words else -1
         if gas is None or len(words) != 2 or travel < 0:
-            raise HavSimError(f"model text 'hav:vent:{tendon}': needs a hav:gas element of that tendon and "
-                              "data 'TRAVEL_TENDON OPEN_ABOVE'")
+            raise HavSimError(
+                f"model text 'hav:vent:{tendon}': needs a hav:gas element of that tendon and "
+                "data 'TRAVEL_TENDON OPEN_ABOVE'"
+            )
         out.append(Element("vent", gas.tendon, travel, (float(words[1]), gas.tid)))
     return out
 
@@ -217,22 +219,26 @@ def _checked(model: mujoco.MjModel, kind: str, name: str, tid: int, vals: tuple)
         area, length0, p0, n, charge0 = vals
         lo, hi = GAS_EXPONENT_RANGE
         if not lo <= n <= hi:
-            raise HavSimError(f"n_gas (polytropic exponent of {name.split(':')[2]}): {n:g} is not physical; "
-                              f"allowed {lo:g} (isothermal) to {hi:.3g} (adiabatic, monatomic)")
+            raise HavSimError(
+                f"n_gas (polytropic exponent of {name.split(':')[2]}): {n:g} is not physical; "
+                f"allowed {lo:g} (isothermal) to {hi:.3g} (adiabatic, monatomic)"
+            )
         if min(area, length0, p0, charge0) <= 0:
             raise HavSimError(f"model numeric {name!r}: area, lengths and pressure must be positive")
         return vals
     if kind == "crank":
         r, l, k, c = vals
         if not 0 < r < l or k <= 0 or c < 0:
-            raise HavSimError(f"model numeric {name!r}: need 0 < crank radius < rod length, "
-                              "drive stiffness > 0 and damping >= 0")
+            raise HavSimError(
+                f"model numeric {name!r}: need 0 < crank radius < rod length, drive stiffness > 0 and damping >= 0"
+            )
         return vals
     k = float(np.ravel(model.tendon_stiffness[tid])[0])
     lo_band, hi_band = model.tendon_lengthspring[tid]
     if not hi_band > lo_band:
-        raise HavSimError(f"model numeric {name!r}: tendon {name.split(':')[2]!r} must be one-sided "
-                          "(springlength=\"-gap 1e9\")")
+        raise HavSimError(
+            f'model numeric {name!r}: tendon {name.split(":")[2]!r} must be one-sided (springlength="-gap 1e9")'
+        )
     return (vals[0], k, hysteresis_factor(vals[0]), float(lo_band))
 
 
@@ -251,8 +257,9 @@ def _terms(e: Element) -> list[float]:
     return out
 
 
-def program(model: mujoco.MjModel, els: list[Element], omega: float, act: dict[str, int],
-            first_actuator: int) -> np.ndarray:
+def program(
+    model: mujoco.MjModel, els: list[Element], omega: float, act: dict[str, int], first_actuator: int
+) -> np.ndarray:
     """The kernel's program for a tool model: header, one record per element, rate slots.
 
     Parameters
@@ -279,13 +286,31 @@ def program(model: mujoco.MjModel, els: list[Element], omega: float, act: dict[s
     for e in els:
         if e.kind == "gas":
             v = vents.get(e.tid)
-            rec = [KERNEL_GAS, 0, e.tid, *e.params[:4], v.tid if v else -1, v.params[0] if v else 0.0,
-                   act[f"charge:{e.tendon}"], act.get(f"loss:{e.tendon}_vent", 0), 0.0, *_terms(e)]
+            rec = [
+                KERNEL_GAS,
+                0,
+                e.tid,
+                *e.params[:4],
+                v.tid if v else -1,
+                v.params[0] if v else 0.0,
+                act[f"charge:{e.tendon}"],
+                act.get(f"loss:{e.tendon}_vent", 0),
+                0.0,
+                *_terms(e),
+            ]
         elif e.kind == "crank":
             rec = [KERNEL_CRANK, 0, e.tid, *e.params, slot["motor_work"], slot[f"loss:{e.tendon}"], *_terms(e)]
         elif e.kind == "restitution":
-            rec = [KERNEL_CONTACT, 0, e.tid, *e.params[1:], 0.0, act[f"v_in:{e.tendon}"], slot[f"loss:{e.tendon}"],
-                   *_terms(e)]
+            rec = [
+                KERNEL_CONTACT,
+                0,
+                e.tid,
+                *e.params[1:],
+                0.0,
+                act[f"v_in:{e.tendon}"],
+                slot[f"loss:{e.tendon}"],
+                *_terms(e),
+            ]
         else:
             continue
         rec[1] = len(rec)

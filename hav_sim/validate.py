@@ -80,8 +80,12 @@ def nonnegative(name: str, value: Any, unit: str = "", maximum: float | None = N
 
 def count(name: str, value: Any, minimum: int, maximum: int | None = None) -> int:
     allowed = f"an integer >= {minimum}" + (f" and <= {maximum}" if maximum is not None else "")
-    if (not isinstance(value, (int, np.integer)) or isinstance(value, (bool, np.bool_)) or value < minimum
-            or (maximum is not None and value > maximum)):
+    if (
+        not isinstance(value, (int, np.integer))
+        or isinstance(value, (bool, np.bool_))
+        or value < minimum
+        or (maximum is not None and value > maximum)
+    ):
         raise fail(name, value, allowed)
     return int(value)
 
@@ -102,11 +106,13 @@ def run_size(duration_s: float, output_rate_hz: float, timestep_s: float | None,
         raise HavSimError(
             f"{where}.duration_s, output_rate_hz: {duration_s:g} s at {output_rate_hz:g} Hz needs about "
             f"{need / 2**30:.3g} GiB (allowed: at most {MAX_MEMORY_BYTES / 2**30:g} GiB, i.e. duration_s * "
-            f"output_rate_hz <= {MAX_MEMORY_BYTES // BYTES_PER_OUTPUT_SAMPLE:d} samples)")
+            f"output_rate_hz <= {MAX_MEMORY_BYTES // BYTES_PER_OUTPUT_SAMPLE:d} samples)"
+        )
     if timestep_s is not None and duration_s / timestep_s > MAX_STEPS:
         raise HavSimError(
             f"{where}.timestep_s: {timestep_s:g} s over {duration_s:g} s is {duration_s / timestep_s:.3g} steps "
-            f"(allowed: at most {MAX_STEPS:.3g} steps; shorten duration_s or lengthen the timestep)")
+            f"(allowed: at most {MAX_STEPS:.3g} steps; shorten duration_s or lengthen the timestep)"
+        )
 
 
 def grid_memory(n_steps: int, dt_s: float, need_bytes: float) -> None:
@@ -115,14 +121,19 @@ def grid_memory(n_steps: int, dt_s: float, need_bytes: float) -> None:
         raise HavSimError(
             f"simulation.timestep_s: {n_steps:.3g} steps of {dt_s:.3g} s need about {need_bytes / 2**30:.3g} GiB "
             f"for the drive motion (allowed: at most {MAX_STEPS:.3g} steps and {MAX_MEMORY_BYTES / 2**30:g} GiB; "
-            "a very stiff model makes the auto timestep tiny: check its stiffness values, or shorten duration_s)")
+            "a very stiff model makes the auto timestep tiny: check its stiffness values, or shorten duration_s)"
+        )
 
 
 def name(field: str, value: Any) -> str:
     """A name used in file names: letters, digits and ._+- only, so it cannot leave its folder."""
     if not isinstance(value, str) or len(value) > MAX_NAME_CHARS or not _NAME.fullmatch(value):
-        raise fail(field, value, f"1 to {MAX_NAME_CHARS} letters, digits and . _ + - , starting with a "
-                                 "letter or digit (it names the output file)")
+        raise fail(
+            field,
+            value,
+            f"1 to {MAX_NAME_CHARS} letters, digits and . _ + - , starting with a "
+            "letter or digit (it names the output file)",
+        )
     return value
 
 
@@ -153,8 +164,10 @@ def read_text(path: str | Path, what: str, limit: int = MAX_TEXT_FILE_BYTES) -> 
     except OSError as exc:
         raise HavSimError(f"{what}: cannot read {str(path)!r}: {exc.strerror}") from None
     if len(data) > limit:
-        raise HavSimError(f"{what}: {str(path)!r} is larger than {limit / 2**20:g} MiB (allowed: a text file "
-                          f"of at most {limit / 2**20:g} MiB)")
+        raise HavSimError(
+            f"{what}: {str(path)!r} is larger than {limit / 2**20:g} MiB (allowed: a text file "
+            f"of at most {limit / 2**20:g} MiB)"
+        )
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as exc:

@@ -13,7 +13,7 @@ Eq. 5.5's 1/B factor is not applied: G is already a density (it would lower ever
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 from scipy.integrate import quad_vec
@@ -72,8 +72,9 @@ def by_substructure(asm: Assembly, per_damper: dict[str, float]) -> dict[str, fl
     return out
 
 
-def absorbed_power(asm: Assembly, psd: Callable[[np.ndarray], np.ndarray], f_lo: float, f_hi: float,
-                   epsrel: float = 1e-9) -> dict[str, float]:
+def absorbed_power(
+    asm: Assembly, psd: Callable[[np.ndarray], np.ndarray], f_lo: float, f_hi: float, epsrel: float = 1e-9
+) -> dict[str, float]:
     """Mean absorbed power (W) per damper over a band, by adaptive quadrature.
 
     Parameters
@@ -104,6 +105,7 @@ def absorbed_power(asm: Assembly, psd: Callable[[np.ndarray], np.ndarray], f_lo:
 
 def flat_psd(level: float, f_lo: float, f_hi: float) -> Callable[[np.ndarray], np.ndarray]:
     """A flat one-sided PSD of ``level`` (m/s^2)^2/Hz inside [f_lo, f_hi], zero outside."""
+
     def psd(f: np.ndarray) -> np.ndarray:
         f = np.asarray(f, dtype=float)
         return np.where((f >= f_lo) & (f <= f_hi), level, 0.0)

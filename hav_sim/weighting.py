@@ -82,15 +82,20 @@ def daily_exposure(tasks: list[tuple[float, float]]) -> float:
     >>> round(daily_exposure([(4.6, 2.0), (6.0, 1.0), (3.6, 2.0)]), 2)
     3.61
     """
-    checked = [(validate.nonnegative(f"tasks[{i}].a_hv", a, "m/s^2", validate.MAX_A_HV_M_S2),
-                validate.positive(f"tasks[{i}].hours", h, "h", validate.MAX_EXPOSURE_HOURS))
-               for i, (a, h) in enumerate(tasks)]
+    checked = [
+        (
+            validate.nonnegative(f"tasks[{i}].a_hv", a, "m/s^2", validate.MAX_A_HV_M_S2),
+            validate.positive(f"tasks[{i}].hours", h, "h", validate.MAX_EXPOSURE_HOURS),
+        )
+        for i, (a, h) in enumerate(tasks)
+    ]
     if not checked:
         raise HavSimError("tasks: got none (allowed: at least one (a_hv, hours) pair)")
     total = sum(h for _, h in checked)
     if total > validate.MAX_EXPOSURE_HOURS:
-        raise HavSimError(f"tasks: the hours add up to {total:g} h (allowed: at most "
-                          f"{validate.MAX_EXPOSURE_HOURS:g} h in a day)")
+        raise HavSimError(
+            f"tasks: the hours add up to {total:g} h (allowed: at most {validate.MAX_EXPOSURE_HOURS:g} h in a day)"
+        )
     return float(np.sqrt(sum(a**2 * hours / 8.0 for a, hours in checked)))
 
 

@@ -18,10 +18,23 @@ from hav_sim import models, params
 ROOT = Path(__file__).resolve().parent.parent
 
 # MuJoCo coordinate (joint) -> thesis coordinate, per model.
-BENT_DOFS = {"finger_z": "z_f", "palm_z": "z_p", "forearm_z": "z_fa", "upper_arm_z": "z_ua",
-             "upper_arm_pitch": "theta_ua", "trunk_pitch": "theta_b"}
-EXTENDED_DOFS = {"finger_z": "z_f", "palm_z": "z_p", "forearm_z": "z_fa", "forearm_pitch": "theta_fa",
-                 "upper_arm_z": "z_ua", "upper_arm_pitch": "theta_ua", "trunk_pitch": "theta_b"}
+BENT_DOFS = {
+    "finger_z": "z_f",
+    "palm_z": "z_p",
+    "forearm_z": "z_fa",
+    "upper_arm_z": "z_ua",
+    "upper_arm_pitch": "theta_ua",
+    "trunk_pitch": "theta_b",
+}
+EXTENDED_DOFS = {
+    "finger_z": "z_f",
+    "palm_z": "z_p",
+    "forearm_z": "z_fa",
+    "forearm_pitch": "theta_fa",
+    "upper_arm_z": "z_ua",
+    "upper_arm_pitch": "theta_ua",
+    "trunk_pitch": "theta_b",
+}
 
 
 def parameter_files(model: str) -> list[Path]:

@@ -33,7 +33,7 @@ thesis tables.
 from __future__ import annotations
 
 import math
-from typing import Callable, Dict, Mapping, Tuple, Union
+from collections.abc import Callable, Mapping
 
 import numpy as np
 import scipy.integrate
@@ -46,41 +46,79 @@ import scipy.linalg
 #: Table 4.1 (anthropometry of the mean subject, 72.2 kg) -- lengths in metres.
 #: J_ua = m_ua l_ua^2 / 12, J_fa = m_fa l_fa^2 / 12 (slender rods about their centre of
 #: mass) and J_b = m_b h^2 / 3 (slender rod about its end, the pelvic joint).
-GEOMETRY_TABLE_4_1: Dict[str, float] = {
-    "l_ua": 0.205,   # upper-arm length
+GEOMETRY_TABLE_4_1: dict[str, float] = {
+    "l_ua": 0.205,  # upper-arm length
     "l_ue": 0.0894,  # upper-arm centre of mass to elbow
     "l_us": 0.1156,  # upper-arm centre of mass to shoulder
-    "h": 0.52,       # trunk length (pelvic joint to shoulder)
-    "l_fa": 0.26,    # forearm length
-    "l_fw": 0.148,   # forearm centre of mass to wrist
-    "l_fe": 0.112,   # forearm centre of mass to elbow
+    "h": 0.52,  # trunk length (pelvic joint to shoulder)
+    "l_fa": 0.26,  # forearm length
+    "l_fw": 0.148,  # forearm centre of mass to wrist
+    "l_fe": 0.112,  # forearm centre of mass to elbow
 }
 
 #: Table 4.4, bent-arm (90 deg elbow) model, 30 N grip / 50 N push, column
 #: "DPMI & transmissibility, after sensitivity analysis" -- the default bent-arm set.
 #: (The thesis prints the unit of k_1 as "Ns/m"; it is a stiffness, N/m.)
-TABLE_4_4_AFTER: Dict[str, float] = {
-    "m_f": 0.11, "m_tf": 0.02, "m_tp": 0.03, "m_p": 0.47,
-    "m_fa": 1.09, "m_ua": 1.73, "m_b": 29.51,
-    "c_1": 103.14, "c_2": 33.68, "c_3": 2.09, "c_w": 147.86, "c_e": 103.99, "c_s": 28.90,
-    "C_e": 2.24, "C_s": 2.52, "C_b": 53.49,
-    "k_1": 94714.0, "k_2": 53750.0, "k_3": 6478.0, "k_w": 14155.0, "k_e": 2763.6,
+TABLE_4_4_AFTER: dict[str, float] = {
+    "m_f": 0.11,
+    "m_tf": 0.02,
+    "m_tp": 0.03,
+    "m_p": 0.47,
+    "m_fa": 1.09,
+    "m_ua": 1.73,
+    "m_b": 29.51,
+    "c_1": 103.14,
+    "c_2": 33.68,
+    "c_3": 2.09,
+    "c_w": 147.86,
+    "c_e": 103.99,
+    "c_s": 28.90,
+    "C_e": 2.24,
+    "C_s": 2.52,
+    "C_b": 53.49,
+    "k_1": 94714.0,
+    "k_2": 53750.0,
+    "k_3": 6478.0,
+    "k_w": 14155.0,
+    "k_e": 2763.6,
     "k_s": 4467.0,
-    "K_e": 537.1, "K_s": 605.3, "K_b": 1353.3,
+    "K_e": 537.1,
+    "K_s": 605.3,
+    "K_b": 1353.3,
 }
 
 #: Table 4.7, extended-arm (180 deg elbow) model, column "DPMI & transmissibility
 #: responses" (combined).  c_3 is carried exactly as printed (1.5 N s/m); the 30 N / 50 N
 #: column of Table 4.13 lists c_3 = 3.3 instead, and Table 5.4's
 #: hand-back VPA consistent with 3.3 -- see TABLE_4_13_C3.
-TABLE_4_7_COMBINED: Dict[str, float] = {
-    "m_f": 0.13, "m_tf": 0.02, "m_tp": 0.02, "m_p": 0.31,
-    "m_fa": 1.27, "m_ua": 2.14, "m_b": 28.14,
-    "c_1": 112.9, "c_2": 78.4, "c_3": 1.5, "c_w": 549.4, "c_e": 331.2, "c_s": 136.1,
-    "C_w": 1.6, "C_e": 1.1, "C_s": 1.2, "C_b": 2.1,
-    "k_1": 42376.0, "k_2": 54683.0, "k_3": 439.0, "k_w": 95627.0, "k_e": 25751.0,
+TABLE_4_7_COMBINED: dict[str, float] = {
+    "m_f": 0.13,
+    "m_tf": 0.02,
+    "m_tp": 0.02,
+    "m_p": 0.31,
+    "m_fa": 1.27,
+    "m_ua": 2.14,
+    "m_b": 28.14,
+    "c_1": 112.9,
+    "c_2": 78.4,
+    "c_3": 1.5,
+    "c_w": 549.4,
+    "c_e": 331.2,
+    "c_s": 136.1,
+    "C_w": 1.6,
+    "C_e": 1.1,
+    "C_s": 1.2,
+    "C_b": 2.1,
+    "k_1": 42376.0,
+    "k_2": 54683.0,
+    "k_3": 439.0,
+    "k_w": 95627.0,
+    "k_e": 25751.0,
     "k_s": 983.3,
-    "K_w": 710.8, "K_e": 30.6, "K_s": 207.7, "K_b": 225.8,
+    "K_w": 710.8,
+    "K_e": 30.6,
+    "K_s": 207.7,
+    "K_b": 225.8,
 }
 
 #: c_3 of the extended arm in Table 4.13 (30 N grip / 50 N push column).
@@ -88,15 +126,20 @@ TABLE_4_13_C3: float = 3.3
 
 #: ISO 10068:1998 three-DOF z_h model as quoted in the thesis (Sec. 2.3.2).
 #: Topology: ground -(k_1,c_1)- m_1 -(k_2,c_2)- m_2 -(k_3,c_3)- m_3, m_3 = skin.
-ISO10068: Dict[str, float] = {
-    "m_1": 2.9, "m_2": 0.662, "m_3": 0.03,
-    "c_1": 30.3, "c_2": 380.6, "c_3": 227.5,
-    "k_1": 2495.0, "k_2": 299400.0, "k_3": 5335.0,
+ISO10068: dict[str, float] = {
+    "m_1": 2.9,
+    "m_2": 0.662,
+    "m_3": 0.03,
+    "c_1": 30.3,
+    "c_2": 380.6,
+    "c_3": 227.5,
+    "k_1": 2495.0,
+    "k_2": 299400.0,
+    "k_3": 5335.0,
 }
 
 #: Fixture and split instrumented handle, Sec. 2.3.2 (kg), damping ratio, first mode (Hz).
-HANDLE_CH2: Dict[str, float] = {"m_b": 1.0, "m_u": 0.52, "m_L": 0.20, "zeta": 0.009,
-                                "f_n": 1305.0}
+HANDLE_CH2: dict[str, float] = {"m_b": 1.0, "m_u": 0.52, "m_L": 0.20, "zeta": 0.009, "f_n": 1305.0}
 
 # Published numbers the checks below compare with (thesis values, not computed here).
 #: Table 4.5 "after sensitivity" natural frequencies (Hz), sorted descending.
@@ -109,14 +152,29 @@ TABLE_3_3 = {
     "3dof_force_excited": {"fd_hz": (102.83, 4.14), "zeta": (0.47, 0.16)},
 }
 #: Table 2.6 limiting frequencies (Hz) of the bare-handle model: f_n -> (base, handle).
-TABLE_2_6_F_L = {900.0: (200.0, 475.0), 1305.0: (290.0, 685.0),
-                 2000.0: (445.0, 1045.0), 4000.0: (875.0, 2100.0)}
+TABLE_2_6_F_L = {900.0: (200.0, 475.0), 1305.0: (290.0, 685.0), 2000.0: (445.0, 1045.0), 4000.0: (875.0, 2100.0)}
 #: Table 5.4 overall VPA (mW), 2.5-1000 Hz, constant PSD, a_hw = 5.25 m/s^2.
 TABLE_5_4_MW = {
-    "bent": {"fingers": 22.06, "palm": 43.06, "hand_back": 2.55, "wrist": 301.83,
-             "elbow": 228.57, "shoulder": 117.06, "trunk": 83.42, "total": 798.56},
-    "extended": {"fingers": 29.61, "palm": 140.69, "hand_back": 5.78, "wrist": 155.66,
-                 "elbow": 375.32, "shoulder": 1093.80, "trunk": 13.76, "total": 1814.62},
+    "bent": {
+        "fingers": 22.06,
+        "palm": 43.06,
+        "hand_back": 2.55,
+        "wrist": 301.83,
+        "elbow": 228.57,
+        "shoulder": 117.06,
+        "trunk": 83.42,
+        "total": 798.56,
+    },
+    "extended": {
+        "fingers": 29.61,
+        "palm": 140.69,
+        "hand_back": 5.78,
+        "wrist": 155.66,
+        "elbow": 375.32,
+        "shoulder": 1093.80,
+        "trunk": 13.76,
+        "total": 1814.62,
+    },
 }
 
 Params = Mapping[str, float]
@@ -137,14 +195,15 @@ def _omega(freqs_hz) -> np.ndarray:
 # 1. Bent-arm model, 6 DOF (Fig. 4.1)
 # ---------------------------------------------------------------------------------------
 
+
 def _bent_arm_matrices(p: Params, g: Mapping[str, float], elbow_sign: float):
     """Rows of Eqs. 4.1-4.6 with a selectable sign of the elbow term in Eq. 4.5.
 
     ``elbow_sign = -1`` is the energy-consistent form; ``+1`` is Eq. 4.5 as printed.
     """
     l_ue, l_us, h = g["l_ue"], g["l_us"], g["h"]
-    J_ua = p["m_ua"] * g["l_ua"] ** 2 / 12.0   # Table 4.1
-    J_b = p["m_b"] * h ** 2 / 3.0              # Table 4.1 (about the pelvic joint)
+    J_ua = p["m_ua"] * g["l_ua"] ** 2 / 12.0  # Table 4.1
+    J_b = p["m_b"] * h**2 / 3.0  # Table 4.1 (about the pelvic joint)
 
     M = np.diag([p["m_f"], p["m_p"], p["m_fa"], p["m_ua"], J_ua, J_b])
 
@@ -182,18 +241,16 @@ def _bent_arm_matrices(p: Params, g: Mapping[str, float], elbow_sign: float):
         # -l_ue*ke*(z_ua - l_ue th_ua - z_fa).  The printed '+' breaks K = K^T.
         A[4, 2] = -elbow_sign * te * l_ue
         A[4, 3] = elbow_sign * te * l_ue + ts * l_us
-        A[4, 4] = Te + Ts - elbow_sign * te * l_ue ** 2 + ts * l_us ** 2
+        A[4, 4] = Te + Ts - elbow_sign * te * l_ue**2 + ts * l_us**2
         A[4, 5] = -Ts - ts * l_us * h
         # Eq. 4.6, trunk: Kb th_b + Ks(th_b - th_ua) - h ks(z_ua + l_us th_ua - h th_b)
         A[5, 3] = -ts * h
         A[5, 4] = -Ts - ts * l_us * h
-        A[5, 5] = Tb + Ts + ts * h ** 2
+        A[5, 5] = Tb + Ts + ts * h**2
         return A
 
-    C = assemble(p["c_1"], p["c_2"], p["c_3"], p["c_w"], p["c_e"], p["c_s"],
-                 p["C_e"], p["C_s"], p["C_b"])
-    K = assemble(p["k_1"], p["k_2"], p["k_3"], p["k_w"], p["k_e"], p["k_s"],
-                 p["K_e"], p["K_s"], p["K_b"])
+    C = assemble(p["c_1"], p["c_2"], p["c_3"], p["c_w"], p["c_e"], p["c_s"], p["C_e"], p["C_s"], p["C_b"])
+    K = assemble(p["k_1"], p["k_2"], p["k_3"], p["k_w"], p["k_e"], p["k_s"], p["K_e"], p["K_s"], p["K_b"])
     return M, C, K
 
 
@@ -245,7 +302,7 @@ def bent_arm_mck_printed(p: Params, g: Mapping[str, float] = GEOMETRY_TABLE_4_1)
     return _bent_arm_matrices(p, g, elbow_sign=+1.0)
 
 
-def bent_arm_forcing(p: Params) -> Tuple[Vec, Vec]:
+def bent_arm_forcing(p: Params) -> tuple[Vec, Vec]:
     """Base-motion forcing of the bent-arm model, Eq. 4.14 (force vector F_90).
 
     ``F(w) = (kb + j w cb) Z_hh`` with ``kb = [k_1, k_2, 0, 0, 0, 0]`` and
@@ -264,6 +321,7 @@ def bent_arm_forcing(p: Params) -> Tuple[Vec, Vec]:
 # ---------------------------------------------------------------------------------------
 # 2. Extended-arm model, 7 DOF (Fig. 4.2)
 # ---------------------------------------------------------------------------------------
+
 
 def extended_arm_mck(p: Params, g: Mapping[str, float] = GEOMETRY_TABLE_4_1):
     """Mass, damping and stiffness matrices of the 7-DOF extended-arm model.
@@ -296,7 +354,7 @@ def extended_arm_mck(p: Params, g: Mapping[str, float] = GEOMETRY_TABLE_4_1):
     h = g["h"]
     J_fa = p["m_fa"] * g["l_fa"] ** 2 / 12.0
     J_ua = p["m_ua"] * g["l_ua"] ** 2 / 12.0
-    J_b = p["m_b"] * h ** 2 / 3.0
+    J_b = p["m_b"] * h**2 / 3.0
     M = np.diag([p["m_f"], p["m_p"], p["m_fa"], J_fa, p["m_ua"], J_ua, J_b])
 
     def assemble(t1, t2, t3, tw, te, ts, Tw, Te, Ts, Tb):
@@ -326,17 +384,15 @@ def extended_arm_mck(p: Params, g: Mapping[str, float] = GEOMETRY_TABLE_4_1):
         # Eq. 4.13 trunk: Ks(th_b - th_ua) + Kb th_b + h ks(h th_b - z_ua)
         A[6, 4] = -ts * h
         A[6, 5] = -Ts
-        A[6, 6] = Ts + Tb + ts * h ** 2
+        A[6, 6] = Ts + Tb + ts * h**2
         return A
 
-    C = assemble(p["c_1"], p["c_2"], p["c_3"], p["c_w"], p["c_e"], p["c_s"],
-                 p["C_w"], p["C_e"], p["C_s"], p["C_b"])
-    K = assemble(p["k_1"], p["k_2"], p["k_3"], p["k_w"], p["k_e"], p["k_s"],
-                 p["K_w"], p["K_e"], p["K_s"], p["K_b"])
+    C = assemble(p["c_1"], p["c_2"], p["c_3"], p["c_w"], p["c_e"], p["c_s"], p["C_w"], p["C_e"], p["C_s"], p["C_b"])
+    K = assemble(p["k_1"], p["k_2"], p["k_3"], p["k_w"], p["k_e"], p["k_s"], p["K_w"], p["K_e"], p["K_s"], p["K_b"])
     return M, C, K
 
 
-def extended_arm_forcing(p: Params) -> Tuple[Vec, Vec]:
+def extended_arm_forcing(p: Params) -> tuple[Vec, Vec]:
     """Base-motion forcing of the extended-arm model, Eq. 4.14 (force vector F_180).
 
     ``F(w) = (kb + j w cb) Z_hh`` with ``kb = [k_1, k_2, 0, 0, 0, 0, 0]`` and
@@ -356,6 +412,7 @@ def extended_arm_forcing(p: Params) -> Tuple[Vec, Vec]:
 # ---------------------------------------------------------------------------------------
 # 3. ISO 10068:1998 three-DOF z_h model (Ch. 2-3, Fig. 3.2)
 # ---------------------------------------------------------------------------------------
+
 
 def iso10068_mck(p: Params = ISO10068, skin_on_handle: bool = True):
     """Matrices of the ISO 10068 z_h model, ground -(k1,c1)- m1 -(k2,c2)- m2 -(k3,c3)- m3.
@@ -419,12 +476,13 @@ def iso10068_dpmi(p: Params = ISO10068, freqs_hz=None) -> np.ndarray:
     M, C, K, kb, cb = iso10068_mck(p, skin_on_handle=True)
     X = frf_handle_driven(M, C, K, kb, cb, freqs_hz)
     z2 = X[:, 1]
-    return (-w ** 2 * p["m_3"] + (p["k_3"] + 1j * w * p["c_3"]) * (1.0 - z2)) / (1j * w)
+    return (-(w**2) * p["m_3"] + (p["k_3"] + 1j * w * p["c_3"]) * (1.0 - z2)) / (1j * w)
 
 
 # ---------------------------------------------------------------------------------------
 # 4. Frequency response, Eq. 4.15
 # ---------------------------------------------------------------------------------------
+
 
 def frf_handle_driven(M, C, K, kb, cb, freqs_hz) -> np.ndarray:
     """Complex response per unit handle displacement, Eq. 4.15.
@@ -446,7 +504,7 @@ def frf_handle_driven(M, C, K, kb, cb, freqs_hz) -> np.ndarray:
     """
     w = _omega(freqs_hz)[:, None, None]
     M, C, K = (np.asarray(a, dtype=float) for a in (M, C, K))
-    D = K[None] - w ** 2 * M[None] + 1j * w * C[None]
+    D = K[None] - w**2 * M[None] + 1j * w * C[None]
     F = np.asarray(kb, float)[None, :] + 1j * w[:, :, 0] * np.asarray(cb, float)[None, :]
     return np.linalg.solve(D, F[..., None])[..., 0]
 
@@ -455,15 +513,15 @@ def frf_handle_driven(M, C, K, kb, cb, freqs_hz) -> np.ndarray:
 # 5. Model outputs: DPMI (Eqs. 4.19-4.20) and transmissibilities (Eqs. 4.16-4.18)
 # ---------------------------------------------------------------------------------------
 
+
 def _dpmi_parts(p: Params, w: np.ndarray, Hf: np.ndarray, Hp: np.ndarray):
     """Eqs. 4.19a/b: force on the handle from m_tf (m_tp) plus the tissue link."""
-    dpmi_f = (-w ** 2 * p["m_tf"] + (p["k_1"] + 1j * w * p["c_1"]) * (1.0 - Hf)) / (1j * w)
-    dpmi_p = (-w ** 2 * p["m_tp"] + (p["k_2"] + 1j * w * p["c_2"]) * (1.0 - Hp)) / (1j * w)
+    dpmi_f = (-(w**2) * p["m_tf"] + (p["k_1"] + 1j * w * p["c_1"]) * (1.0 - Hf)) / (1j * w)
+    dpmi_p = (-(w**2) * p["m_tp"] + (p["k_2"] + 1j * w * p["c_2"]) * (1.0 - Hp)) / (1j * w)
     return dpmi_f, dpmi_p
 
 
-def bent_arm_outputs(p: Params, g: Mapping[str, float] = GEOMETRY_TABLE_4_1,
-                     freqs_hz=None) -> Dict[str, np.ndarray]:
+def bent_arm_outputs(p: Params, g: Mapping[str, float] = GEOMETRY_TABLE_4_1, freqs_hz=None) -> dict[str, np.ndarray]:
     """DPMI and z_h transmissibilities of the bent-arm model.
 
     Keys (complex arrays over ``freqs_hz``; transmissibilities are ratios to Z_hh,
@@ -495,8 +553,9 @@ def bent_arm_outputs(p: Params, g: Mapping[str, float] = GEOMETRY_TABLE_4_1,
     }
 
 
-def extended_arm_outputs(p: Params, g: Mapping[str, float] = GEOMETRY_TABLE_4_1,
-                         freqs_hz=None) -> Dict[str, np.ndarray]:
+def extended_arm_outputs(
+    p: Params, g: Mapping[str, float] = GEOMETRY_TABLE_4_1, freqs_hz=None
+) -> dict[str, np.ndarray]:
     """DPMI and z_h / y_h transmissibilities of the extended-arm model.
 
     Keys (complex arrays; ratios to Z_hh; DPMI in N s/m):
@@ -540,6 +599,7 @@ def extended_arm_outputs(p: Params, g: Mapping[str, float] = GEOMETRY_TABLE_4_1,
 # 7. Fixture + split handle chain (Ch. 2, Eqs. 2.2-2.8) and the limiting frequency
 # ---------------------------------------------------------------------------------------
 
+
 def handle_kh_from_fn(m_u: float, m_L: float, f_n: float) -> float:
     """Handle link stiffness k_h from the chain's first natural frequency (Eq. 2.7).
 
@@ -553,7 +613,7 @@ def handle_kh_from_fn(m_u: float, m_L: float, f_n: float) -> float:
     """
     wn = 2.0 * np.pi * f_n
     s = m_u + 2.0 * m_L
-    return 2.0 * m_u * m_L * wn ** 2 / (s - math.sqrt(s ** 2 - 4.0 * m_u * m_L))
+    return 2.0 * m_u * m_L * wn**2 / (s - math.sqrt(s**2 - 4.0 * m_u * m_L))
 
 
 def handle_chain(m_b: float, m_u: float, m_L: float, f_n: float, zeta: float) -> dict:
@@ -585,8 +645,8 @@ def handle_chain(m_b: float, m_u: float, m_L: float, f_n: float, zeta: float) ->
     M = np.diag([m_u, m_L])
     K = k_h * np.array([[2.0, -1.0], [-1.0, 1.0]])
     C = c_h * np.array([[2.0, -1.0], [-1.0, 1.0]])
-    kb = np.array([k_h, 0.0])   # Eq. 2.2: {K_o} q_b, only the lower link sees q_b
-    cb = np.array([c_h, 0.0])   #          {C_o} dq_b/dt
+    kb = np.array([k_h, 0.0])  # Eq. 2.2: {K_o} q_b, only the lower link sees q_b
+    cb = np.array([c_h, 0.0])  #          {C_o} dq_b/dt
     f_nat, _ = undamped_modes(M, K)
 
     def _link_force(freqs_hz):
@@ -597,21 +657,32 @@ def handle_chain(m_b: float, m_u: float, m_L: float, f_n: float, zeta: float) ->
     def apms_b(freqs_hz):
         """Eq. 2.3: link force / fixture acceleration."""
         w, _, F = _link_force(freqs_hz)
-        return F / (-w ** 2)
+        return F / (-(w**2))
 
     def apms_h(freqs_hz):
         """Eq. 2.4: link force / cap (m_L) acceleration."""
         w, X, F = _link_force(freqs_hz)
-        return F / (-w ** 2 * X[:, 1])
+        return F / (-(w**2) * X[:, 1])
 
     def transmissibility(freqs_hz):
         """Q_L / Q_b (= a_h / a_b)."""
         return frf_handle_driven(M, C, K, kb, cb, freqs_hz)[:, 1]
 
-    return {"k_h": k_h, "c_h": c_h, "f1_hz": float(np.min(f_nat)),
-            "f2_hz": float(np.max(f_nat)), "M": M, "C": C, "K": K, "kb": kb, "cb": cb,
-            "apms_b": apms_b, "apms_h": apms_h, "transmissibility": transmissibility,
-            "m_b": m_b}
+    return {
+        "k_h": k_h,
+        "c_h": c_h,
+        "f1_hz": float(np.min(f_nat)),
+        "f2_hz": float(np.max(f_nat)),
+        "M": M,
+        "C": C,
+        "K": K,
+        "kb": kb,
+        "cb": cb,
+        "apms_b": apms_b,
+        "apms_h": apms_h,
+        "transmissibility": transmissibility,
+        "m_b": m_b,
+    }
 
 
 def limiting_frequency(freqs_hz, apms, f_ref: float = 10.0, tol: float = 0.05) -> float:
@@ -664,18 +735,19 @@ def _dampers(arm: str, p: Params, g: Mapping[str, float]):
             for i, a in pairs:
                 v[i] += a
             return v
+
         return n, [
-            ("fingers", p["c_1"], e((f, 1.0)), -1.0),              # z_f - z_hh
-            ("palm", p["c_2"], e((pw, 1.0)), -1.0),                 # z_p - z_hh
+            ("fingers", p["c_1"], e((f, 1.0)), -1.0),  # z_f - z_hh
+            ("palm", p["c_2"], e((pw, 1.0)), -1.0),  # z_p - z_hh
             ("hand_back", p["c_3"], e((f, 1.0), (pw, -1.0)), 0.0),  # z_f - z_p
-            ("wrist", p["c_w"], e((pw, 1.0), (fa, -1.0)), 0.0),     # z_p - z_fa
+            ("wrist", p["c_w"], e((pw, 1.0), (fa, -1.0)), 0.0),  # z_p - z_fa
             # elbow: z_fa - (z_ua - l_ue th_ua); rotational C_e on th_ua
             ("elbow", p["c_e"], e((fa, 1.0), (ua, -1.0), (tua, l_ue)), 0.0),
             ("elbow", p["C_e"], e((tua, 1.0)), 0.0),
             # shoulder: (z_ua + l_us th_ua) - h th_b; rotational C_s on th_ua - th_b
             ("shoulder", p["c_s"], e((ua, 1.0), (tua, l_us), (tb, -h)), 0.0),
             ("shoulder", p["C_s"], e((tua, 1.0), (tb, -1.0)), 0.0),
-            ("trunk", p["C_b"], e((tb, 1.0)), 0.0),                 # pelvic joint
+            ("trunk", p["C_b"], e((tb, 1.0)), 0.0),  # pelvic joint
         ]
     if arm == "extended":
         n = 7
@@ -686,15 +758,16 @@ def _dampers(arm: str, p: Params, g: Mapping[str, float]):
             for i, a in pairs:
                 v[i] += a
             return v
+
         return n, [
             ("fingers", p["c_1"], e((f, 1.0)), -1.0),
             ("palm", p["c_2"], e((pw, 1.0)), -1.0),
             ("hand_back", p["c_3"], e((f, 1.0), (pw, -1.0)), 0.0),
             ("wrist", p["c_w"], e((pw, 1.0), (fa, -1.0)), 0.0),
-            ("wrist", p["C_w"], e((tfa, 1.0)), 0.0),                # th_fa
-            ("elbow", p["c_e"], e((fa, 1.0), (ua, -1.0)), 0.0),     # z_fa - z_ua
-            ("elbow", p["C_e"], e((tfa, 1.0), (tua, -1.0)), 0.0),   # th_fa - th_ua
-            ("shoulder", p["c_s"], e((ua, 1.0), (tb, -h)), 0.0),    # z_ua - h th_b
+            ("wrist", p["C_w"], e((tfa, 1.0)), 0.0),  # th_fa
+            ("elbow", p["c_e"], e((fa, 1.0), (ua, -1.0)), 0.0),  # z_fa - z_ua
+            ("elbow", p["C_e"], e((tfa, 1.0), (tua, -1.0)), 0.0),  # th_fa - th_ua
+            ("shoulder", p["c_s"], e((ua, 1.0), (tb, -h)), 0.0),  # z_ua - h th_b
             ("shoulder", p["C_s"], e((tua, 1.0), (tb, -1.0)), 0.0),
             ("trunk", p["C_b"], e((tb, 1.0)), 0.0),
         ]
@@ -709,8 +782,9 @@ def _arm_model(arm: str, p: Params, g: Mapping[str, float]):
     raise ValueError(f"arm must be 'bent' or 'extended', not {arm!r}")
 
 
-def vpa_density_per_damper(p: Params, g: Mapping[str, float], freqs_hz, G: float,
-                           arm: str = "bent") -> Dict[str, np.ndarray]:
+def vpa_density_per_damper(
+    p: Params, g: Mapping[str, float], freqs_hz, G: float, arm: str = "bent"
+) -> dict[str, np.ndarray]:
     """VPA spectral density (W/Hz) of each substructure under a handle-acceleration PSD.
 
     Eq. 5.1 with Eqs. 5.3-5.4: for a damper with stretch ``s = b.x + b0 z_hh`` the
@@ -739,8 +813,8 @@ def vpa_density_per_damper(p: Params, g: Mapping[str, float], freqs_hz, G: float
     out = {loc: np.zeros_like(w) for loc in VPA_LOCATIONS}
     G = np.broadcast_to(np.asarray(G, dtype=float), w.shape)
     for loc, c, b, b0 in dampers:
-        rel = H @ b + b0                    # stretch per unit Z_hh
-        out[loc] = out[loc] + c * np.abs(rel) ** 2 * G / w ** 2
+        rel = H @ b + b0  # stretch per unit Z_hh
+        out[loc] = out[loc] + c * np.abs(rel) ** 2 * G / w**2
     out["total"] = sum(out[loc] for loc in VPA_LOCATIONS)
     return out
 
@@ -749,9 +823,15 @@ def _log_grid(f1: float, f2: float, n_points: int) -> np.ndarray:
     return np.logspace(np.log10(f1), np.log10(f2), n_points)
 
 
-def vpa_per_damper_flat_psd(p: Params, g: Mapping[str, float] = GEOMETRY_TABLE_4_1,
-                            G: float = 1.118, f1: float = 2.5, f2: float = 1000.0,
-                            arm: str = "bent", n_points: int = 20000) -> Dict[str, float]:
+def vpa_per_damper_flat_psd(
+    p: Params,
+    g: Mapping[str, float] = GEOMETRY_TABLE_4_1,
+    G: float = 1.118,
+    f1: float = 2.5,
+    f2: float = 1000.0,
+    arm: str = "bent",
+    n_points: int = 20000,
+) -> dict[str, float]:
     """Overall VPA (mW) per substructure under a flat acceleration PSD (Eqs. 5.1-5.6).
 
     ``P_loc = integral_{f1}^{f2} sum_{dampers at loc} c |dv/A|^2 G df`` (Eq. 5.6), see
@@ -779,8 +859,9 @@ def vpa_per_damper_flat_psd(p: Params, g: Mapping[str, float] = GEOMETRY_TABLE_4
     return {k: 1e3 * float(np.trapezoid(v, f)) for k, v in dens.items()}
 
 
-def vpa_from_dpmi(dpmi: Union[Callable, np.ndarray], G: float, f1: float, f2: float,
-                  freqs_hz=None, n_points: int = 20000) -> float:
+def vpa_from_dpmi(
+    dpmi: Callable | np.ndarray, G: float, f1: float, f2: float, freqs_hz=None, n_points: int = 20000
+) -> float:
     """Total VPA (mW) from the driving-point impedance, Eq. 1.3 with Eq. 5.6.
 
     ``P = integral Re[DPMI(f)] |v|^2 df`` where the handle velocity per unit acceleration
@@ -810,7 +891,7 @@ def vpa_from_dpmi(dpmi: Union[Callable, np.ndarray], G: float, f1: float, f2: fl
         sel = (f >= f1) & (f <= f2)
         f, d = f[sel], d[sel]
     w = 2.0 * np.pi * f
-    return 1e3 * float(np.trapezoid(np.real(d) * G / w ** 2, f))
+    return 1e3 * float(np.trapezoid(np.real(d) * G / w**2, f))
 
 
 # ISO 5349-1 / ISO 8041 hand-arm weighting W_h, used only to derive G from a_hw.
@@ -823,32 +904,32 @@ def iso5349_wh(freqs_hz) -> np.ndarray:
     |W_h(79.577 Hz)| = 0.2020.
     """
     s = 1j * _omega(freqs_hz)
-    w1, w2 = 2 * np.pi * 10 ** 0.8, 2 * np.pi * 10 ** 3.1
+    w1, w2 = 2 * np.pi * 10**0.8, 2 * np.pi * 10**3.1
     w3 = w4 = 100.0
     q1 = q2 = 1.0 / math.sqrt(2.0)
     q4 = 0.64
-    hp = s ** 2 / (s ** 2 + s * w1 / q1 + w1 ** 2)
-    lp = w2 ** 2 / (s ** 2 + s * w2 / q2 + w2 ** 2)
+    hp = s**2 / (s**2 + s * w1 / q1 + w1**2)
+    lp = w2**2 / (s**2 + s * w2 / q2 + w2**2)
     tr = (1.0 + s / w3) / (1.0 + s / (q4 * w4) + (s / w4) ** 2)
     return hp * lp * tr
 
 
-def flat_psd_from_ahw(a_hw: float = 5.25, f1: float = 2.5, f2: float = 2500.0,
-                      n_points: int = 200000) -> float:
+def flat_psd_from_ahw(a_hw: float = 5.25, f1: float = 2.5, f2: float = 2500.0, n_points: int = 200000) -> float:
     """One-sided flat acceleration PSD G giving a weighted rms a_hw over [f1, f2].
 
     ``a_hw^2 = G * integral_{f1}^{f2} |W_h(f)|^2 df`` (frequency-domain weighting: a
     bilinear IIR at 10 kHz is off by up to about 1 dB near 1250 Hz).  For 5.25 m/s^2 over 2.5-2500 Hz this is G ~ 1.118.
     """
     f = _log_grid(f1, f2, n_points)
-    return a_hw ** 2 / float(np.trapezoid(np.abs(iso5349_wh(f)) ** 2, f))
+    return a_hw**2 / float(np.trapezoid(np.abs(iso5349_wh(f)) ** 2, f))
 
 
 # ---------------------------------------------------------------------------------------
 # 9. Modal helpers
 # ---------------------------------------------------------------------------------------
 
-def undamped_modes(M, K) -> Tuple[np.ndarray, np.ndarray]:
+
+def undamped_modes(M, K) -> tuple[np.ndarray, np.ndarray]:
     """Undamped natural frequencies and mode shapes, ``(K - w^2 M) phi = 0``.
 
     Uses the symmetric solver when K is symmetric and the general one otherwise (so the
@@ -886,12 +967,11 @@ def state_space_eigenvalues(M, C, K) -> np.ndarray:
     M = np.asarray(M, float)
     n = M.shape[0]
     Minv = np.linalg.inv(M)
-    A = np.block([[np.zeros((n, n)), np.eye(n)],
-                  [-Minv @ np.asarray(K, float), -Minv @ np.asarray(C, float)]])
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ np.asarray(K, float), -Minv @ np.asarray(C, float)]])
     return np.linalg.eigvals(A)
 
 
-def damped_modes(M, C, K) -> Tuple[np.ndarray, np.ndarray]:
+def damped_modes(M, C, K) -> tuple[np.ndarray, np.ndarray]:
     """Damped frequencies and damping ratios of the under-damped modes.
 
     Each complex pair ``lambda = -zeta w_n +/- j w_n sqrt(1 - zeta^2)`` of the
@@ -906,7 +986,7 @@ def damped_modes(M, C, K) -> Tuple[np.ndarray, np.ndarray]:
     """
     lam = state_space_eigenvalues(M, C, K)
     scale = np.max(np.abs(lam))
-    lam = lam[lam.imag > 1e-9 * scale]          # one of each conjugate pair
+    lam = lam[lam.imag > 1e-9 * scale]  # one of each conjugate pair
     fd = lam.imag / (2.0 * np.pi)
     zeta = -lam.real / np.abs(lam)
     order = np.argsort(fd)[::-1]
@@ -916,6 +996,7 @@ def damped_modes(M, C, K) -> Tuple[np.ndarray, np.ndarray]:
 # ---------------------------------------------------------------------------------------
 # Self-check / report
 # ---------------------------------------------------------------------------------------
+
 
 def _self_check(verbose: bool = True) -> dict:
     """Compute every number the brief asks for and assert the internal identities."""
@@ -954,24 +1035,21 @@ def _self_check(verbose: bool = True) -> dict:
     say("   thesis Table 4.8:", TABLE_4_8_NATURAL_HZ)
     for name, mats in (("Bent-arm", (Mb, Cb, Kb)), ("Extended-arm", (Me, Ce, Ke))):
         fd, z = damped_modes(*mats)
-        say(f"{name} damped modes (f_d Hz / zeta):",
-            ", ".join(f"{a:.2f}/{b:.3f}" for a, b in zip(fd, z)))
+        say(f"{name} damped modes (f_d Hz / zeta):", ", ".join(f"{a:.2f}/{b:.3f}" for a, b in zip(fd, z)))
 
     # ISO 10068 damped modes
     for key, skin in (("2dof_motion_excited", True), ("3dof_force_excited", False)):
         M, C, K, _, _ = iso10068_mck(ISO10068, skin_on_handle=skin)
         fd, z = damped_modes(M, C, K)
         rep["iso_" + key] = (fd, z)
-        say(f"ISO 10068 {key}: fd = {np.round(fd, 2)} Hz, zeta = {np.round(z, 3)}; "
-            f"Table 3.3: {TABLE_3_3[key]}")
-        say("   all state-space eigenvalues:",
-            np.round(np.sort_complex(state_space_eigenvalues(M, C, K)), 2))
+        say(f"ISO 10068 {key}: fd = {np.round(fd, 2)} Hz, zeta = {np.round(z, 3)}; Table 3.3: {TABLE_3_3[key]}")
+        say("   all state-space eigenvalues:", np.round(np.sort_complex(state_space_eigenvalues(M, C, K)), 2))
 
     # ISO 10068 DPMI: motion-excited 2-DOF == force-excited 3-DOF driving point
     fr = np.logspace(0, 3, 200)
     d2 = iso10068_dpmi(ISO10068, fr)
     M, C, K, b, cb0 = iso10068_mck(ISO10068, skin_on_handle=False)
-    X3 = frf_handle_driven(M, C, K, b, cb0, fr)      # response per unit force on m3
+    X3 = frf_handle_driven(M, C, K, b, cb0, fr)  # response per unit force on m3
     d3 = 1.0 / (1j * _omega(fr) * X3[:, 2])
     assert np.allclose(d2, d3, rtol=1e-9)
 
@@ -981,41 +1059,59 @@ def _self_check(verbose: bool = True) -> dict:
     fLb = limiting_frequency(fg, hc["apms_b"](fg))
     fLh = limiting_frequency(fg, hc["apms_h"](fg))
     rep["handle"] = (hc["k_h"], hc["c_h"], hc["f1_hz"], hc["f2_hz"], fLb, fLh)
-    say(f"Handle chain f_n=1305: k_h = {hc['k_h']:.4e} N/m (thesis 5.212e7), "
+    say(
+        f"Handle chain f_n=1305: k_h = {hc['k_h']:.4e} N/m (thesis 5.212e7), "
         f"c_h = {hc['c_h']:.2f} Ns/m (thesis 105.09), f1 = {hc['f1_hz']:.1f} Hz, "
         f"f2 = {hc['f2_hz']:.1f} Hz; f_L base = {fLb:.1f}, handle = {fLh:.1f} Hz "
-        f"(Table 2.6: 290 / 685)")
+        f"(Table 2.6: 290 / 685)"
+    )
     for fn, (tb_, th_) in TABLE_2_6_F_L.items():
         h2 = handle_chain(1.0, 0.52, 0.20, fn, 0.009)
         fg2 = np.arange(1.0, 3.0 * fn, 0.5)
-        say(f"   f_n={fn:6.0f}: f_L base {limiting_frequency(fg2, h2['apms_b'](fg2)):7.1f} "
+        say(
+            f"   f_n={fn:6.0f}: f_L base {limiting_frequency(fg2, h2['apms_b'](fg2)):7.1f} "
             f"(thesis {tb_}), handle {limiting_frequency(fg2, h2['apms_h'](fg2)):7.1f} "
-            f"(thesis {th_})")
+            f"(thesis {th_})"
+        )
 
     # VPA
     Gw = flat_psd_from_ahw(5.25, 2.5, 2500.0)
     rep["G_from_Wh"] = Gw
-    say(f"|W_h(79.577 Hz)| = {abs(iso5349_wh([79.577])[0]):.4f} (0.2020); "
+    say(
+        f"|W_h(79.577 Hz)| = {abs(iso5349_wh([79.577])[0]):.4f} (0.2020); "
         f"G from a_hw=5.25 over 2.5-2500 Hz = {Gw:.4f} (m/s^2)^2/Hz, "
-        f"a_rms = {math.sqrt(Gw * 2497.5):.2f} m/s^2")
+        f"a_rms = {math.sqrt(Gw * 2497.5):.2f} m/s^2"
+    )
     G = 1.118
-    cases = (("bent", TABLE_4_4_AFTER), ("extended", TABLE_4_7_COMBINED),
-             ("extended", dict(TABLE_4_7_COMBINED, c_3=TABLE_4_13_C3)))
+    cases = (
+        ("bent", TABLE_4_4_AFTER),
+        ("extended", TABLE_4_7_COMBINED),
+        ("extended", dict(TABLE_4_7_COMBINED, c_3=TABLE_4_13_C3)),
+    )
     for arm, p in cases:
         v = vpa_per_damper_flat_psd(p, g, G, 2.5, 1000.0, arm)
-        outs = (bent_arm_outputs if arm == "bent" else extended_arm_outputs)
-        vd = vpa_from_dpmi(lambda f: outs(p, g, f)["dpmi"], G, 2.5, 1000.0)
-        v_quad = scipy.integrate.quad(
-            lambda f: float(vpa_density_per_damper(p, g, [f], G, arm)["total"][0]),
-            2.5, 1000.0, limit=400, points=[5, 10, 20, 50, 100, 200])[0] * 1e3
+        outs = bent_arm_outputs if arm == "bent" else extended_arm_outputs
+        vd = vpa_from_dpmi(lambda f, outs=outs, p=p: outs(p, g, f)["dpmi"], G, 2.5, 1000.0)
+        v_quad = (
+            scipy.integrate.quad(
+                lambda f, p=p, arm=arm: float(vpa_density_per_damper(p, g, [f], G, arm)["total"][0]),
+                2.5,
+                1000.0,
+                limit=400,
+                points=[5, 10, 20, 50, 100, 200],
+            )[0]
+            * 1e3
+        )
         rep[f"vpa_{arm}_c3={p['c_3']}"] = (v, vd, v_quad)
         say(f"VPA {arm} (c_3={p['c_3']}), G={G}, 2.5-1000 Hz [mW]:")
         for k in VPA_LOCATIONS + ("total",):
             ref = TABLE_5_4_MW[arm][k]
             say(f"   {k:10s} {v[k]:9.2f}  thesis {ref:8.2f}  ({100 * (v[k] / ref - 1):+6.1f} %)")
-        say(f"   from Re[DPMI] (Eq. 1.3): {vd:.6f}; quad of damper sum: {v_quad:.6f}; "
+        say(
+            f"   from Re[DPMI] (Eq. 1.3): {vd:.6f}; quad of damper sum: {v_quad:.6f}; "
             f"trapz damper sum: {v['total']:.6f}; rel. diff DPMI vs dampers "
-            f"{vd / v['total'] - 1:.1e}")
+            f"{vd / v['total'] - 1:.1e}"
+        )
         assert abs(vd / v["total"] - 1.0) < 1e-6
     return rep
 

@@ -37,17 +37,23 @@ def test_random_vpa_is_consistent_with_thesis_level(default_compare):
     """The realized total lies within 3 sigma (ensemble) of the flat-PSD value (816 mW)."""
     doc = default_compare
     from hav_sim import assembly, vpa
+
     asm = assembly.handle_driven("bent_arm")
     G = weighting.flat_psd_for_a_hw(5.25, 2.5, 2500.0)
-    expected = 1e3 * vpa.by_substructure(asm, vpa.absorbed_power(asm, vpa.flat_psd(G, 2.5, 2500.0), 2.5, 1000.0))["total"]
+    expected = (
+        1e3 * vpa.by_substructure(asm, vpa.absorbed_power(asm, vpa.flat_psd(G, 2.5, 2500.0), 2.5, 1000.0))["total"]
+    )
     assert abs(doc["time_mw"]["total"] - expected) < 3 * doc["time_uncertainty_mw"]["total"]
 
 
 def test_multisine_time_vs_frequency_vpa(tmp_path):
     """Acceptance: multisine, within 0.5 % in total and 1 % per substructure."""
     path = tmp_path / "ms.toml"
-    path.write_text(DEFAULT.read_text().replace('type = "random"', 'type = "multisine"\nresolution_hz = 2.5')
-                    .replace("duration_s = 10.0", "duration_s = 2.4"))
+    path.write_text(
+        DEFAULT.read_text()
+        .replace('type = "random"', 'type = "multisine"\nresolution_hz = 2.5')
+        .replace("duration_s = 10.0", "duration_s = 2.4")
+    )
     out = tmp_path / "ms.mcap"
     pipeline.run_scenario(scenario.load(path), out)
     r = analysis.analyze(out, resolution_hz=2.5)  # the window is one 0.4 s period
@@ -59,9 +65,11 @@ def test_multisine_time_vs_frequency_vpa(tmp_path):
 SDOF = """<mujoco model="sdof"><compiler angle="radian" inertiafromgeom="false"/><option gravity="0 0 0"/>
 <worldbody><body name="grip"><joint name="grip_z" type="slide" axis="1 0 0"/>
   <body name="pad"><inertial pos="0 0 0" mass="0.001" diaginertia="1e-9 1e-9 1e-9"/><site name="pad"/></body></body>
-<body name="mass"><joint name="mass_z" type="slide" axis="1 0 0"/><inertial pos="0 0 0" mass="2" diaginertia="1 1 1"/></body>
+<body name="mass"><joint name="mass_z" type="slide" axis="1 0 0"/>
+  <inertial pos="0 0 0" mass="2" diaginertia="1 1 1"/></body>
 </worldbody>
-<tendon><fixed name="link" stiffness="8000" damping="40" springlength="0"><joint joint="mass_z" coef="1"/><joint joint="grip_z" coef="-1"/></fixed></tendon>
+<tendon><fixed name="link" stiffness="8000" damping="40" springlength="0">
+  <joint joint="mass_z" coef="1"/><joint joint="grip_z" coef="-1"/></fixed></tendon>
 <custom><numeric name="hav:axis:z" data="1 0 0"/><numeric name="hav:axis:y" data="0 0 -1"/>
 <text name="hav:contact:hand" data="pad link"/><text name="hav:substructure:link" data="link"/></custom></mujoco>"""
 
@@ -84,8 +92,11 @@ def test_single_dof_closed_form_time_domain(tmp_path, kind):
     (tmp_path / "sdof.xml").write_text(SDOF)
     f1, f2, a_rms = 5.0, 400.0, 10.0
     level = a_rms**2 / (f2 - f1)
-    exc = (f'type = "random"\nband_hz = [{f1}, {f2}]\na_rms = {a_rms}' if kind == "random" else
-           f'type = "multisine"\nband_hz = [{f1}, {f2}]\nresolution_hz = 0.25\na_rms = {a_rms}')
+    exc = (
+        f'type = "random"\nband_hz = [{f1}, {f2}]\na_rms = {a_rms}'
+        if kind == "random"
+        else f'type = "multisine"\nband_hz = [{f1}, {f2}]\nresolution_hz = 0.25\na_rms = {a_rms}'
+    )
     (tmp_path / "sdof.toml").write_text(f"""
 [model]
 hand_arm = "sdof.xml"
@@ -124,8 +135,12 @@ def test_frf_estimates_match_model(tmp_path_factory):
         np.testing.assert_allclose(est, mod, rtol=0.03, err_msg=key)
         assert np.asarray(r["frf"][key]["coherence"])[sel].min() > 0.99
     for key, val in r["frf_model"]["transmissibility"].items():
-        np.testing.assert_allclose(np.asarray(r["frf"]["transmissibility"][key]["magnitude"])[sel],
-                                   np.asarray(val["magnitude"])[sel], rtol=0.03, err_msg=key)
+        np.testing.assert_allclose(
+            np.asarray(r["frf"]["transmissibility"][key]["magnitude"])[sel],
+            np.asarray(val["magnitude"])[sel],
+            rtol=0.03,
+            err_msg=key,
+        )
     # Eq. 1.3 from the DPMI (line by line) = the power the dampers take (energy balance).
     assert r["vpa_dpmi_mw"] == pytest.approx(r["vpa_time_mw"]["total"], rel=1e-4)
 
@@ -134,7 +149,9 @@ def test_handle_inertia_cancellation_fails_near_resonance(tmp_path):
     """Ch. 2: mass cancellation restores the hand's DPMI at low frequency but fails near
     the handle resonance, and 'b' and 'h' references disagree above a few hundred Hz."""
     out = tmp_path / "fix.mcap"
-    pipeline.run_scenario(scenario.load(ROOT / "scenarios" / "shaker_iso10068_handle.toml").with_overrides(duration_s=4.0), out)
+    pipeline.run_scenario(
+        scenario.load(ROOT / "scenarios" / "shaker_iso10068_handle.toml").with_overrides(duration_s=4.0), out
+    )
     h = analysis.analyze(out, location="h", cancel_mass_kg=0.72, resolution_hz=2.0)
     b = analysis.analyze(out, location="b", cancel_mass_kg=0.72, resolution_hz=2.0)
     f = np.asarray(h["frf"]["frequency_hz"])
@@ -198,12 +215,18 @@ def test_truncated_log_is_analysed_with_warning(short_log, tmp_path):
 def test_log_without_needed_channels(short_log, tmp_path):
     """A log whose writer had no damper channels cannot give a VPA: one-line error."""
     from hav_sim import mcap_log
+
     log = mcap_log.read_log(short_log)
-    groups = [mcap_log.Group("/hav/drive", tuple(mcap_log.Channel(n, log.units[n])
-                                                 for n in ("drive_disp_z", "drive_vel_z", "drive_acc_z", "grip_vel_z")))]
+    groups = [
+        mcap_log.Group(
+            "/hav/drive",
+            tuple(
+                mcap_log.Channel(n, log.units[n]) for n in ("drive_disp_z", "drive_vel_z", "drive_acc_z", "grip_vel_z")
+            ),
+        )
+    ]
     out = tmp_path / "partial.mcap"
-    with mcap_log.LogWriter(out, groups, sample_rate_hz=log.sample_rate_hz,
-                            metadata=log.metadata["hav_sim.run"]) as w:
+    with mcap_log.LogWriter(out, groups, sample_rate_hz=log.sample_rate_hz, metadata=log.metadata["hav_sim.run"]) as w:
         w.write_block(0.0, {"/hav/drive": np.column_stack([log.channels[g.name] for g in groups[0].channels])})
     res = run_cli("analyze", str(out))
     assert res.returncode == 2 and "missing" in res.stderr and len(res.stderr.strip().splitlines()) == 1
@@ -214,7 +237,9 @@ def test_bare_handle_run_cancels_handle_inertia(tmp_path):
     bare = tmp_path / "bare.toml"
     bare.write_text((ROOT / "scenarios" / "shaker_bare_handle.toml").read_text())
     pipeline.run_scenario(scenario.load(bare).with_overrides(duration_s=3.0, settle_s=1.0), tmp_path / "bare.mcap")
-    loaded = scenario.load(ROOT / "scenarios" / "shaker_iso10068_handle.toml").with_overrides(duration_s=3.0, settle_s=1.0)
+    loaded = scenario.load(ROOT / "scenarios" / "shaker_iso10068_handle.toml").with_overrides(
+        duration_s=3.0, settle_s=1.0
+    )
     pipeline.run_scenario(loaded, tmp_path / "hand.mcap")
     r = analysis.analyze(tmp_path / "hand.mcap", location="h", bare_path=tmp_path / "bare.mcap", resolution_hz=2.0)
     f = np.asarray(r["frf"]["frequency_hz"])

@@ -62,17 +62,20 @@ def test_matrices_are_copies_of_the_compiled_model():
     assert m.dof_names[m.driven] == "grip_z"
 
 
-@pytest.mark.parametrize("call, field", [
-    (lambda: hs.load_model("bent_arm", grip_n=31), "grip"),
-    (lambda: hs.load_model("no_such_model"), "model"),
-    (lambda: hs.load_model("bent_arm", fit="dpmi", parameters="x.toml"), "parameters"),
-    (lambda: hs.load_model("bent_arm").frf([0.0, 1.0]), "frequency_hz"),
-    (lambda: hs.load_model("bent_arm").frf("ten"), "frequency_hz"),
-    (lambda: hs.load_model("bent_arm").vpa(-1.0), "psd"),
-    (lambda: hs.load_model("bent_arm").vpa([[10.0, 1.0]]), "psd"),
-    (lambda: hs.load_model("bent_arm").vpa(1.0, band_hz=(10.0, 5.0)), "band_hz"),
-    (lambda: hs.run("scenarios/shaker_bent_arm.toml", seconds=1), "run"),
-])
+@pytest.mark.parametrize(
+    "call, field",
+    [
+        (lambda: hs.load_model("bent_arm", grip_n=31), "grip"),
+        (lambda: hs.load_model("no_such_model"), "model"),
+        (lambda: hs.load_model("bent_arm", fit="dpmi", parameters="x.toml"), "parameters"),
+        (lambda: hs.load_model("bent_arm").frf([0.0, 1.0]), "frequency_hz"),
+        (lambda: hs.load_model("bent_arm").frf("ten"), "frequency_hz"),
+        (lambda: hs.load_model("bent_arm").vpa(-1.0), "psd"),
+        (lambda: hs.load_model("bent_arm").vpa([[10.0, 1.0]]), "psd"),
+        (lambda: hs.load_model("bent_arm").vpa(1.0, band_hz=(10.0, 5.0)), "band_hz"),
+        (lambda: hs.run("scenarios/shaker_bent_arm.toml", seconds=1), "run"),
+    ],
+)
 def test_bad_input_is_one_line_naming_the_field(call, field):
     with pytest.raises(HavSimError) as info:
         call()

@@ -63,24 +63,27 @@ def test_user_file_equal_to_default_works(tmp_path):
     assert asm.values["hand_arm"]["k_1"] == 94714.0
 
 
-@pytest.mark.parametrize("edit, field, words", [
-    (lambda s: s.replace('k_e = "2763.6 N/m"\n', ""), "k_e", "missing"),
-    (lambda s: s.replace('"0.11 kg"', '"-0.11 kg"'), "m_f", "positive"),
-    (lambda s: s.replace('"94714 N/m"', '"0 N/m"'), "k_1", "positive"),
-    (lambda s: s.replace('"103.14 N*s/m"', '"-1 N*s/m"'), "c_1", "positive"),
-    (lambda s: s.replace('"94714 N/m"', '"94714"'), "k_1", "unit"),
-    (lambda s: s.replace('"94714 N/m"', '94714.0'), "k_1", "string"),
-    (lambda s: s.replace('"94714 N/m"', '"lots N/m"'), "k_1", "not a number"),
-    (lambda s: s.replace('"94714 N/m"', '"94714 furlong"'), "k_1", "unknown unit"),
-    (lambda s: s.replace('"94714 N/m"', '"94714 N*m/rad"'), "k_1", "needs a stiffness"),
-    (lambda s: s.replace('"537.1 N*m/rad"', '"537.1 N/m"'), "K_e", "rotational stiffness"),
-    (lambda s: s.replace('"0.11 kg"', '"0.11 N/m"'), "m_f", "mass"),
-    (lambda s: s + 'z_9 = "1 kg"\n', "z_9", "not a parameter"),
-    (lambda s: s.replace("[selection]", "[selection]\nbogus = 1"), "bogus", "unknown selection"),
-    (lambda s: s.replace('model = "bent_arm"', ""), "selection.model", "missing"),
-    (lambda s: s + "[extra]\n", "extra", "unknown section"),
-    (lambda s: s.replace("[parameters]", "[parameters"), "invalid TOML", "TOML"),
-])
+@pytest.mark.parametrize(
+    "edit, field, words",
+    [
+        (lambda s: s.replace('k_e = "2763.6 N/m"\n', ""), "k_e", "missing"),
+        (lambda s: s.replace('"0.11 kg"', '"-0.11 kg"'), "m_f", "positive"),
+        (lambda s: s.replace('"94714 N/m"', '"0 N/m"'), "k_1", "positive"),
+        (lambda s: s.replace('"103.14 N*s/m"', '"-1 N*s/m"'), "c_1", "positive"),
+        (lambda s: s.replace('"94714 N/m"', '"94714"'), "k_1", "unit"),
+        (lambda s: s.replace('"94714 N/m"', "94714.0"), "k_1", "string"),
+        (lambda s: s.replace('"94714 N/m"', '"lots N/m"'), "k_1", "not a number"),
+        (lambda s: s.replace('"94714 N/m"', '"94714 furlong"'), "k_1", "unknown unit"),
+        (lambda s: s.replace('"94714 N/m"', '"94714 N*m/rad"'), "k_1", "needs a stiffness"),
+        (lambda s: s.replace('"537.1 N*m/rad"', '"537.1 N/m"'), "K_e", "rotational stiffness"),
+        (lambda s: s.replace('"0.11 kg"', '"0.11 N/m"'), "m_f", "mass"),
+        (lambda s: s + 'z_9 = "1 kg"\n', "z_9", "not a parameter"),
+        (lambda s: s.replace("[selection]", "[selection]\nbogus = 1"), "bogus", "unknown selection"),
+        (lambda s: s.replace('model = "bent_arm"', ""), "selection.model", "missing"),
+        (lambda s: s + "[extra]\n", "extra", "unknown section"),
+        (lambda s: s.replace("[parameters]", "[parameters"), "invalid TOML", "TOML"),
+    ],
+)
 def test_parameter_file_errors(tmp_path, edit, field, words):
     msg = _error(tmp_path, edit(BASE))
     assert field in msg and words in msg, msg
@@ -93,17 +96,20 @@ def test_inherits_loop(tmp_path):
         params.load(tmp_path / "a.toml")
 
 
-@pytest.mark.parametrize("args, words", [
-    (["modes", "no_such_model"], ["unknown model", "bent_arm", "extended_arm", "iso10068"]),
-    (["modes", "bent_arm", "--grip", "20"], ["no parameter set", "grip 30 N/push 50 N", "grip 10 N"]),
-    (["modes", "bent_arm", "--fit", "magic"], ["--fit", "invalid choice"]),
-    (["modes", "iso10068", "--grip", "50"], ["iso10068", "valid"]),
-    (["modes", "bent_arm", "--params", "missing.toml"], ["missing.toml", "does not exist"]),
-    (["frf", "bent_arm", "--fmin", "100", "--fmax", "10"], ["--fmin/--fmax"]),
-    (["handle", "--fn", "-5"], ["--fn", "positive"]),
-    (["handle", "--preset", "wooden"], ["--preset", "instrumented_40mm"]),
-    (["bogus"], ["invalid choice"]),
-])
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["modes", "no_such_model"], ["unknown model", "bent_arm", "extended_arm", "iso10068"]),
+        (["modes", "bent_arm", "--grip", "20"], ["no parameter set", "grip 30 N/push 50 N", "grip 10 N"]),
+        (["modes", "bent_arm", "--fit", "magic"], ["--fit", "invalid choice"]),
+        (["modes", "iso10068", "--grip", "50"], ["iso10068", "valid"]),
+        (["modes", "bent_arm", "--params", "missing.toml"], ["missing.toml", "does not exist"]),
+        (["frf", "bent_arm", "--fmin", "100", "--fmax", "10"], ["--fmin/--fmax"]),
+        (["handle", "--fn", "-5"], ["--fn", "positive"]),
+        (["handle", "--preset", "wooden"], ["--preset", "instrumented_40mm"]),
+        (["bogus"], ["invalid choice"]),
+    ],
+)
 def test_cli_errors_are_one_line(args, words):
     res = run_cli(*args)
     assert res.returncode == 2
@@ -120,7 +126,9 @@ def test_user_model_folder(tmp_path):
     src = Path(__file__).resolve().parent.parent / "models_mjcf" / "bent_arm"
     shutil.copy(src / "bent_arm.xml", tmp_path / "my_arm.xml")
     (tmp_path / "params").mkdir()
-    (tmp_path / "params" / "mine.toml").write_text(BASE.replace('model = "bent_arm"', 'model = "my_arm"\ndefault = true'))
+    (tmp_path / "params" / "mine.toml").write_text(
+        BASE.replace('model = "bent_arm"', 'model = "my_arm"\ndefault = true')
+    )
     res = run_cli("modes", str(tmp_path / "my_arm.xml"), "--json")
     assert res.returncode == 0, res.stderr
     assert '"file": "mine.toml"' in res.stdout
@@ -132,6 +140,8 @@ def test_malformed_model_file(tmp_path):
     res = run_cli("modes", str(bad))
     assert res.returncode == 2 and "invalid XML" in res.stderr and len(res.stderr.strip().splitlines()) == 1
     nogrip = tmp_path / "nogrip.xml"
-    nogrip.write_text("<mujoco><worldbody><body name='x'><joint type='slide'/><geom size='.1'/></body></worldbody></mujoco>")
+    nogrip.write_text(
+        "<mujoco><worldbody><body name='x'><joint type='slide'/><geom size='.1'/></body></worldbody></mujoco>"
+    )
     res = run_cli("modes", str(nogrip))
     assert res.returncode == 2 and "grip" in res.stderr

@@ -14,10 +14,13 @@ from conftest import run_cli
 MODE_KEYS = {"natural_hz", "damped_hz", "damping_ratio", "dominant_dof"}
 
 
-@pytest.mark.parametrize("model, mck, p, n", [
-    ("bent_arm", ref.bent_arm_mck, ref.TABLE_4_4_AFTER, 6),
-    ("extended_arm", ref.extended_arm_mck, ref.TABLE_4_7_COMBINED, 7),
-])
+@pytest.mark.parametrize(
+    "model, mck, p, n",
+    [
+        ("bent_arm", ref.bent_arm_mck, ref.TABLE_4_4_AFTER, 6),
+        ("extended_arm", ref.extended_arm_mck, ref.TABLE_4_7_COMBINED, 7),
+    ],
+)
 def test_modes_json(model, mck, p, n):
     res = run_cli("modes", model, "--json")
     assert res.returncode == 0, res.stderr
@@ -90,6 +93,7 @@ def test_handle_design():
     assert doc["ratio_base"] == pytest.approx(base, rel=0.02)
     assert doc["ratio_handle"] == pytest.approx(handle, rel=0.02)
     from hav_sim.fixture import handle_document
+
     check = handle_document(doc["fn_base_hz"])
     assert check["fl_base_hz"] == pytest.approx(1000.0, rel=1e-3)
     res = run_cli("handle", "--design")

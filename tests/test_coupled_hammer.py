@@ -25,14 +25,20 @@ def _run(tmp_path_factory, name: str, **changes) -> dict:
         text = text.replace(f"{key} = {getattr(scn.tool, key)!r}", f"{key} = {value!r}")
     if "hand_arm" in changes:
         text = text.replace('hand_arm = "bent_arm"', f'hand_arm = "{changes["hand_arm"]}"')
-    scn = scenario.parse(text, scn.path).with_overrides(duration_s=changes.get("duration_s"), settle_s=changes.get("settle_s"),
-                                                        timestep_s=changes.get("timestep_s"))
+    scn = scenario.parse(text, scn.path).with_overrides(
+        duration_s=changes.get("duration_s"), settle_s=changes.get("settle_s"), timestep_s=changes.get("timestep_s")
+    )
     out = tmp_path_factory.mktemp("coupled") / "run.mcap"
     summary = pipeline.run_scenario(scn, out)
     result = analysis.analyze(out)
     meta = mcap_log.read_log(out).metadata["hav_sim.tool"]
-    return {"summary": summary, "result": result, "ledger": json.loads(meta["energy_ledger_j"]),
-            "stats": json.loads(meta["blow_statistics"]), "path": out}
+    return {
+        "summary": summary,
+        "result": result,
+        "ledger": json.loads(meta["energy_ledger_j"]),
+        "stats": json.loads(meta["blow_statistics"]),
+        "path": out,
+    }
 
 
 @pytest.fixture(scope="module")
@@ -53,8 +59,13 @@ def low_118(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def high_78_extended(tmp_path_factory):
-    return _run(tmp_path_factory, "chipping_hammer_coupled_high_speed_78N", duration_s=3.0, settle_s=1.0,
-                hand_arm="extended_arm")
+    return _run(
+        tmp_path_factory,
+        "chipping_hammer_coupled_high_speed_78N",
+        duration_s=3.0,
+        settle_s=1.0,
+        hand_arm="extended_arm",
+    )
 
 
 def test_one_blow_per_crank_turn(high_78, low_78):
@@ -128,10 +139,13 @@ def test_blows_are_logged_per_blow(high_78):
 
 
 def test_too_small_push_is_reported(tmp_path_factory):
-    run = _run(tmp_path_factory, "chipping_hammer_coupled_high_speed_78N", duration_s=2.0, settle_s=1.0,
-               tool={"push_n": 10.0})
-    assert any("push force 10 N is too small" in w or "jumps off the workpiece" in w or "irregular" in w
-               for w in run["result"]["warnings"])
+    run = _run(
+        tmp_path_factory, "chipping_hammer_coupled_high_speed_78N", duration_s=2.0, settle_s=1.0, tool={"push_n": 10.0}
+    )
+    assert any(
+        "push force 10 N is too small" in w or "jumps off the workpiece" in w or "irregular" in w
+        for w in run["result"]["warnings"]
+    )
 
 
 def test_auto_timestep_is_recorded_with_its_reason(high_78):
@@ -150,8 +164,10 @@ def test_bad_tool_input(tmp_path):
     with pytest.raises(HavSimError, match="remove \\[excitation\\]"):
         scenario.parse(text + '\n[excitation]\ntype = "sine"\n')
     gas = tmp_path / "bad_gas.toml"
-    gas.write_text('[selection]\nmodel = "chipping_hammer"\ninherits = "%s"\n[parameters]\nn_gas = "2.5 1"\n'
-                   % (SCENARIOS.parent / "models_mjcf/chipping_hammer/params/sds_max.toml"))
+    gas.write_text(
+        '[selection]\nmodel = "chipping_hammer"\ninherits = "%s"\n[parameters]\nn_gas = "2.5 1"\n'
+        % (SCENARIOS.parent / "models_mjcf/chipping_hammer/params/sds_max.toml")
+    )
     bad = scenario.parse(text.replace('model = "chipping_hammer"', f'model = "chipping_hammer"\nparams = "{gas}"'))
     with pytest.raises(HavSimError, match="n_gas .* not physical"):
         pipeline.run_scenario(bad, tmp_path / "y.mcap")

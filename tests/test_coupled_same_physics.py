@@ -23,8 +23,7 @@ def test_same_physics_as_the_recorded_engine(tmp_path_factory, condition):
     """
     recorded = json.loads((Path(__file__).parent / "data" / "coupled_baseline.json").read_text())
     ref = recorded["runs_2s"][f"chipping_hammer_coupled_{condition}"]
-    run = _run(tmp_path_factory, f"chipping_hammer_coupled_{condition}", duration_s=2.0, settle_s=1.0,
-               timestep_s=1e-5)
+    run = _run(tmp_path_factory, f"chipping_hammer_coupled_{condition}", duration_s=2.0, settle_s=1.0, timestep_s=1e-5)
     assert run["stats"]["contact_step_energy_j_mean"] == pytest.approx(ref["energy_j"], rel=5e-3)
     assert run["summary"].a_hw == pytest.approx(ref["a_hw"], rel=5e-3)
     assert run["summary"].a_rms == pytest.approx(ref["a_rms"], rel=5e-3)

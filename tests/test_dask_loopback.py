@@ -23,7 +23,7 @@ from hav_sim import sweep
 pytest.importorskip("distributed")
 
 SWEEP = f"""
-scenario = "{ROOT / 'scenarios' / 'shaker_bent_arm.toml'}"
+scenario = "{ROOT / "scenarios" / "shaker_bent_arm.toml"}"
 [grid]
 "excitation.a_hw" = [2.0, 3.0, 4.0, 5.0]
 "simulation.duration_s" = [1.0]
@@ -44,8 +44,7 @@ def _rows(path: Path) -> list[dict]:
 
 def _start(args: list[str], log: Path) -> subprocess.Popen:
     dask = Path(sys.executable).parent / "dask"
-    return subprocess.Popen([str(dask), *args], stdout=open(log, "w"), stderr=subprocess.STDOUT,
-                            start_new_session=True)
+    return subprocess.Popen([str(dask), *args], stdout=open(log, "w"), stderr=subprocess.STDOUT, start_new_session=True)
 
 
 def _wait_for(predicate, timeout_s: float, what: str) -> None:
@@ -60,19 +59,42 @@ def test_sweep_survives_a_killed_worker(tmp_path):
     (tmp_path / "s.toml").write_text(SWEEP)
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
-    procs = [_start(["scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
-                    tmp_path / "scheduler.log")]
+    procs = [
+        _start(["scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"], tmp_path / "scheduler.log")
+    ]
     try:
         _wait_for(lambda: "Scheduler at" in (tmp_path / "scheduler.log").read_text(), 30, "the scheduler")
         for i in range(2):
-            procs.append(_start(["worker", address, "--nthreads", "1", "--no-nanny", "--no-dashboard",
-                                 "--host", "127.0.0.1"], tmp_path / f"worker{i}.log"))
+            procs.append(
+                _start(
+                    ["worker", address, "--nthreads", "1", "--no-nanny", "--no-dashboard", "--host", "127.0.0.1"],
+                    tmp_path / f"worker{i}.log",
+                )
+            )
         out = tmp_path / "dist"
-        run = subprocess.Popen([sys.executable, "-m", "hav_sim", "sweep", str(tmp_path / "s.toml"), "-o", str(out),
-                                "--scheduler", address, "--scheduler-timeout", "30"],
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        _wait_for(lambda: (out / "case_0000.json").exists() or (out / "case_0001.json").exists() or run.poll() is not None,
-                  60, "the first finished case")
+        run = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "hav_sim",
+                "sweep",
+                str(tmp_path / "s.toml"),
+                "-o",
+                str(out),
+                "--scheduler",
+                address,
+                "--scheduler-timeout",
+                "30",
+            ],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        _wait_for(
+            lambda: (out / "case_0000.json").exists() or (out / "case_0001.json").exists() or run.poll() is not None,
+            60,
+            "the first finished case",
+        )
         assert run.poll() is None, "the sweep finished before a worker could be killed"
         os.kill(procs[1].pid, signal.SIGKILL)  # the first worker, mid-sweep
         procs[1].wait()

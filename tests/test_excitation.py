@@ -100,18 +100,21 @@ def test_sine_is_documented_steady_state():
 # --------------------------------------------------------------------------- levels
 
 
-@pytest.mark.parametrize("make, name, value", [
-    (lambda: ex.random(2.0, seed=1, a_hw=5.25), "a_hw", 5.25),
-    (lambda: ex.random(2.0, (5.0, 400.0), seed=1, a_rms=12.5), "a_rms", 12.5),
-    (lambda: ex.random(2.0, seed=2, psd=[[10, 1.0], [100, 0.1]], a_hw=2.0), "a_hw", 2.0),
-    (lambda: ex.psd_table(2.0, [[25, 0.1], [1250, 0.5]], seed=1, a_rms=4.0), "a_rms", 4.0),
-    (lambda: ex.multisine(0.8, a_hw=3.0), "a_hw", 3.0),
-    (lambda: ex.multisine(0.4, phases="random", seed=5, a_rms=7.0), "a_rms", 7.0),
-    (lambda: ex.sine(1.0, 500.0, a_rms=3.0), "a_rms", 3.0),
-    (lambda: ex.sine(1.0, 500.0, a_hw=3.0), "a_hw", 3.0),
-    (lambda: ex.sweep(1.0, (10.0, 1000.0), a_hw=2.5), "a_hw", 2.5),
-    (lambda: ex.sweep(1.0, (10.0, 1000.0), a_rms=2.5), "a_rms", 2.5),
-])
+@pytest.mark.parametrize(
+    "make, name, value",
+    [
+        (lambda: ex.random(2.0, seed=1, a_hw=5.25), "a_hw", 5.25),
+        (lambda: ex.random(2.0, (5.0, 400.0), seed=1, a_rms=12.5), "a_rms", 12.5),
+        (lambda: ex.random(2.0, seed=2, psd=[[10, 1.0], [100, 0.1]], a_hw=2.0), "a_hw", 2.0),
+        (lambda: ex.psd_table(2.0, [[25, 0.1], [1250, 0.5]], seed=1, a_rms=4.0), "a_rms", 4.0),
+        (lambda: ex.multisine(0.8, a_hw=3.0), "a_hw", 3.0),
+        (lambda: ex.multisine(0.4, phases="random", seed=5, a_rms=7.0), "a_rms", 7.0),
+        (lambda: ex.sine(1.0, 500.0, a_rms=3.0), "a_rms", 3.0),
+        (lambda: ex.sine(1.0, 500.0, a_hw=3.0), "a_hw", 3.0),
+        (lambda: ex.sweep(1.0, (10.0, 1000.0), a_hw=2.5), "a_hw", 2.5),
+        (lambda: ex.sweep(1.0, (10.0, 1000.0), a_rms=2.5), "a_rms", 2.5),
+    ],
+)
 def test_targets_are_met_exactly(make, name, value):
     exc = make()
     assert getattr(exc, name) == pytest.approx(value, rel=1e-12)
@@ -165,8 +168,11 @@ def test_psd_table_keeps_absolute_levels_and_interpolates_log_log():
     expected = (f / 10.0) ** -2.0
     # chi-square with 2 dof per line: the mean ratio over 18 000 lines is 1 within 4 / sqrt(K)
     assert np.mean(g / expected) == pytest.approx(1.0, abs=4 / np.sqrt(f.size))
-    assert_allclose(ex._loglog(np.array(table), np.array([5.0, 10.0, 31.6227766, 100.0, 200.0])),
-                    [0.0, 1.0, 0.1, 0.01, 0.0], rtol=1e-8)
+    assert_allclose(
+        ex._loglog(np.array(table), np.array([5.0, 10.0, 31.6227766, 100.0, 200.0])),
+        [0.0, 1.0, 0.1, 0.01, 0.0],
+        rtol=1e-8,
+    )
 
 
 # --------------------------------------------------------------------------- random
@@ -285,8 +291,12 @@ def test_tdms_record(tmp_path):
     _, x = _two_tone_samples()
     path = tmp_path / "handle.tdms"
     with TdmsWriter(path) as writer:
-        writer.write_segment([ChannelObject("shaker", "accel", x, properties={"wf_increment": 1 / FS}),
-                              ChannelObject("shaker", "force", 2 * x, properties={"wf_increment": 1 / FS})])
+        writer.write_segment(
+            [
+                ChannelObject("shaker", "accel", x, properties={"wf_increment": 1 / FS}),
+                ChannelObject("shaker", "force", 2 * x, properties={"wf_increment": 1 / FS}),
+            ]
+        )
     _record_grid_check(ex.from_record(path, channel="shaker/accel"))
     _record_grid_check(ex.from_record(path, channel="shaker/accel", sample_rate_hz=FS))
 
@@ -341,7 +351,7 @@ def test_summary_and_scaled():
     double = exc.scaled(2.0)
     assert double.a_hw == pytest.approx(4.0, rel=1e-12) and exc.a_hw == pytest.approx(2.0, rel=1e-12)
     assert double.description["scale_factor"] == 2.0
-    with pytest.raises(Exception):
+    with pytest.raises(ValueError, match="read-only"):
         exc.phasors[0] = 0  # read-only: an Excitation is a value
 
 
@@ -413,9 +423,11 @@ BAD = {
     "excitation.table": lambda p: ex.from_config({"type": "psd_table", "table": [[1, 2, 3]]}, 1.0, 1),
     "excitation.path": lambda p: ex.from_config({"type": "record", "path": 5}, 1.0, 1),
     "excitation.path ": lambda p: ex.from_config(
-        {"type": "record", "path": str(_bad_csv(p, "time_s,a\n" + _uniform_rows()))}, 1.0, 1),  # too short a record
+        {"type": "record", "path": str(_bad_csv(p, "time_s,a\n" + _uniform_rows()))}, 1.0, 1
+    ),  # too short a record
     "excitation.channel": lambda p: ex.from_config(
-        {"type": "record", "path": str(_bad_csv(p, "time_s,a\n" + _uniform_rows())), "channel": 1}, 0.01, 1),
+        {"type": "record", "path": str(_bad_csv(p, "time_s,a\n" + _uniform_rows())), "channel": 1}, 0.01, 1
+    ),
     "excitation.seed": lambda p: ex.from_config({"type": "random", "a_hw": 1, "seed": 1.5}, 1.0, 1),
 }
 
@@ -435,8 +447,12 @@ def test_tdms_channel_errors(tmp_path):
     path = tmp_path / "two.tdms"
     with TdmsWriter(path) as writer:
         writer.write_segment([ChannelObject("g", "a", x), ChannelObject("g", "b", x)])
-    for kwargs, field in [({}, "channel"), ({"channel": "g/c"}, "channel"), ({"channel": "g/a"}, "sample_rate_hz"),
-                          ({"channel": "g/a", "sample_rate_hz": -1.0}, "sample_rate_hz")]:
+    for kwargs, field in [
+        ({}, "channel"),
+        ({"channel": "g/c"}, "channel"),
+        ({"channel": "g/a"}, "sample_rate_hz"),
+        ({"channel": "g/a", "sample_rate_hz": -1.0}, "sample_rate_hz"),
+    ]:
         with pytest.raises(HavSimError, match=f"^{field}:") as info:
             ex.from_record(path, **kwargs)
         assert "\n" not in str(info.value)
@@ -446,8 +462,11 @@ def test_tdms_channel_errors(tmp_path):
 def test_wav_channel_errors(tmp_path):
     path = tmp_path / "stereo.wav"
     soundfile.write(path, np.zeros((100, 2)), 1000, subtype="DOUBLE")
-    for kwargs, field in [({}, "channel"), ({"channel": 2}, "channel"), ({"channel": 0, "sample_rate_hz": 999.0},
-                                                                         "sample_rate_hz")]:
+    for kwargs, field in [
+        ({}, "channel"),
+        ({"channel": 2}, "channel"),
+        ({"channel": 0, "sample_rate_hz": 999.0}, "sample_rate_hz"),
+    ]:
         with pytest.raises(HavSimError, match=f"^{field}:"):
             ex.from_record(path, **kwargs)
     with pytest.raises(HavSimError, match="^a_rms:"):  # all zeros: nothing to scale

@@ -81,8 +81,9 @@ def test_no_private_names_imported_across_modules():
     for path in PACKAGE.glob("*.py"):
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("hav_sim"):
-                offenders += [f"{path.name}: {a.name}" for a in node.names if a.name.startswith("_")
-                              and a.name != "__version__"]
+                offenders += [
+                    f"{path.name}: {a.name}" for a in node.names if a.name.startswith("_") and a.name != "__version__"
+                ]
     assert offenders == []
 
 
@@ -158,6 +159,9 @@ def test_docs_point_nowhere_outside_the_repository():
     for root in roots:
         for path in [root] if root.is_file() else sorted(root.rglob("*")):
             if path.is_file() and path.suffix in (".py", ".md", ".xml", ".toml", ".txt") and path != Path(__file__):
-                hits += [f"{path.relative_to(ROOT)}:{i}" for i, line in enumerate(path.read_text().splitlines(), 1)
-                         if pattern.search(line)]
+                hits += [
+                    f"{path.relative_to(ROOT)}:{i}"
+                    for i, line in enumerate(path.read_text().splitlines(), 1)
+                    if pattern.search(line)
+                ]
     assert hits == []

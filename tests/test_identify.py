@@ -31,12 +31,16 @@ def problem():
     ps, resp = _truth()
     rng = np.random.default_rng(1)
     targets = identify.Targets(
-        FREQS, {k: np.abs(v) * (1 + 0.02 * rng.standard_normal(FREQS.size)) for k, v in resp.items()},
-        {k: np.degrees(np.angle(v)) + rng.standard_normal(FREQS.size) for k, v in resp.items()}, "synthetic")
+        FREQS,
+        {k: np.abs(v) * (1 + 0.02 * rng.standard_normal(FREQS.size)) for k, v in resp.items()},
+        {k: np.degrees(np.angle(v)) + rng.standard_normal(FREQS.size) for k, v in resp.items()},
+        "synthetic",
+    )
     start = copy.deepcopy(ps)
     for k, q in start.values.items():
-        start.values[k] = params.Quantity(q.value * float(np.exp(rng.uniform(np.log(0.6), np.log(1.4)))),
-                                          q.quantity, q.text)
+        start.values[k] = params.Quantity(
+            q.value * float(np.exp(rng.uniform(np.log(0.6), np.log(1.4)))), q.quantity, q.text
+        )
     return ps, resp, targets, start
 
 
@@ -51,8 +55,9 @@ def test_recovery(problem):
     result = identify.fit("bent_arm", targets, start, "combined", eta=ETA, starts=1)
     for k, err in _errors(result.values, resp, targets).items():
         assert err < 0.02, (k, err)
-    sens = sensitivity.summary(sensitivity.log_sensitivity("bent_arm", ps, np.geomspace(2.5, 1000, 200)),
-                               np.geomspace(2.5, 1000, 200))
+    sens = sensitivity.summary(
+        sensitivity.log_sensitivity("bent_arm", ps, np.geomspace(2.5, 1000, 200)), np.geomspace(2.5, 1000, 200)
+    )
     truth = ps.si()
     for k in truth:
         if k not in sens["insensitive"]:
@@ -76,8 +81,20 @@ def test_cli_fit_from_frf_csv(tmp_path):
     csv_path = tmp_path / "targets.csv"
     csv_path.write_text(run_cli("frf", "bent_arm", "--csv", "--fmax", "500", "--points", "40").stdout)
     out = tmp_path / "fitted.toml"
-    res = run_cli("fit", str(csv_path), "--start", str(ROOT / "models_mjcf/bent_arm/params/table_4_4_combined_before.toml"),
-                  "--eta", "0.5", "--starts", "1", "-o", str(out), "--report", str(tmp_path / "rep"))
+    res = run_cli(
+        "fit",
+        str(csv_path),
+        "--start",
+        str(ROOT / "models_mjcf/bent_arm/params/table_4_4_combined_before.toml"),
+        "--eta",
+        "0.5",
+        "--starts",
+        "1",
+        "-o",
+        str(out),
+        "--report",
+        str(tmp_path / "rep"),
+    )
     assert res.returncode == 0, res.stderr
     assert (tmp_path / "rep" / "fit.png").is_file() and (tmp_path / "rep" / "report.md").is_file()
     res = run_cli("modes", "bent_arm", "--params", str(out), "--json")
@@ -86,33 +103,58 @@ def test_cli_fit_from_frf_csv(tmp_path):
 
 def test_uff58_targets(tmp_path):
     import pyuff
+
     _, resp = _truth()
     path = tmp_path / "targets.uff"
     uff = pyuff.UFF(str(path))
     for name in ("dpmi", "wrist_z"):
         # pyuff's writer needs every header field; these are the neutral values.
-        uff.write_sets({"type": 58, "binary": 0, "func_type": 4, "func_id": 1, "ver_num": 0, "load_case_id": 0,
-                        "id1": name, "id2": "", "id3": "", "id4": "", "id5": "",
-                        "rsp_ent_name": "hand", "rsp_node": 1, "rsp_dir": 3,
-                        "ref_ent_name": "handle", "ref_node": 1, "ref_dir": 3,
-                        "abscissa_spacing": 0, "z_axis_value": 0.0,
-                        **{f"{axis}_{field}": (0 if field != "axis_units_lab" else "")
-                           for axis in ("abscissa", "ordinate", "orddenom", "z_axis")
-                           for field in ("spec_data_type", "len_unit_exp", "force_unit_exp", "temp_unit_exp",
-                                         "axis_units_lab")},
-                        "data": resp[name], "x": FREQS}, mode="add")
+        uff.write_sets(
+            {
+                "type": 58,
+                "binary": 0,
+                "func_type": 4,
+                "func_id": 1,
+                "ver_num": 0,
+                "load_case_id": 0,
+                "id1": name,
+                "id2": "",
+                "id3": "",
+                "id4": "",
+                "id5": "",
+                "rsp_ent_name": "hand",
+                "rsp_node": 1,
+                "rsp_dir": 3,
+                "ref_ent_name": "handle",
+                "ref_node": 1,
+                "ref_dir": 3,
+                "abscissa_spacing": 0,
+                "z_axis_value": 0.0,
+                **{
+                    f"{axis}_{field}": (0 if field != "axis_units_lab" else "")
+                    for axis in ("abscissa", "ordinate", "orddenom", "z_axis")
+                    for field in ("spec_data_type", "len_unit_exp", "force_unit_exp", "temp_unit_exp", "axis_units_lab")
+                },
+                "data": resp[name],
+                "x": FREQS,
+            },
+            mode="add",
+        )
     t = identify.read_targets(path)
     # ASCII UFF58 stores 6 significant digits (%13.5e).
     np.testing.assert_allclose(t.frequency_hz, FREQS, rtol=1e-5)
     np.testing.assert_allclose(t.magnitude["wrist_z"], np.abs(resp["wrist_z"]), rtol=1e-5)
 
 
-@pytest.mark.parametrize("text, words", [
-    ("frequency_hz,dpmi_magnitude\n1,2\n2,nan\n3,4\n", "NaN"),
-    ("frequency_hz,dpmi_magnitude\n1,2\n3,2\n2,4\n", "increasing"),
-    ("f,dpmi_magnitude\n1,2\n2,2\n3,4\n", "frequency_hz"),
-    ("frequency_hz,other\n1,2\n2,2\n3,4\n", "no target responses"),
-])
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        ("frequency_hz,dpmi_magnitude\n1,2\n2,nan\n3,4\n", "NaN"),
+        ("frequency_hz,dpmi_magnitude\n1,2\n3,2\n2,4\n", "increasing"),
+        ("f,dpmi_magnitude\n1,2\n2,2\n3,4\n", "frequency_hz"),
+        ("frequency_hz,other\n1,2\n2,2\n3,4\n", "no target responses"),
+    ],
+)
 def test_bad_targets(tmp_path, text, words):
     path = tmp_path / "t.csv"
     path.write_text(text)
@@ -122,9 +164,11 @@ def test_bad_targets(tmp_path, text, words):
 
 def test_uff_of_wrong_type(tmp_path):
     import pyuff
+
     path = tmp_path / "nodes.uff"
-    pyuff.UFF(str(path)).write_sets(pyuff.prepare_15(node_nums=[1], def_cs=[0], disp_cs=[0], color=[1],
-                                                     x=[0.0], y=[0.0], z=[0.0]), mode="add")
+    pyuff.UFF(str(path)).write_sets(
+        pyuff.prepare_15(node_nums=[1], def_cs=[0], disp_cs=[0], color=[1], x=[0.0], y=[0.0], z=[0.0]), mode="add"
+    )
     with pytest.raises(HavSimError, match="type-58"):
         identify.read_targets(path)
 
@@ -202,7 +246,8 @@ def test_fit_figure_shows_the_phase():
     from hav_sim import plots
 
     f = np.geomspace(10, 500, 20)
-    fig = plots.fit_figure(f, {"dpmi": f, "wrist_z": f}, {"dpmi": f, "wrist_z": f}, "t",
-                           {"dpmi": 0 * f}, {"dpmi": 0 * f, "wrist_z": 0 * f})
+    fig = plots.fit_figure(
+        f, {"dpmi": f, "wrist_z": f}, {"dpmi": f, "wrist_z": f}, "t", {"dpmi": 0 * f}, {"dpmi": 0 * f, "wrist_z": 0 * f}
+    )
     labels = [ax.get_ylabel() for ax in fig.axes if ax.axison]
     assert labels.count("phase (deg)") == 1 and len(fig.axes) == 4

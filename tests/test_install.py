@@ -22,8 +22,9 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 
-pytestmark = pytest.mark.skipif(os.environ.get("HAV_SIM_WHEEL_TEST") != "1",
-                                reason="wheel install check: set HAV_SIM_WHEEL_TEST=1 (.ci/run does)")
+pytestmark = pytest.mark.skipif(
+    os.environ.get("HAV_SIM_WHEEL_TEST") != "1", reason="wheel install check: set HAV_SIM_WHEEL_TEST=1 (.ci/run does)"
+)
 
 
 def _run(cmd: list[str], cwd: Path, env: dict) -> str:
@@ -47,12 +48,25 @@ def installed():
     env = _clean_env()
     start = time.monotonic()
     _run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "-w", str(tmp / "dist"), str(ROOT)], tmp, env)
-    wheel, = (tmp / "dist").glob("hav_sim-*.whl")
+    (wheel,) = (tmp / "dist").glob("hav_sim-*.whl")
     _run([sys.executable, "-m", "venv", "--without-pip", str(tmp / "venv")], tmp, env)
     bin_ = tmp / "venv" / "bin"
     uv = Path(sys.executable).with_name("uv")
-    _run([str(uv), "pip", "install", "-q", "--python", str(bin_ / "python"),
-          "-c", str(ROOT / "requirements" / "lock.txt"), str(wheel)], tmp, env)
+    _run(
+        [
+            str(uv),
+            "pip",
+            "install",
+            "-q",
+            "--python",
+            str(bin_ / "python"),
+            "-c",
+            str(ROOT / "requirements" / "lock.txt"),
+            str(wheel),
+        ],
+        tmp,
+        env,
+    )
     work = tmp / "work"
     work.mkdir()
     shutil.copy(ROOT / "scenarios" / "shaker_bent_arm.toml", work)
@@ -81,8 +95,22 @@ def test_modes_match_the_checkout(installed):
 
 def test_run_and_analyze_from_another_folder(installed):
     bin_, work, env = installed
-    out = _run([str(bin_ / "hav-sim"), "run", "shaker_bent_arm.toml", "--duration", "2", "--settle", "1",
-                "-o", "run.mcap", "--no-progress"], work, env)
+    out = _run(
+        [
+            str(bin_ / "hav-sim"),
+            "run",
+            "shaker_bent_arm.toml",
+            "--duration",
+            "2",
+            "--settle",
+            "1",
+            "-o",
+            "run.mcap",
+            "--no-progress",
+        ],
+        work,
+        env,
+    )
     assert "wrote" in out and (work / "run.mcap").is_file()
     summary = json.loads(_run([str(bin_ / "hav-sim"), "analyze", "run.mcap", "--json"], work, env))
     # the scenario sets a_hw = 5.25 m/s^2 over 2.5-2500 Hz; the 2.5-1000 Hz analysis band

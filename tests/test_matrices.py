@@ -46,8 +46,9 @@ ARMS = {
 }
 
 
-@pytest.mark.parametrize("model, path", [(m, p) for m in ARMS for p in parameter_files(m)],
-                         ids=lambda x: getattr(x, "stem", x))
+@pytest.mark.parametrize(
+    "model, path", [(m, p) for m in ARMS for p in parameter_files(m)], ids=lambda x: getattr(x, "stem", x)
+)
 def test_hand_arm_matrices(model, path):
     dofs, coords, mck, forcing = ARMS[model]
     p = si_values(path)
@@ -101,10 +102,13 @@ def test_handle_link_formula_matches_reference():
     assert link_damping(0.52, 0.20, 1305.0, 0.009) == pytest.approx(106.266, rel=1e-4)
 
 
-@pytest.mark.parametrize("arm, dofs, coords, mck, forcing", [
-    ("bent_arm", BENT_DOFS, ref.BENT_COORDS, ref.bent_arm_mck, ref.bent_arm_forcing),
-    ("extended_arm", EXTENDED_DOFS, ref.EXTENDED_COORDS, ref.extended_arm_mck, ref.extended_arm_forcing),
-])
+@pytest.mark.parametrize(
+    "arm, dofs, coords, mck, forcing",
+    [
+        ("bent_arm", BENT_DOFS, ref.BENT_COORDS, ref.bent_arm_mck, ref.bent_arm_forcing),
+        ("extended_arm", EXTENDED_DOFS, ref.EXTENDED_COORDS, ref.extended_arm_mck, ref.extended_arm_forcing),
+    ],
+)
 def test_coupled_fixture_assembly(arm, dofs, coords, mck, forcing):
     """Hand-arm on the split handle: the chain's cap carries the tissue masses and links."""
     assert tuple(dofs.values()) == coords
@@ -140,7 +144,10 @@ def test_stiffness_is_symmetric_and_printed_sign_is_not():
 
 def test_default_files_match_independent_transcription():
     """The shipped default parameter files equal the test's own transcription of the thesis."""
-    for model, table in (("bent_arm", ref.TABLE_4_4_AFTER), ("extended_arm", ref.TABLE_4_7_COMBINED),
-                         ("iso10068", ref.ISO10068)):
+    for model, table in (
+        ("bent_arm", ref.TABLE_4_4_AFTER),
+        ("extended_arm", ref.TABLE_4_7_COMBINED),
+        ("iso10068", ref.ISO10068),
+    ):
         ps = params.select(models.params_dir(models.model_file(model)), model)
         assert si_values(ps.path) == pytest.approx(table, rel=1e-12), model

@@ -15,27 +15,36 @@ from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from mcap.reader import make_reader
 
 from hav_sim.errors import HavSimError
-from hav_sim.mcap_log import (PREVIEW_TOPIC, SCENE_TOPIC, TF_TOPIC, Channel, Group, LogWriter, read_log)
+from hav_sim.mcap_log import PREVIEW_TOPIC, SCENE_TOPIC, TF_TOPIC, Channel, Group, LogWriter, read_log
 
 FS = 1000.0
 BLOCK = 100
 N_BLOCKS = 12
 GROUPS = (
-    Group("/hav/acceleration", (Channel("wrist_acc_z", "m/s^2", "wrist, along z_h"),
-                                Channel("elbow_acc_z", "m/s^2"))),
+    Group("/hav/acceleration", (Channel("wrist_acc_z", "m/s^2", "wrist, along z_h"), Channel("elbow_acc_z", "m/s^2"))),
     Group("/hav/force", (Channel("grip_force", "N", "handle force"),)),
     Group("/hav/power", (Channel("palm_power", "W"), Channel("palm_energy", "J"), Channel("palm_vel", "m/s"))),
 )
 FRAMES = ("hand", "forearm")
 PREVIEW = (("/hav/acceleration", "wrist_acc_z"), ("/hav/force", "grip_force"))
 METADATA = {"model": "bent_arm", "scenario": "sine 80 Hz", "seed": "3"}
-ATTACHMENTS = [("bent_arm.xml", "application/xml", b"<mujoco model='bent_arm'/>"),
-               ("run.json", "application/json", b'{"a": 1}')]
+ATTACHMENTS = [
+    ("bent_arm.xml", "application/xml", b"<mujoco model='bent_arm'/>"),
+    ("run.json", "application/json", b'{"a": 1}'),
+]
 SCENE = [
     {"frame_id": "hand", "id": "hand_ball", "type": "sphere", "size": {"x": 0.08, "y": 0.08, "z": 0.08}},
-    {"frame_id": "forearm", "id": "forearm_rod", "type": "cylinder", "size": {"x": 0.06, "y": 0.06, "z": 0.3},
-     "pose": {"position": {"x": 0.15, "y": 0, "z": 0}, "orientation": {"x": 0, "y": 0.7071068, "z": 0, "w": 0.7071068}},
-     "color": {"r": 0.9, "g": 0.4, "b": 0.2, "a": 1.0}},
+    {
+        "frame_id": "forearm",
+        "id": "forearm_rod",
+        "type": "cylinder",
+        "size": {"x": 0.06, "y": 0.06, "z": 0.3},
+        "pose": {
+            "position": {"x": 0.15, "y": 0, "z": 0},
+            "orientation": {"x": 0, "y": 0.7071068, "z": 0, "w": 0.7071068},
+        },
+        "color": {"r": 0.9, "g": 0.4, "b": 0.2, "a": 1.0},
+    },
     {"id": "handle", "type": "cube", "size": {"x": 0.04, "y": 0.12, "z": 0.04}},
 ]
 PYMCAP_CLI = Path(sys.executable).with_name("pymcap-cli")
@@ -47,17 +56,35 @@ def make_data(n: int = BLOCK * N_BLOCKS, seed: int = 0) -> dict[str, np.ndarray]
     return {g.topic: rng.standard_normal((n, len(g.channels))) * 10.0 ** rng.integers(-3, 4) for g in GROUPS}
 
 
-def write_log(path: Path, data: dict[str, np.ndarray], *, precision: str = "float32", poses: bool = True,
-              scene: bool = True, attachments=ATTACHMENTS, block: int = BLOCK, **kwargs) -> None:
+def write_log(
+    path: Path,
+    data: dict[str, np.ndarray],
+    *,
+    precision: str = "float32",
+    poses: bool = True,
+    scene: bool = True,
+    attachments=ATTACHMENTS,
+    block: int = BLOCK,
+    **kwargs,
+) -> None:
     """A log with blocks, preview, poses and scene."""
     n = next(iter(data.values())).shape[0]
-    with LogWriter(path, GROUPS, sample_rate_hz=FS, precision=precision, metadata=METADATA,
-                   attachments=attachments, preview=PREVIEW, preview_decimation=10,
-                   frames=FRAMES if poses else (), **kwargs) as log:
+    with LogWriter(
+        path,
+        GROUPS,
+        sample_rate_hz=FS,
+        precision=precision,
+        metadata=METADATA,
+        attachments=attachments,
+        preview=PREVIEW,
+        preview_decimation=10,
+        frames=FRAMES if poses else (),
+        **kwargs,
+    ) as log:
         if scene:
             log.set_scene(SCENE)
         for start in range(0, n, block):
-            log.write_block(start / FS, {topic: arr[start:start + block] for topic, arr in data.items()})
+            log.write_block(start / FS, {topic: arr[start : start + block] for topic, arr in data.items()})
             if poses:
                 write_some_poses(log, start, min(block, n - start))
 
@@ -66,8 +93,10 @@ def write_some_poses(log: LogWriter, start: int, n: int) -> None:
     """Poses of the frames every 10th sample of a block."""
     idx = np.arange(start, start + n, 10)
     t = idx / FS
-    pos = np.stack([np.c_[0.001 * np.sin(t), np.zeros_like(t), np.zeros_like(t)] + [0.3 * k, 0, 0]
-                    for k in range(len(FRAMES))], axis=1)
+    pos = np.stack(
+        [np.c_[0.001 * np.sin(t), np.zeros_like(t), np.zeros_like(t)] + [0.3 * k, 0, 0] for k in range(len(FRAMES))],
+        axis=1,
+    )
     quat = np.zeros((t.size, len(FRAMES), 4))
     quat[..., 0] = 1.0
     log.write_poses(t, pos, quat)
@@ -122,9 +151,12 @@ def test_round_trip_bit_exact(tmp_path, precision):
     assert log.units == {c.name: c.unit for g in GROUPS for c in g.channels}
     assert log.sample_rate_hz == FS
     assert log.metadata["hav_sim.run"] == METADATA
-    assert log.metadata["hav_sim.status"] == {"complete": "true", "reason": "",
-                                              "samples": str(BLOCK * N_BLOCKS),
-                                              "end_time_s": repr((BLOCK * N_BLOCKS - 1) / FS)}
+    assert log.metadata["hav_sim.status"] == {
+        "complete": "true",
+        "reason": "",
+        "samples": str(BLOCK * N_BLOCKS),
+        "end_time_s": repr((BLOCK * N_BLOCKS - 1) / FS),
+    }
     assert log.attachments == {name: blob for name, _, blob in ATTACHMENTS}
     assert log.complete and log.warnings == []
 
@@ -135,7 +167,7 @@ def test_blocks_out_of_order_and_odd_times_are_reassembled(tmp_path):
     t0 = 1.234567  # off the 1/FS grid: sample times are t0 + i / fs
     with LogWriter(path, GROUPS, sample_rate_hz=FS, precision="float64", metadata={}) as log:
         for start in (200, 0, 100):  # written out of time order
-            log.write_block(t0 + start / FS, {t: a[start:start + 100] for t, a in data.items()})
+            log.write_block(t0 + start / FS, {t: a[start : start + 100] for t, a in data.items()})
     back = read_log(path)
     assert np.array_equal(back.channels["palm_vel"], data["/hav/power"][:, 2])
     times = np.concatenate([t0 + s / FS + np.arange(100) / FS for s in (0, 100, 200)])
@@ -159,8 +191,12 @@ def test_channel_metadata_and_schema(tmp_path):
     (fd,) = descriptor_pb2.FileDescriptorSet.FromString(schema.data).file
     assert (fd.package, fd.syntax) == ("hav_sim", "proto3")
     fields = [(f.name, f.number, f.type, f.label) for f in fd.message_type[0].field]
-    assert fields == [("t0_s", 1, 1, 1), ("dt_s", 2, 1, 1),  # double, optional
-                      ("wrist_acc_z", 3, 2, 3), ("elbow_acc_z", 4, 2, 3)]  # float, repeated
+    assert fields == [
+        ("t0_s", 1, 1, 1),
+        ("dt_s", 2, 1, 1),  # double, optional
+        ("wrist_acc_z", 3, 2, 3),
+        ("elbow_acc_z", 4, 2, 3),
+    ]  # float, repeated
     assert all(f.is_packed for f in message_class(schema).DESCRIPTOR.fields[2:])
     for topic in (TF_TOPIC, SCENE_TOPIC):
         assert by_topic[topic].message_encoding == "json"
@@ -182,7 +218,7 @@ def test_packed_encoding_equals_protobuf_runtime(tmp_path, precision):
         assert len(messages) == 3  # one message per topic per write_block
         cls = message_class(messages[0][0])
         for j, (_, msg) in enumerate(messages):
-            block = data[group.topic][100 * j:100 * (j + 1)]
+            block = data[group.topic][100 * j : 100 * (j + 1)]
             ref = cls(t0_s=100 * j / FS, dt_s=1.0 / FS)
             for k, channel in enumerate(group.channels):
                 getattr(ref, channel.name).extend(block[:, k].astype(precision).tolist())
@@ -213,8 +249,14 @@ def test_two_byte_field_tags(tmp_path):
     group = Group("/hav/many", tuple(Channel(f"ch{k:02d}", "N") for k in range(20)))
     path = tmp_path / "log.mcap"
     x = np.random.default_rng(2).standard_normal((50, 20))
-    with LogWriter(path, [group], sample_rate_hz=FS, metadata={}, preview_decimation=7,
-                   preview=[(group.topic, c.name) for c in group.channels]) as log:
+    with LogWriter(
+        path,
+        [group],
+        sample_rate_hz=FS,
+        metadata={},
+        preview_decimation=7,
+        preview=[(group.topic, c.name) for c in group.channels],
+    ) as log:
         log.write_block(0.5, {group.topic: x})
     ((schema, msg),) = raw_messages(path, group.topic)
     values = {f"ch{k:02d}": np.float32(x[:, k]).tolist() for k in range(20)}
@@ -251,8 +293,9 @@ def test_poses_and_scene_are_foxglove_json(tmp_path):
 
 def run_doctor(path: Path) -> dict:
     """pymcap-cli doctor's JSON summary line; asserts exit status 0."""
-    res = subprocess.run([str(PYMCAP_CLI), "doctor", "--format", "jsonl", str(path)],
-                         capture_output=True, text=True, timeout=120)
+    res = subprocess.run(
+        [str(PYMCAP_CLI), "doctor", "--format", "jsonl", str(path)], capture_output=True, text=True, timeout=120
+    )
     assert res.returncode == 0, res.stdout + res.stderr
     lines = [json.loads(line) for line in res.stdout.splitlines() if line.startswith("{")]
     findings = [line for line in lines if line["type"] == "finding" and line["severity"] != "info"]
@@ -281,7 +324,7 @@ def test_exception_inside_with_finalizes_the_file(tmp_path):
     with pytest.raises(RuntimeError, match="solver diverged"):
         with LogWriter(path, GROUPS, sample_rate_hz=FS, metadata=METADATA) as log:
             for start in (0, 100):
-                log.write_block(start / FS, {t: a[start:start + 100] for t, a in data.items()})
+                log.write_block(start / FS, {t: a[start : start + 100] for t, a in data.items()})
             raise RuntimeError("solver diverged\nat t = 0.2 s")
     with open(path, "rb") as f:  # finished: the indexed reader works
         assert make_reader(f).get_summary() is not None
@@ -316,7 +359,7 @@ def test_truncated_or_damaged_file_reads_complete_chunks(tmp_path, damage):
     if damage == "cut":  # a copy cut short at 60 % of its bytes
         bad.write_bytes(whole[:at])
     else:  # the footer is intact but a chunk is not: its CRC catches it
-        whole[at:at + 16] = bytes(16)
+        whole[at : at + 16] = bytes(16)
         bad.write_bytes(whole)
     with pytest.warns(UserWarning, match="truncated or damaged"):
         back = read_log(bad)
@@ -387,6 +430,7 @@ def test_not_mcap_is_an_error(tmp_path):
 
 def test_mcap_without_block_topics_is_an_error(tmp_path):
     from mcap.writer import Writer
+
     path = tmp_path / "other.mcap"
     with open(path, "wb") as f:
         w = Writer(f)
@@ -409,16 +453,19 @@ def test_existing_file_needs_force(tmp_path):
     assert read_log(path).complete
 
 
-@pytest.mark.parametrize("groups, match", [
-    ((Group("/hav/a", (Channel("x", "N"),)), Group("/hav/b", (Channel("x", "N"),))), "duplicate channel name x"),
-    ((Group("/hav/a", (Channel("x", "N"), Channel("x", "N"))),), "duplicate channel name x"),
-    ((Group("/hav/a", (Channel("Wrist Acc", "N"),)),), "snake_case"),
-    ((Group("/hav/a", (Channel("t0_s", "s"),)),), "reserved"),
-    ((Group("/hav/a", (Channel("x", "N"),)), Group("/hav/a", (Channel("y", "N"),))), "duplicate topic"),
-    ((Group("/hav/preview", (Channel("x", "N"),)),), "reserved"),
-    ((Group("hav", (Channel("x", "N"),)),), "topic"),
-    ((Group("/hav/a", ()),), "no channels"),
-])
+@pytest.mark.parametrize(
+    "groups, match",
+    [
+        ((Group("/hav/a", (Channel("x", "N"),)), Group("/hav/b", (Channel("x", "N"),))), "duplicate channel name x"),
+        ((Group("/hav/a", (Channel("x", "N"), Channel("x", "N"))),), "duplicate channel name x"),
+        ((Group("/hav/a", (Channel("Wrist Acc", "N"),)),), "snake_case"),
+        ((Group("/hav/a", (Channel("t0_s", "s"),)),), "reserved"),
+        ((Group("/hav/a", (Channel("x", "N"),)), Group("/hav/a", (Channel("y", "N"),))), "duplicate topic"),
+        ((Group("/hav/preview", (Channel("x", "N"),)),), "reserved"),
+        ((Group("hav", (Channel("x", "N"),)),), "topic"),
+        ((Group("/hav/a", ()),), "no channels"),
+    ],
+)
 def test_bad_groups(tmp_path, groups, match):
     with pytest.raises(HavSimError, match=match) as err:
         LogWriter(tmp_path / "log.mcap", groups, sample_rate_hz=FS, metadata={})
@@ -426,15 +473,18 @@ def test_bad_groups(tmp_path, groups, match):
     assert not (tmp_path / "log.mcap").exists()  # nothing is created for bad arguments
 
 
-@pytest.mark.parametrize("kwargs, match", [
-    ({"precision": "float16"}, "precision"),
-    ({"sample_rate_hz": 0.0}, "sample_rate_hz"),
-    ({"metadata": {"a": 1}}, "metadata"),
-    ({"preview": [("/hav/force", "nope")]}, "preview"),
-    ({"preview_decimation": 0}, "preview_decimation"),
-    ({"attachments": [("a.txt", "text/plain", "not bytes")]}, "attachments"),
-    ({"frames": ["world"]}, "frames"),
-])
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"precision": "float16"}, "precision"),
+        ({"sample_rate_hz": 0.0}, "sample_rate_hz"),
+        ({"metadata": {"a": 1}}, "metadata"),
+        ({"preview": [("/hav/force", "nope")]}, "preview"),
+        ({"preview_decimation": 0}, "preview_decimation"),
+        ({"attachments": [("a.txt", "text/plain", "not bytes")]}, "attachments"),
+        ({"frames": ["world"]}, "frames"),
+    ],
+)
 def test_bad_writer_arguments(tmp_path, kwargs, match):
     args = {"sample_rate_hz": FS, "metadata": {}, **kwargs}
     with pytest.raises(HavSimError, match=match):
@@ -463,4 +513,3 @@ def test_bad_blocks_poses_and_scene(tmp_path):
     with pytest.raises(HavSimError, match="closed"):
         log.write_block(0.1, data)
     assert read_log(path).complete  # the rejected calls left the log intact
-

@@ -55,14 +55,23 @@ def tools() -> dict[str, Excitation]:
 
 
 def test_presets_are_the_thesis_tables():
-    expected = {"low_78N": (30.5, 78, 23.49, 4.55), "low_118N": (30.5, 118, 21.37, 3.80),
-                "high_78N": (43.75, 78, 41.33, 8.84), "high_118N": (43.75, 118, 37.69, 6.53)}
+    expected = {
+        "low_78N": (30.5, 78, 23.49, 4.55),
+        "low_118N": (30.5, 118, 21.37, 3.80),
+        "high_78N": (43.75, 78, 41.33, 8.84),
+        "high_118N": (43.75, 118, 37.69, 6.53),
+    }
     for name, (rate, push, rms, hw) in expected.items():
         p = pc.CHIPPING_HAMMER_PRESETS[name]
         assert (p.blow_rate_hz, p.push_n, p.a_rms, p.a_hw) == (rate, push, rms, hw)
         assert p.source == "Adewusi 2009, Table 5.1"
-    tools = {"impact_wrench": (43.75, 4.71, 59.42), "zip_gun": (78.13, 8.68, 39.91), "sander": (68.16, 1.31, 47.71),
-             "die_grinder": (264.8, 1.85, 55.64), "air_ratchet": (72.16, 2.19, 22.71)}
+    tools = {
+        "impact_wrench": (43.75, 4.71, 59.42),
+        "zip_gun": (78.13, 8.68, 39.91),
+        "sander": (68.16, 1.31, 47.71),
+        "die_grinder": (264.8, 1.85, 55.64),
+        "air_ratchet": (72.16, 2.19, 22.71),
+    }
     assert set(pc.TOOL_PRESETS) == set(tools)
     for name, (f, hw, rms) in tools.items():
         p = pc.TOOL_PRESETS[name]
@@ -186,10 +195,14 @@ def test_tool_description(tools, name):
     assert d["broadband_hz"] == list(p.broadband)
 
 
-@pytest.mark.parametrize("make", [
-    lambda seed: pc.chipping_hammer_preset("high_78N", 2.0, seed),
-    lambda seed: pc.tool_preset("sander", 2.0, seed),
-], ids=["hammer", "tool"])
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda seed: pc.chipping_hammer_preset("high_78N", 2.0, seed),
+        lambda seed: pc.tool_preset("sander", 2.0, seed),
+    ],
+    ids=["hammer", "tool"],
+)
 def test_seeded_reproducibility(make):
     a, b, c = make(3), make(3), make(4)
     np.testing.assert_array_equal(a.frequencies_hz, b.frequencies_hz)
@@ -200,11 +213,15 @@ def test_seeded_reproducibility(make):
     assert c.a_rms == pytest.approx(a.a_rms, rel=1e-12) and c.a_hw == pytest.approx(a.a_hw, rel=1e-12)
 
 
-@pytest.mark.parametrize("exc", [
-    pc.chipping_hammer_preset("low_118N", 1.0, 5),
-    pc.chipping_hammer_preset("high_118N", 1.0, 5, sample_rate_hz=10_000.0),
-    pc.tool_preset("die_grinder", 1.0, 5),
-], ids=["hammer", "hammer_10k", "tool"])
+@pytest.mark.parametrize(
+    "exc",
+    [
+        pc.chipping_hammer_preset("low_118N", 1.0, 5),
+        pc.chipping_hammer_preset("high_118N", 1.0, 5, sample_rate_hz=10_000.0),
+        pc.tool_preset("die_grinder", 1.0, 5),
+    ],
+    ids=["hammer", "hammer_10k", "tool"],
+)
 def test_periodic_over_the_duration(exc):
     T1 = exc.duration_s
     assert exc.period_s == T1
@@ -297,22 +314,25 @@ def test_tool_unreachable_targets_say_which_part():
 HAMMER_OK = dict(blow_rate_hz=30.5, a_rms=23.49, a_hw=4.55, seed=0)
 
 
-@pytest.mark.parametrize("field, changes", [
-    ("duration_s", {"duration_s": 0.04}),
-    ("duration_s", {"duration_s": -1.0}),
-    ("blow_rate_hz", {"blow_rate_hz": 0.0}),
-    ("a_rms", {"a_rms": -1.0}),
-    ("a_hw", {"a_hw": "4"}),
-    ("seed", {"seed": -1}),
-    ("jitter", {"jitter": 0.5}),
-    ("subharmonic", {"subharmonic": 1.0}),
-    ("pulse_ms", {"pulse_ms": 20.0}),
-    ("pulse_ms", {"pulse_ms": 0.1}),
-    ("ringing", {"ringing": [(1400.0, 1.5, 1.0)]}),
-    ("ringing", {"ringing": [(1400.0, 0.04)]}),
-    ("ringing", {"ringing": "1400"}),
-    ("sample_rate_hz", {"sample_rate_hz": 500.0}),
-])
+@pytest.mark.parametrize(
+    "field, changes",
+    [
+        ("duration_s", {"duration_s": 0.04}),
+        ("duration_s", {"duration_s": -1.0}),
+        ("blow_rate_hz", {"blow_rate_hz": 0.0}),
+        ("a_rms", {"a_rms": -1.0}),
+        ("a_hw", {"a_hw": "4"}),
+        ("seed", {"seed": -1}),
+        ("jitter", {"jitter": 0.5}),
+        ("subharmonic", {"subharmonic": 1.0}),
+        ("pulse_ms", {"pulse_ms": 20.0}),
+        ("pulse_ms", {"pulse_ms": 0.1}),
+        ("ringing", {"ringing": [(1400.0, 1.5, 1.0)]}),
+        ("ringing", {"ringing": [(1400.0, 0.04)]}),
+        ("ringing", {"ringing": "1400"}),
+        ("sample_rate_hz", {"sample_rate_hz": 500.0}),
+    ],
+)
 def test_hammer_bad_input(field, changes):
     kwargs = {"duration_s": 1.0, **HAMMER_OK, **changes}
     with pytest.raises(HavSimError) as e:
@@ -321,13 +341,16 @@ def test_hammer_bad_input(field, changes):
     assert msg.startswith(f"{field}:") and "allowed" in msg
 
 
-@pytest.mark.parametrize("field, changes", [
-    ("operating_hz", {"operating_hz": 0.01}),
-    ("harmonics", {"harmonics": 0}),
-    ("broadband", {"broadband": (2500.0, 10.0)}),
-    ("broadband", {"broadband": (100.05, 100.2)}),
-    ("a_rms", {"a_rms": float("inf")}),
-])
+@pytest.mark.parametrize(
+    "field, changes",
+    [
+        ("operating_hz", {"operating_hz": 0.01}),
+        ("harmonics", {"harmonics": 0}),
+        ("broadband", {"broadband": (2500.0, 10.0)}),
+        ("broadband", {"broadband": (100.05, 100.2)}),
+        ("a_rms", {"a_rms": float("inf")}),
+    ],
+)
 def test_tool_bad_input(field, changes):
     kwargs = {"operating_hz": 72.16, "a_hw": 2.19, "a_rms": 22.71, "seed": 0, **changes}
     with pytest.raises(HavSimError) as e:
@@ -357,38 +380,72 @@ def test_from_config_presets_and_explicit():
     d = pc.from_config({"type": "chipping_hammer", "blows_per_min": 1830, "a_rms": 23.49, "a_hw": 4.55}, 2.0, 3)
     assert d.description["blow_rate_nominal_hz"] == pytest.approx(30.5) and d.description["preset"] is None
     assert d.a_hw == pytest.approx(4.55, rel=1e-9)
-    e = pc.from_config({"type": "chipping_hammer", "blow_rate_hz": 30.5, "a_rms": 23.49, "a_hw": 4.55,
-                        "ringing": [[1400, 0.04, 1], [3100, 0.03, 0.5]], "pulse_ms": 0.6}, 2.0, 3)
+    e = pc.from_config(
+        {
+            "type": "chipping_hammer",
+            "blow_rate_hz": 30.5,
+            "a_rms": 23.49,
+            "a_hw": 4.55,
+            "ringing": [[1400, 0.04, 1], [3100, 0.03, 0.5]],
+            "pulse_ms": 0.6,
+        },
+        2.0,
+        3,
+    )
     np.testing.assert_allclose(e.phasors, b.phasors, rtol=1e-12, atol=1e-12)
     t = pc.from_config({"type": "tool", "preset": "sander"}, 2.0, 3)
     np.testing.assert_array_equal(t.phasors, pc.tool_preset("sander", 2.0, 3).phasors)
-    u = pc.from_config({"type": "tool", "operating_hz": 72.16, "a_hw": 2.19, "a_rms": 22.71, "harmonics": 4,
-                        "broadband": [10, 2500]}, 2.0, 3)
+    u = pc.from_config(
+        {"type": "tool", "operating_hz": 72.16, "a_hw": 2.19, "a_rms": 22.71, "harmonics": 4, "broadband": [10, 2500]},
+        2.0,
+        3,
+    )
     assert u.a_rms == pytest.approx(22.71, rel=1e-9) and u.description["harmonics"] == 4
 
 
-@pytest.mark.parametrize("cfg, start, needles", [
-    ({"type": "chipping_hammer", "preset": "low_78N", "band_hz": [1, 2]},
-     "excitation.band_hz: unknown key for type 'chipping_hammer'", ["allowed: type, preset"]),
-    ({"type": "tool", "preset": "sander", "jitter": 0.1},
-     "excitation.jitter: unknown key for type 'tool'", ["operating_hz"]),
-    ({"type": "chipping_hammer", "preset": "medium"}, "excitation.preset:", HAMMERS),
-    ({"type": "tool", "preset": "jackhammer"}, "excitation.preset:", TOOLS),
-    ({"type": "chipping_hammer", "preset": "low_78N", "a_rms": 20.0}, "excitation.a_rms: given together with preset",
-     []),
-    ({"type": "chipping_hammer", "a_rms": 20.0, "a_hw": 4.0}, "excitation.blow_rate_hz: give exactly one", []),
-    ({"type": "chipping_hammer", "blow_rate_hz": 30.5, "blows_per_min": 1830, "a_rms": 20.0, "a_hw": 4.0},
-     "excitation.blow_rate_hz: give exactly one", []),
-    ({"type": "chipping_hammer", "blow_rate_hz": 30.5, "a_rms": 20.0}, "excitation.a_hw: required", HAMMERS),
-    ({"type": "tool", "operating_hz": 70.0, "a_rms": 20.0}, "excitation.a_hw: required", TOOLS),
-    ({"type": "chipping_hammer", "blows_per_min": 3000, "a_rms": 20.0, "a_hw": 4.0},
-     "excitation.blows_per_min:", ["1300", "2600"]),
-    ({"type": "chipping_hammer", "preset": "low_78N", "jitter": -0.1}, "excitation.jitter:", []),
-    ({"type": "chipping_hammer", "blow_rate_hz": 30.5, "a_rms": 10.0, "a_hw": 9.0},
-     "excitation.chipping_hammer: a_rms/a_hw", ["cannot be reached"]),
-    ({"type": "sine", "frequency_hz": 10.0}, "excitation.type:", ["chipping_hammer", "tool"]),
-    ({"preset": "low_78N"}, "excitation.type:", []),
-])
+@pytest.mark.parametrize(
+    "cfg, start, needles",
+    [
+        (
+            {"type": "chipping_hammer", "preset": "low_78N", "band_hz": [1, 2]},
+            "excitation.band_hz: unknown key for type 'chipping_hammer'",
+            ["allowed: type, preset"],
+        ),
+        (
+            {"type": "tool", "preset": "sander", "jitter": 0.1},
+            "excitation.jitter: unknown key for type 'tool'",
+            ["operating_hz"],
+        ),
+        ({"type": "chipping_hammer", "preset": "medium"}, "excitation.preset:", HAMMERS),
+        ({"type": "tool", "preset": "jackhammer"}, "excitation.preset:", TOOLS),
+        (
+            {"type": "chipping_hammer", "preset": "low_78N", "a_rms": 20.0},
+            "excitation.a_rms: given together with preset",
+            [],
+        ),
+        ({"type": "chipping_hammer", "a_rms": 20.0, "a_hw": 4.0}, "excitation.blow_rate_hz: give exactly one", []),
+        (
+            {"type": "chipping_hammer", "blow_rate_hz": 30.5, "blows_per_min": 1830, "a_rms": 20.0, "a_hw": 4.0},
+            "excitation.blow_rate_hz: give exactly one",
+            [],
+        ),
+        ({"type": "chipping_hammer", "blow_rate_hz": 30.5, "a_rms": 20.0}, "excitation.a_hw: required", HAMMERS),
+        ({"type": "tool", "operating_hz": 70.0, "a_rms": 20.0}, "excitation.a_hw: required", TOOLS),
+        (
+            {"type": "chipping_hammer", "blows_per_min": 3000, "a_rms": 20.0, "a_hw": 4.0},
+            "excitation.blows_per_min:",
+            ["1300", "2600"],
+        ),
+        ({"type": "chipping_hammer", "preset": "low_78N", "jitter": -0.1}, "excitation.jitter:", []),
+        (
+            {"type": "chipping_hammer", "blow_rate_hz": 30.5, "a_rms": 10.0, "a_hw": 9.0},
+            "excitation.chipping_hammer: a_rms/a_hw",
+            ["cannot be reached"],
+        ),
+        ({"type": "sine", "frequency_hz": 10.0}, "excitation.type:", ["chipping_hammer", "tool"]),
+        ({"preset": "low_78N"}, "excitation.type:", []),
+    ],
+)
 def test_from_config_is_strict(cfg, start, needles):
     with pytest.raises(HavSimError) as e:
         pc.from_config(cfg, 2.0, 0)

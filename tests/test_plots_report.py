@@ -27,14 +27,29 @@ G = 1.1184  # flat handle-acceleration PSD of a_hw = 5.25 m/s^2 over 2.5-2500 Hz
 # Lumped chain: masses (kg), and per damper (= substructure) the two masses it joins
 # (-1 = the handle), stiffness (N/m) and damping (N s/m).
 MASSES = np.array([0.03, 0.1, 0.4, 1.2, 2.0, 4.0, 30.0])
-LINKS = {"fingers": (-1, 0, 9.5e4, 100.0), "palm": (-1, 1, 3.0e4, 60.0), "hand_back": (1, 2, 2.0e4, 40.0),
-         "wrist": (2, 3, 1.0e4, 30.0), "elbow": (3, 4, 5.0e3, 20.0), "shoulder": (4, 5, 2.0e3, 8.0),
-         "trunk": (5, 6, 1.0e3, 10.0)}
+LINKS = {
+    "fingers": (-1, 0, 9.5e4, 100.0),
+    "palm": (-1, 1, 3.0e4, 60.0),
+    "hand_back": (1, 2, 2.0e4, 40.0),
+    "wrist": (2, 3, 1.0e4, 30.0),
+    "elbow": (3, 4, 5.0e3, 20.0),
+    "shoulder": (4, 5, 2.0e3, 8.0),
+    "trunk": (5, 6, 1.0e3, 10.0),
+}
 OUTPUTS = {"wrist_z": 2, "elbow1_z": 3, "elbow2_z": 4, "shoulder_z": 5}
 
-EXPECTED_FIGURES = {"dpmi", "apparent_mass", "transmissibility_linear", "transmissibility_log", "coherence",
-                    "vpa_spectra", "vpa_distribution", "vpa_third_octave", "excitation_psd",
-                    "acceleration_third_octave"}
+EXPECTED_FIGURES = {
+    "dpmi",
+    "apparent_mass",
+    "transmissibility_linear",
+    "transmissibility_log",
+    "coherence",
+    "vpa_spectra",
+    "vpa_distribution",
+    "vpa_third_octave",
+    "excitation_psd",
+    "acceleration_third_octave",
+}
 
 
 # --------------------------------------------------------------------------- synthetic result
@@ -79,10 +94,13 @@ def frf_curves(f: np.ndarray, r: dict, noise: np.random.Generator | None) -> dic
         return h if noise is None else h * (1 + 0.01 * noise.standard_normal(f.size))
 
     fingers, palm = r["force"]["fingers"] / jw, r["force"]["palm"] / jw
-    out = {"dpmi": mag_phase(est(fingers + palm)), "dpmi_fingers": mag_phase(est(fingers)),
-           "dpmi_palm": mag_phase(est(palm)),
-           "apparent_mass": mag_phase(est((r["force"]["fingers"] + r["force"]["palm"]) / -(r["omega"] ** 2))),
-           "transmissibility": {name: mag_phase(est(r["x"][:, i])) for name, i in OUTPUTS.items()}}
+    out = {
+        "dpmi": mag_phase(est(fingers + palm)),
+        "dpmi_fingers": mag_phase(est(fingers)),
+        "dpmi_palm": mag_phase(est(palm)),
+        "apparent_mass": mag_phase(est((r["force"]["fingers"] + r["force"]["palm"]) / -(r["omega"] ** 2))),
+        "transmissibility": {name: mag_phase(est(r["x"][:, i])) for name, i in OUTPUTS.items()},
+    }
     out["transmissibility"]["wrist_y"] = mag_phase(est(0.3 * r["x"][:, 3]))  # an extended-arm-like y_h output
     return out
 
@@ -114,7 +132,7 @@ def build_result(complete: bool = True) -> dict:
     frf = {"frequency_hz": f_est.tolist(), **frf_curves(f_est, chain_response(f_est), rng)}
     for key, dip in (("dpmi", 150), ("dpmi_fingers", 150), ("dpmi_palm", 60), ("apparent_mass", 150)):
         frf[key]["coherence"] = coherence(f_est, dip)
-    for name, curve in frf["transmissibility"].items():
+    for curve in frf["transmissibility"].values():
         curve["coherence"] = coherence(f_est, 20)
     model = {"frequency_hz": f_model.tolist(), **frf_curves(f_model, chain_response(f_model), None)}
     iso = chain_response(f_model, scale=1.3)
@@ -136,23 +154,39 @@ def build_result(complete: bool = True) -> dict:
     wc = np.abs(weighting.w_h(centres))
     band_rms = np.sqrt(G * centres * (2 ** (1 / 6) - 2 ** (-1 / 6)))
     result = {
-        "log": "logs/shaker_bent_arm-20240101T000000Z.mcap", "scenario": SCENARIO, "parameters": PARAMETERS,
+        "log": "logs/shaker_bent_arm-20240101T000000Z.mcap",
+        "scenario": SCENARIO,
+        "parameters": PARAMETERS,
         "complete": complete,
         "warnings": [] if complete else ["log truncated at 6.30 s of 10.00 s: read up to the last complete chunk"],
-        "band_hz": [2.5, 1000.0], "window_s": [2.0, 10.0], "resolution_hz": 1.0, "location": "handle",
-        "a_rms": float(np.sqrt(G * (2500 - 2.5))), "a_hw": 5.25,
-        "vpa_time_mw": time_mw, "vpa_time_uncertainty_mw": sigma, "vpa_frequency_mw": freq_mw,
+        "band_hz": [2.5, 1000.0],
+        "window_s": [2.0, 10.0],
+        "resolution_hz": 1.0,
+        "location": "handle",
+        "a_rms": float(np.sqrt(G * (2500 - 2.5))),
+        "a_hw": 5.25,
+        "vpa_time_mw": time_mw,
+        "vpa_time_uncertainty_mw": sigma,
+        "vpa_frequency_mw": freq_mw,
         "vpa_dpmi_mw": time_mw["total"] * 1.004,
-        "vpa_spectra": {"frequency_hz": f_fine.tolist(),
-                        "time_w_per_hz": {k: v.tolist() for k, v in dens_time.items()},
-                        "frequency_w_per_hz": {k: v.tolist() for k, v in dens.items()}},
-        "vpa_third_octave": {"center_hz": centres.tolist(),
-                             "time_mw": {k: (third_octave(f_fine, v, centres) * 1e3).tolist() for k, v in dens_time.items()},
-                             "frequency_mw": {k: (third_octave(f_fine, v, centres) * 1e3).tolist() for k, v in dens.items()}},
+        "vpa_spectra": {
+            "frequency_hz": f_fine.tolist(),
+            "time_w_per_hz": {k: v.tolist() for k, v in dens_time.items()},
+            "frequency_w_per_hz": {k: v.tolist() for k, v in dens.items()},
+        },
+        "vpa_third_octave": {
+            "center_hz": centres.tolist(),
+            "time_mw": {k: (third_octave(f_fine, v, centres) * 1e3).tolist() for k, v in dens_time.items()},
+            "frequency_mw": {k: (third_octave(f_fine, v, centres) * 1e3).tolist() for k, v in dens.items()},
+        },
         "excitation_psd": {"frequency_hz": f_psd.tolist(), "psd": psd.tolist(), "psd_weighted": (psd * wh2).tolist()},
-        "third_octave_acceleration": {"center_hz": centres.tolist(), "rms": band_rms.tolist(),
-                                      "weighted_rms": (band_rms * wc).tolist()},
-        "frf": frf, "frf_model": model,
+        "third_octave_acceleration": {
+            "center_hz": centres.tolist(),
+            "rms": band_rms.tolist(),
+            "weighted_rms": (band_rms * wc).tolist(),
+        },
+        "frf": frf,
+        "frf_model": model,
         "exposure": {"hours": 2.5, "a8_m_s2": 4.15, "verdict": "above the action value (2.5 m/s^2)"},
     }
     return json.loads(json.dumps(result))  # exactly what a consumer of the JSON result sees
@@ -161,8 +195,16 @@ def build_result(complete: bool = True) -> dict:
 def strip_optional(result: dict) -> dict:
     """The same result without any of the optional keys."""
     r = copy.deepcopy(result)
-    for key in ("frf_model", "vpa_spectra", "vpa_third_octave", "excitation_psd", "third_octave_acceleration",
-                "exposure", "vpa_time_uncertainty_mw", "vpa_dpmi_mw"):
+    for key in (
+        "frf_model",
+        "vpa_spectra",
+        "vpa_third_octave",
+        "excitation_psd",
+        "third_octave_acceleration",
+        "exposure",
+        "vpa_time_uncertainty_mw",
+        "vpa_dpmi_mw",
+    ):
         del r[key]
     for key in ("dpmi_fingers", "dpmi_palm"):
         del r["frf"][key]
@@ -231,10 +273,16 @@ BUILDERS = {
 
 # Units each figure's y axes must name, axes in order.
 Y_UNITS = {
-    "dpmi": ["N s/m", "deg"], "apparent_mass": ["kg", "deg"],
-    "transmissibility_linear": ["(–)", "(–)"], "transmissibility_log": ["(–)", "(–)"],
-    "coherence": ["(–)"], "vpa_spectra": ["W/Hz"], "vpa_distribution": ["mW", "%"],
-    "vpa_third_octave": ["mW"], "excitation_psd": ["(m/s²)²/Hz"], "acceleration_third_octave": ["m/s²"],
+    "dpmi": ["N s/m", "deg"],
+    "apparent_mass": ["kg", "deg"],
+    "transmissibility_linear": ["(–)", "(–)"],
+    "transmissibility_log": ["(–)", "(–)"],
+    "coherence": ["(–)"],
+    "vpa_spectra": ["W/Hz"],
+    "vpa_distribution": ["mW", "%"],
+    "vpa_third_octave": ["mW"],
+    "excitation_psd": ["(m/s²)²/Hz"],
+    "acceleration_third_octave": ["m/s²"],
 }
 
 
@@ -258,8 +306,15 @@ def test_figure_labels_units_title_legend(full, name):
 def test_dpmi_overlays_estimate_model_and_iso(full):
     fig = plots.dpmi_figure(full)
     labels = [line.get_label() for line in fig.axes[0].get_lines()]
-    assert labels == ["total, estimated", "total, model", "fingers, estimated", "fingers, model",
-                      "palm, estimated", "palm, model", "ISO 10068 model"]
+    assert labels == [
+        "total, estimated",
+        "total, model",
+        "fingers, estimated",
+        "fingers, model",
+        "palm, estimated",
+        "palm, model",
+        "ISO 10068 model",
+    ]
     assert (fig.axes[0].get_xscale(), fig.axes[0].get_yscale()) == ("log", "log")
     assert (fig.axes[1].get_xscale(), fig.axes[1].get_yscale()) == ("log", "linear")
     model_line = fig.axes[0].get_lines()[1]
@@ -301,8 +356,14 @@ def test_incomplete_log_is_marked_on_figures(truncated):
 
 def test_missing_optional_keys_skip_figures(minimal, tmp_path):
     paths = plots.make_figures(minimal, tmp_path / "new" / "dir", dpi=40)
-    assert set(paths) == {"dpmi", "apparent_mass", "transmissibility_linear", "transmissibility_log",
-                          "coherence", "vpa_distribution"}
+    assert set(paths) == {
+        "dpmi",
+        "apparent_mass",
+        "transmissibility_linear",
+        "transmissibility_log",
+        "coherence",
+        "vpa_distribution",
+    }
     assert sorted(p.name for p in (tmp_path / "new" / "dir").iterdir()) == sorted(f"{n}.png" for n in paths)
     dpmi = plots.dpmi_figure(minimal)
     assert [line.get_label() for line in dpmi.axes[0].get_lines()] == ["total, estimated"]
@@ -341,13 +402,16 @@ def test_vpa_table_rows(full):
     t, s, f = (full[k]["fingers"] for k in ("vpa_time_mw", "vpa_time_uncertainty_mw", "vpa_frequency_mw"))
     d = 100 * (t - f) / f
     assert table_row(table, "fingers") == (
-        f"| fingers | {t:.2f} ± {s:.2f} | {f:.2f} | {d:+.1f} |".replace("|-", "|−").replace(" -", " −"))
+        f"| fingers | {t:.2f} ± {s:.2f} | {f:.2f} | {d:+.1f} |".replace("|-", "|−").replace(" -", " −")
+    )
     for name in ("palm", "hand back", "wrist", "elbow", "shoulder", "trunk", "**total**"):
         assert " ± " in table_row(table, name)
     dpmi_row = table_row(table, "total from estimated DPMI (Eq. 1.3)")
     d = 100 * (full["vpa_dpmi_mw"] / full["vpa_frequency_mw"]["total"] - 1)  # against the frequency-domain total
-    assert dpmi_row == (f"| total from estimated DPMI (Eq. 1.3) | {full['vpa_dpmi_mw']:.2f} | "
-                        f"{full['vpa_frequency_mw']['total']:.2f} | {d:+.1f} |").replace("-", "−")
+    assert dpmi_row == (
+        f"| total from estimated DPMI (Eq. 1.3) | {full['vpa_dpmi_mw']:.2f} | "
+        f"{full['vpa_frequency_mw']['total']:.2f} | {d:+.1f} |"
+    ).replace("-", "−")
 
 
 def test_vpa_table_without_uncertainty_or_values(minimal):
@@ -363,8 +427,18 @@ def test_report_and_summary(full, written, tmp_path):
     assert path == outdir / "report.md"
     text = path.read_text(encoding="utf-8")
     assert text.startswith(f"# hav-sim report: {SCENARIO}\n")
-    for needle in (PARAMETERS, f"`{full['log']}`", "| log complete | yes |", "2.5–1000 Hz", "2–10 s", "| 1 Hz |",
-                   "5.25 m/s²", "A(8)", "above the action value", report.vpa_table(full)):
+    for needle in (
+        PARAMETERS,
+        f"`{full['log']}`",
+        "| log complete | yes |",
+        "2.5–1000 Hz",
+        "2–10 s",
+        "| 1 Hz |",
+        "5.25 m/s²",
+        "A(8)",
+        "above the action value",
+        report.vpa_table(full),
+    ):
         assert needle in text, needle
     assert "WARNING" not in text
     # every figure embedded once, relative to the report, and the link resolves
@@ -374,8 +448,17 @@ def test_report_and_summary(full, written, tmp_path):
         assert not link.startswith("/") and (outdir / link).resolve().is_file(), link
     summary = json.loads((outdir / "summary.json").read_text(encoding="utf-8"))
     assert list(summary) == list(report.SUMMARY_KEYS)
-    assert set(summary) == {"a_rms", "a_hw", "band_hz", "vpa_time_mw", "vpa_frequency_mw", "vpa_dpmi_mw",
-                            "frf", "warnings", "complete"}
+    assert set(summary) == {
+        "a_rms",
+        "a_hw",
+        "band_hz",
+        "vpa_time_mw",
+        "vpa_frequency_mw",
+        "vpa_dpmi_mw",
+        "frf",
+        "warnings",
+        "complete",
+    }
     for key in report.SUMMARY_KEYS:
         assert summary[key] == full[key], key
 

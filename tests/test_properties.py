@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import math
 import warnings
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -24,7 +23,7 @@ from hav_sim.mcap_log import Channel, Group, LogWriter, read_log
 SETTINGS = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 BASE = (ROOT / "scenarios" / "shaker_bent_arm.toml").read_text()
 
-numbers = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-10**30, 10**30))
+numbers = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-(10**30), 10**30))
 values = st.one_of(numbers, st.booleans(), st.text(max_size=12), st.lists(st.floats(), max_size=3))
 
 
@@ -51,9 +50,14 @@ LOG_KEYS = ("block_s", "preview_rate_hz", "pose_rate_hz", "pose_amplification")
 
 
 @SETTINGS
-@given(table_key=st.sampled_from([("simulation", k) for k in SIM_KEYS] + [("log", k) for k in LOG_KEYS]
-                                 + [("model", "grip_n"), ("excitation", "a_hw"), ("excitation", "seed")]),
-       value=values)
+@given(
+    table_key=st.sampled_from(
+        [("simulation", k) for k in SIM_KEYS]
+        + [("log", k) for k in LOG_KEYS]
+        + [("model", "grip_n"), ("excitation", "a_hw"), ("excitation", "seed")]
+    ),
+    value=values,
+)
 def test_scenario_validator_accepts_only_finite_bounded_values(table_key, value):
     table, key = table_key
     try:
@@ -73,19 +77,32 @@ def test_scenario_validator_accepts_only_finite_bounded_values(table_key, value)
     assert sim.timestep_s == "auto" or validate.MIN_TIMESTEP_S <= sim.timestep_s
 
 
-selection = st.fixed_dictionaries({"model": st.one_of(st.just("bent_arm"), values)}, optional={
-    "basis": st.one_of(st.sampled_from(params.BASES), values), "stage": st.one_of(st.sampled_from(params.STAGES), values),
-    "grip_n": values, "push_n": values, "default": values, "inherits": values})
-quantities = st.one_of(st.builds(lambda x, u: f"{x} {u}", numbers, st.sampled_from(list(params.UNITS) + ["furlong"])),
-                       values)
+selection = st.fixed_dictionaries(
+    {"model": st.one_of(st.just("bent_arm"), values)},
+    optional={
+        "basis": st.one_of(st.sampled_from(params.BASES), values),
+        "stage": st.one_of(st.sampled_from(params.STAGES), values),
+        "grip_n": values,
+        "push_n": values,
+        "default": values,
+        "inherits": values,
+    },
+)
+quantities = st.one_of(
+    st.builds(lambda x, u: f"{x} {u}", numbers, st.sampled_from(list(params.UNITS) + ["furlong"])), values
+)
 
 
 @SETTINGS
-@given(doc=st.fixed_dictionaries({"selection": selection},
-                                 optional={"source": st.one_of(st.dictionaries(st.text(max_size=5), st.text(max_size=5),
-                                                                               max_size=2), values),
-                                           "parameters": st.dictionaries(st.sampled_from(["m_f", "k_1", "c_1"]),
-                                                                         quantities, max_size=3)}))
+@given(
+    doc=st.fixed_dictionaries(
+        {"selection": selection},
+        optional={
+            "source": st.one_of(st.dictionaries(st.text(max_size=5), st.text(max_size=5), max_size=2), values),
+            "parameters": st.dictionaries(st.sampled_from(["m_f", "k_1", "c_1"]), quantities, max_size=3),
+        },
+    )
+)
 def test_parameter_file_reader_never_crashes(tmp_path, doc):
     try:
         text = tomli_w.dumps(doc)
@@ -119,14 +136,24 @@ def test_exposure_is_finite_or_refused(tasks):
 @pytest.fixture(scope="module")
 def small_log(tmp_path_factory) -> bytes:
     path = tmp_path_factory.mktemp("prop") / "log.mcap"
-    groups = [Group("/hav/force", (Channel("grip_force", "N"), Channel("push_force", "N"))),
-              Group("/hav/acceleration", (Channel("grip_acc_z", "m/s^2"),))]
+    groups = [
+        Group("/hav/force", (Channel("grip_force", "N"), Channel("push_force", "N"))),
+        Group("/hav/acceleration", (Channel("grip_acc_z", "m/s^2"),)),
+    ]
     rng = np.random.default_rng(0)
-    with LogWriter(path, groups, sample_rate_hz=1000.0, metadata={"a": "b"}, preview=[("/hav/force", "grip_force")],
-                   compression="none") as w:
+    with LogWriter(
+        path,
+        groups,
+        sample_rate_hz=1000.0,
+        metadata={"a": "b"},
+        preview=[("/hav/force", "grip_force")],
+        compression="none",
+    ) as w:
         for j in range(4):
-            w.write_block(0.1 * j, {"/hav/force": rng.standard_normal((100, 2)),
-                                    "/hav/acceleration": rng.standard_normal((100, 1))})
+            w.write_block(
+                0.1 * j,
+                {"/hav/force": rng.standard_normal((100, 2)), "/hav/acceleration": rng.standard_normal((100, 1))},
+            )
     return path.read_bytes()
 
 

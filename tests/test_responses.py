@@ -26,8 +26,9 @@ def _close(actual, desired, what):
     np.testing.assert_allclose(actual, desired, rtol=RTOL, atol=RTOL * np.max(np.abs(desired)), err_msg=what)
 
 
-@pytest.mark.parametrize("model, outputs", [("bent_arm", ref.bent_arm_outputs),
-                                            ("extended_arm", ref.extended_arm_outputs)])
+@pytest.mark.parametrize(
+    "model, outputs", [("bent_arm", ref.bent_arm_outputs), ("extended_arm", ref.extended_arm_outputs)]
+)
 @pytest.mark.parametrize("which", ["default", "all"])
 def test_outputs_match_equations(model, outputs, which):
     files = parameter_files(model) if which == "all" else [None]
@@ -53,6 +54,7 @@ def test_outputs_match_equations(model, outputs, which):
 def test_total_dpmi_is_drive_reaction():
     """Sum of the contact forces = the force the drive applies on grip_z (Eq. 4.20)."""
     from hav_sim import linear
+
     asm = assembly.handle_driven("bent_arm")
     r = biodynamics.respond(asm, FREQS)
     reaction = linear.driven_force(r.lin, FREQS, r.q)

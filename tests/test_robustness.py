@@ -6,7 +6,6 @@ Each test states the class it covers; each failed on the code before the fix.
 from __future__ import annotations
 
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -17,8 +16,20 @@ import numpy as np
 import pytest
 
 from conftest import ROOT, run_cli
-from hav_sim import (analysis, assembly, cli, excitation, mcap_log, models, outputs, params, pipeline, scenario,
-                     simulate, sweep)
+from hav_sim import (
+    analysis,
+    assembly,
+    cli,
+    excitation,
+    mcap_log,
+    models,
+    outputs,
+    params,
+    pipeline,
+    scenario,
+    simulate,
+    sweep,
+)
 from hav_sim.errors import HavSimError
 from hav_sim.mcap_log import Channel, Group, LogWriter, read_log
 
@@ -60,7 +71,7 @@ def short_log(tmp_path_factory) -> Path:
 # ---------------------------------------------------------------- class 1: sweep case identity
 
 SWEEP = f"""
-scenario = "{ROOT / 'scenarios' / 'shaker_bent_arm.toml'}"
+scenario = "{ROOT / "scenarios" / "shaker_bent_arm.toml"}"
 [grid]
 "excitation.a_hw" = [2.5, 5.0]
 "simulation.duration_s" = [1.5]
@@ -85,8 +96,10 @@ def test_changed_sweep_rerun_into_same_folder_never_returns_stale_rows(tmp_path)
     assert [r["excitation.a_hw"] for r in rows] == ["3.0", "5.0"]
     assert float(rows[0]["a_hw"]) == pytest.approx(3.0, rel=1e-6)
     assert (out / "case_0001.json").stat().st_mtime_ns == kept  # unchanged case not redone
-    assert rows[0]["case_id"] == sweep.case_identity(sweep.load(tmp_path / "s.toml")[1], {
-        "excitation.a_hw": 3.0, "simulation.duration_s": 1.5, "simulation.settle_s": 0.5})
+    assert rows[0]["case_id"] == sweep.case_identity(
+        sweep.load(tmp_path / "s.toml")[1],
+        {"excitation.a_hw": 3.0, "simulation.duration_s": 1.5, "simulation.settle_s": 0.5},
+    )
 
 
 def test_stale_row_is_left_out_of_the_table(tmp_path):
@@ -100,8 +113,10 @@ def test_stale_row_is_left_out_of_the_table(tmp_path):
 # ---------------------------------------------------------------- classes 2 and 3: NaN, Inf, strict JSON
 
 
-@pytest.mark.parametrize("task, field", [("nan:1", "a_hv"), ("inf:1", "a_hv"), ("4.6:1e308", "hours"),
-                                         ("4.6:nan", "hours"), ("2:-1", "hours")])
+@pytest.mark.parametrize(
+    "task, field",
+    [("nan:1", "a_hv"), ("inf:1", "a_hv"), ("4.6:1e308", "hours"), ("4.6:nan", "hours"), ("2:-1", "hours")],
+)
 def test_exposure_rejects_non_finite_and_absurd(capsys, task, field):
     """Class 2: no 'A(8) = nan' verdict; a one-line error naming the field."""
     rc, out, err = _cli(capsys, "exposure", "3:2", task, "--json")
@@ -147,13 +162,16 @@ def test_log_with_nan_samples_is_refused(tmp_path, monkeypatch, capsys):
 # ---------------------------------------------------------------- class 4: resource bounds
 
 
-@pytest.mark.parametrize("edit, field", [
-    (("duration_s = 10.0", "duration_s = 1e9"), "simulation.duration_s"),
-    (('timestep_s = "auto"', "timestep_s = 1e-12"), "simulation.timestep_s"),
-    (("output_rate_hz = 10000.0", "output_rate_hz = 1e9"), "simulation.output_rate_hz"),
-    (("duration_s = 10.0", "duration_s = 3000.0\noutput_rate_hz = 900000.0"), "simulation"),
-    (('timestep_s = "auto"', "timestep_s = 1e-6"), None),  # 1e7 steps: within bounds
-])
+@pytest.mark.parametrize(
+    "edit, field",
+    [
+        (("duration_s = 10.0", "duration_s = 1e9"), "simulation.duration_s"),
+        (('timestep_s = "auto"', "timestep_s = 1e-12"), "simulation.timestep_s"),
+        (("output_rate_hz = 10000.0", "output_rate_hz = 1e9"), "simulation.output_rate_hz"),
+        (("duration_s = 10.0", "duration_s = 3000.0\noutput_rate_hz = 900000.0"), "simulation"),
+        (('timestep_s = "auto"', "timestep_s = 1e-6"), None),  # 1e7 steps: within bounds
+    ],
+)
 def test_resource_bounds_fail_fast_before_allocating(edit, field):
     """Class 4: each request for terabytes is refused by the validator, in well under 1 s."""
     text = BASE.replace(*edit)
@@ -263,9 +281,11 @@ def test_fit_outputs_are_checked_before_the_fit(tmp_path, capsys):
     rep = tmp_path / "rep"
     rep.mkdir()
     (rep / "report.md").write_text("x")
-    for extra, words in ((["-o", str(tmp_path / "p.toml")], ("exists", "--force")),
-                         (["--report", str(tmp_path / "f")], ("is a file",)),
-                         (["--report", str(rep)], ("report.md", "--force"))):
+    for extra, words in (
+        (["-o", str(tmp_path / "p.toml")], ("exists", "--force")),
+        (["--report", str(tmp_path / "f")], ("is a file",)),
+        (["--report", str(rep)], ("report.md", "--force")),
+    ):
         rc, _, err = _cli(capsys, "fit", str(tmp_path / "missing.csv"), *extra)
         assert rc == 2
         _one_line_error(err, *words)
@@ -279,8 +299,13 @@ def test_signal_leaves_a_doctor_clean_incomplete_log(tmp_path, sig):
     """Class 6: kill -TERM / -HUP mid-run: footer written, hav_sim.status complete = false."""
     (tmp_path / "s.toml").write_text(BASE.replace("duration_s = 10.0", "duration_s = 60.0"))
     path = tmp_path / "t.mcap"
-    proc = subprocess.Popen([sys.executable, "-m", "hav_sim", "run", str(tmp_path / "s.toml"), "-o", str(path),
-                             "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "hav_sim", "run", str(tmp_path / "s.toml"), "-o", str(path), "--no-progress"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=tmp_path,
+    )
     deadline = time.time() + 60
     while (not path.exists() or path.stat().st_size < 200_000) and time.time() < deadline:
         time.sleep(0.05)
@@ -326,14 +351,20 @@ def test_empty_or_control_character_output_names(capsys, name):
 def test_absurd_handle_natural_frequency_is_refused(fn):
     """Class 9: handle_fn_hz = 1e-3 ran with a 12484 % energy residual; inf died in LinAlgError."""
     text = (ROOT / "scenarios" / "shaker_bare_handle.toml").read_text()
-    text = text.replace("[model]\n", f"[model]\nhandle_fn_hz = {fn}\n") if "handle_fn_hz" not in text else \
-        "\n".join(f"handle_fn_hz = {fn}" if line.startswith("handle_fn_hz") else line for line in text.splitlines())
+    text = (
+        text.replace("[model]\n", f"[model]\nhandle_fn_hz = {fn}\n")
+        if "handle_fn_hz" not in text
+        else "\n".join(
+            f"handle_fn_hz = {fn}" if line.startswith("handle_fn_hz") else line for line in text.splitlines()
+        )
+    )
     with pytest.raises(HavSimError, match="model.handle_fn_hz"):
         scenario.parse(text, ROOT / "scenarios" / "x.toml")
 
 
 def test_run_with_a_broken_energy_ledger_is_not_reported_as_success(tmp_path, monkeypatch, capsys):
     """Class 9: 'energy ledger residual: +12484 %' came with exit status 0."""
+
     def fake(scn, out, force=False, progress=None):
         return pipeline.RunSummary(Path(out), True, 1.0, 1.0, 1.5, 0.1, 124.84)
 
@@ -361,7 +392,9 @@ def test_seed_in_one_place():
 
 def test_sweep_over_simulation_seed_with_a_fixed_excitation_seed_is_refused(tmp_path):
     """Class 10: such a sweep made identical cases."""
-    (tmp_path / "base.toml").write_text(BASE.replace("\na_hw = 5.25\n", "\na_hw = 5.25\nseed = 7\n").replace("seed = 1\n", ""))
+    (tmp_path / "base.toml").write_text(
+        BASE.replace("\na_hw = 5.25\n", "\na_hw = 5.25\nseed = 7\n").replace("seed = 1\n", "")
+    )
     (tmp_path / "s.toml").write_text('scenario = "base.toml"\n[grid]\n"simulation.seed" = [1, 2]\n')
     with pytest.raises(HavSimError, match="sweep case_0000 .*excitation.seed"):
         sweep.load(tmp_path / "s.toml")
@@ -383,16 +416,33 @@ def test_sweep_validates_every_case_before_running_any(tmp_path):
 BENT_XML = (ROOT / "models_mjcf" / "bent_arm" / "bent_arm.xml").read_text()
 
 
-@pytest.mark.parametrize("edit, words", [
-    (('name="finger_pad" class="arm_spring" stiffness="94714"', 'name="finger_pad" class="arm_spring" stiffness="-94714"'),
-     "tendon 'finger_pad' stiffness = -94714"),
-    (('stiffness="94714" damping="103.14"', 'stiffness="94714" damping="-103.14"'), "tendon 'finger_pad' damping"),
-    (('<joint name="grip_z" class="arm_slide"/>', '<joint name="grip_z" type="hinge" axis="0 1 0"/>'),
-     "must be a slide joint"),
-    (('<body name="grip" pos="0.36 -0.19 1.215">', '<body name="carrier" pos="0.36 -0.19 1.215">'
-      '<joint name="carrier_z" type="slide" axis="1 0 0"/><inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/>'
-      '<body name="grip">'), "must not be inside a moving body ('carrier' has joints)"),
-])
+@pytest.mark.parametrize(
+    "edit, words",
+    [
+        (
+            (
+                'name="finger_pad" class="arm_spring" stiffness="94714"',
+                'name="finger_pad" class="arm_spring" stiffness="-94714"',
+            ),
+            "tendon 'finger_pad' stiffness = -94714",
+        ),
+        (('stiffness="94714" damping="103.14"', 'stiffness="94714" damping="-103.14"'), "tendon 'finger_pad' damping"),
+        (
+            ('<joint name="grip_z" class="arm_slide"/>', '<joint name="grip_z" type="hinge" axis="0 1 0"/>'),
+            "must be a slide joint",
+        ),
+        (
+            (
+                '<body name="grip" pos="0.36 -0.19 1.215">',
+                '<body name="carrier" pos="0.36 -0.19 1.215">'
+                '<joint name="carrier_z" type="slide" axis="1 0 0"/>'
+                '<inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/>'
+                '<body name="grip">',
+            ),
+            "must not be inside a moving body ('carrier' has joints)",
+        ),
+    ],
+)
 def test_user_mjcf_values_are_checked_for_every_command(tmp_path, capsys, edit, words):
     """Class 12: a negative tendon stiffness or a hinge grip_z gave modes with zeta < 0 or NaN."""
     assert edit[0] in BENT_XML
@@ -427,9 +477,12 @@ def test_user_mjcf_without_annotations_is_one_line_error(tmp_path, capsys):
 
 def test_non_utf8_files_are_one_line_errors(tmp_path, capsys):
     """Class 13: non-UTF-8 scenario, parameter and target files raised UnicodeDecodeError."""
-    bad = "name = \"caf\xe9\"\n".encode("latin-1")
-    for what, args in (("scenario", ["run", "s.toml"]), ("parameter file", ["modes", "bent_arm", "--params", "s.toml"]),
-                       ("targets", ["fit", "s.csv"])):
+    bad = 'name = "caf\xe9"\n'.encode("latin-1")
+    for what, args in (
+        ("scenario", ["run", "s.toml"]),
+        ("parameter file", ["modes", "bent_arm", "--params", "s.toml"]),
+        ("targets", ["fit", "s.csv"]),
+    ):
         (tmp_path / args[-1]).write_bytes(bad)
         args = [str(tmp_path / a) if a.startswith("s.") else a for a in args]
         rc, _, err = _cli(capsys, *args)
@@ -440,11 +493,11 @@ def test_non_utf8_files_are_one_line_errors(tmp_path, capsys):
 def test_source_as_a_string_and_bad_selection_words(tmp_path):
     """Classes 13 and 16: [source] as a string; default = "no"; an unknown stage."""
     base = '[selection]\nmodel = "bent_arm"\n[parameters]\nm_f = "0.1 kg"\n'
-    for text, words in (('source = "Table 4.4"\n' + base, "source: got 'Table 4.4'"),
-                        (base.replace('model = "bent_arm"', 'model = "bent_arm"\ndefault = "no"'),
-                         "selection.default: got 'no'"),
-                        (base.replace('model = "bent_arm"', 'model = "bent_arm"\nstage = "during"'),
-                         "selection.stage: got 'during'")):
+    for text, words in (
+        ('source = "Table 4.4"\n' + base, "source: got 'Table 4.4'"),
+        (base.replace('model = "bent_arm"', 'model = "bent_arm"\ndefault = "no"'), "selection.default: got 'no'"),
+        (base.replace('model = "bent_arm"', 'model = "bent_arm"\nstage = "during"'), "selection.stage: got 'during'"),
+    ):
         (tmp_path / "p.toml").write_text(text)
         with pytest.raises(HavSimError, match=words):
             params.load(tmp_path / "p.toml")
@@ -506,11 +559,19 @@ def test_nan_settle_names_settle_s():
         scenario.parse(BASE.replace("settle_s = 2.0", "settle_s = nan"))
 
 
-@pytest.mark.parametrize("edit, words", [
-    (("a_hw = 5.25", "a_hw = 1e300"), "excitation.a_hw: got 1e+300"),
-    (('type = "random"\nband_hz = [2.5, 2500.0]\na_hw = 5.25', 'type = "multisine"\nband_hz = [2.5, 1000.0]\n'
-      'resolution_hz = 3e-9\na_hw = 5.25'), "simulation.duration_s - settle_s = 1 s does not suit the excitation"),
-])
+@pytest.mark.parametrize(
+    "edit, words",
+    [
+        (("a_hw = 5.25", "a_hw = 1e300"), "excitation.a_hw: got 1e+300"),
+        (
+            (
+                'type = "random"\nband_hz = [2.5, 2500.0]\na_hw = 5.25',
+                'type = "multisine"\nband_hz = [2.5, 1000.0]\nresolution_hz = 3e-9\na_hw = 5.25',
+            ),
+            "simulation.duration_s - settle_s = 1 s does not suit the excitation",
+        ),
+    ],
+)
 def test_excitation_messages_name_the_right_key(tmp_path, capsys, edit, words):
     """Class 15: a_hw = 1e300 said 'reduce simulation.timestep_s'; resolution_hz named excitation.duration_s."""
     assert edit[0] in SHORT
@@ -560,10 +621,13 @@ def test_cut_log_channels_share_one_extent(tmp_path, short_log):
 # ---------------------------------------------------------------- class 16: options ignored or misread
 
 
-@pytest.mark.parametrize("args, words", [
-    (["analyze", "LOG", "--cancel-mass", "-1"], ("--cancel-mass", "positive")),
-    (["handle", "--fn", "1e12"], ("--fn", "100000")),
-])
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["analyze", "LOG", "--cancel-mass", "-1"], ("--cancel-mass", "positive")),
+        (["handle", "--fn", "1e12"], ("--fn", "100000")),
+    ],
+)
 def test_options_out_of_range_are_refused(capsys, short_log, args, words):
     rc, _, err = _cli(capsys, *[str(short_log) if a == "LOG" else a for a in args])
     assert rc == 2
@@ -598,19 +662,25 @@ def test_no_python_or_mujoco_warning_text_on_stderr(tmp_path, short_log):
     """Class 17: warnings are one 'hav-sim: warning:' line each; MUJOCO_LOG.TXT is not written."""
     data = short_log.read_bytes()
     (tmp_path / "cut.mcap").write_bytes(data[: len(data) * 95 // 100])  # the last chunk cut
-    res = subprocess.run([sys.executable, "-m", "hav_sim", "analyze", str(tmp_path / "cut.mcap"), "--no-model",
-                          "--json"], capture_output=True, text=True, cwd=tmp_path)
+    res = subprocess.run(
+        [sys.executable, "-m", "hav_sim", "analyze", str(tmp_path / "cut.mcap"), "--no-model", "--json"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+    )
     assert res.returncode == 0, res.stderr
     lines = res.stderr.strip().splitlines()
     assert lines and all(line.startswith("hav-sim: warning:") for line in lines), res.stderr
     assert "UserWarning" not in res.stderr and "warnings.warn" not in res.stderr
     # A MuJoCo warning (a singular mass matrix here) goes through Python's warnings.
-    code = ("import mujoco, warnings\nfrom hav_sim import conventions\n"
-            "m = mujoco.MjModel.from_xml_string('<mujoco><option timestep=\"1e300\"/><worldbody><body>"
-            "<joint type=\"slide\"/><geom size=\".1\" mass=\"1\"/></body></worldbody></mujoco>')\n"
-            "d = mujoco.MjData(m); d.qacc_warmstart[:] = 1e300; d.qvel[:] = 1e300\n"
-            "with warnings.catch_warnings(record=True) as w:\n    warnings.simplefilter('always')\n"
-            "    [mujoco.mj_step(m, d) for _ in range(3)]\nprint(len(w), w[0].message if w else '')\n")
+    code = (
+        "import mujoco, warnings\nfrom hav_sim import conventions\n"
+        'm = mujoco.MjModel.from_xml_string(\'<mujoco><option timestep="1e300"/><worldbody><body>'
+        '<joint type="slide"/><geom size=".1" mass="1"/></body></worldbody></mujoco>\')\n'
+        "d = mujoco.MjData(m); d.qacc_warmstart[:] = 1e300; d.qvel[:] = 1e300\n"
+        "with warnings.catch_warnings(record=True) as w:\n    warnings.simplefilter('always')\n"
+        "    [mujoco.mj_step(m, d) for _ in range(3)]\nprint(len(w), w[0].message if w else '')\n"
+    )
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     assert res.stdout.startswith(tuple("123456789")) and "MuJoCo:" in res.stdout, res.stdout + res.stderr

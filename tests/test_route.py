@@ -18,8 +18,11 @@ def test_build_reads_each_model_file_once(monkeypatch, name):
     reads = collections.Counter()
     parse, from_file = ET.parse, mujoco.MjSpec.from_file
     monkeypatch.setattr(ET, "parse", lambda src, *a, **k: (reads.update([Path(str(src)).name]), parse(src, *a, **k))[1])
-    monkeypatch.setattr(mujoco.MjSpec, "from_file",
-                        staticmethod(lambda p, *a, **k: (reads.update([Path(p).name]), from_file(p, *a, **k))[1]))
+    monkeypatch.setattr(
+        mujoco.MjSpec,
+        "from_file",
+        staticmethod(lambda p, *a, **k: (reads.update([Path(p).name]), from_file(p, *a, **k))[1]),
+    )
     scn = scenario.load(ROOT / "scenarios" / f"{name}.toml")
     prep = pipeline.build(scn)
     assert reads and all(n == 1 for n in reads.values()), dict(reads)

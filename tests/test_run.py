@@ -90,8 +90,12 @@ def test_never_overwrites_without_force(default_run, tmp_path):
 
 
 def test_default_output_path(tmp_path):
-    res = subprocess.run([sys.executable, "-m", "hav_sim", "run", str(DEFAULT), "--duration", "0.05", "--settle", "0", "--no-progress"],
-                         capture_output=True, text=True, cwd=tmp_path)
+    res = subprocess.run(
+        [sys.executable, "-m", "hav_sim", "run", str(DEFAULT), "--duration", "0.05", "--settle", "0", "--no-progress"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+    )
     assert res.returncode == 0, res.stderr
     files = list((tmp_path / "logs").glob("shaker_bent_arm-*Z.mcap"))
     assert len(files) == 1
@@ -121,8 +125,11 @@ def test_diverging_simulation_is_stopped_and_marked(tmp_path):
     src = (ROOT / "models_mjcf" / "iso10068" / "iso10068.xml").read_text()
     model = tmp_path / "unstable.xml"
     # The model declares the negative spring: undeclared, it is refused before the run.
-    model.write_text(src.replace('stiffness="2495"', 'stiffness="-20000"')
-                     .replace("<custom>", '<custom>\n    <text name="hav:negative" data="arm_earth"/>', 1))
+    model.write_text(
+        src.replace('stiffness="2495"', 'stiffness="-20000"').replace(
+            "<custom>", '<custom>\n    <text name="hav:negative" data="arm_earth"/>', 1
+        )
+    )
     scn_path = tmp_path / "unstable.toml"
     scn_path.write_text(f"""
 [model]
@@ -148,26 +155,37 @@ def _timestep(text: str, value: str) -> str:
     return re.sub(r"^timestep_s = .*$", f"timestep_s = {value}", text, flags=re.M)
 
 
-@pytest.mark.parametrize("edit, words", [
-    (lambda s: s.replace("[simulation]", "[simulation]\nspeed = 2"), ["simulation.speed", "unknown key"]),
-    (lambda s: s.replace("duration_s = 10.0", "duration_s = -1.0"), ["simulation.duration_s", "> 0"]),
-    (lambda s: s.replace("duration_s = 10.0", 'duration_s = "long"'), ["simulation.duration_s", "expected float"]),
-    (lambda s: _timestep(s, "5e-3").replace("output_rate_hz = 10000.0", "output_rate_hz = 200.0")
-     .replace("band_hz = [2.5, 2500.0]", "band_hz = [2.5, 50.0]")
-     .replace("preview_rate_hz = 1000.0", "preview_rate_hz = 100.0"), ["timestep_s", "stability limit"]),
-    (lambda s: s.replace("band_hz = [2.5, 2500.0]", "band_hz = [2.5, 8000.0]"), ["excitation.band_hz", "Nyquist"]),
-    (lambda s: s.replace('hand_arm = "bent_arm"', 'hand_arm = "gorilla"'), ["model.hand_arm", "bent_arm"]),
-    (lambda s: s.replace('drive = "handle"', 'drive = "magic"'), ["model.drive", "fixture"]),
-    (lambda s: s.replace('hand_arm = "bent_arm"', 'hand_arm = "none"'), ["model.hand_arm", "fixture"]),
-    (lambda s: s.replace("integrator = \"RK4\"", "integrator = \"RK45\""), ["simulation.integrator", "RK4"]),
-    (lambda s: _timestep(s, "1e-5").replace("output_rate_hz = 10000.0", "output_rate_hz = 3000.0"),
-     ["output_rate_hz", "whole number"]),
-    (lambda s: _timestep(s, '"fast"'), ["simulation.timestep_s", "auto"]),
-    (lambda s: s.replace("a_hw = 5.25", "a_hw = -5.25"), ["a_hw"]),
-    (lambda s: s.replace('type = "random"', 'type = "noise"'), ["excitation.type"]),
-    (lambda s: s.replace("grip_n = 30.0", "grip_n = 20.0"), ["no parameter set", "grip 30 N"]),
-    (lambda s: s.replace("[model]", "[model\n"), ["invalid TOML"]),
-])
+@pytest.mark.parametrize(
+    "edit, words",
+    [
+        (lambda s: s.replace("[simulation]", "[simulation]\nspeed = 2"), ["simulation.speed", "unknown key"]),
+        (lambda s: s.replace("duration_s = 10.0", "duration_s = -1.0"), ["simulation.duration_s", "> 0"]),
+        (lambda s: s.replace("duration_s = 10.0", 'duration_s = "long"'), ["simulation.duration_s", "expected float"]),
+        (
+            lambda s: (
+                _timestep(s, "5e-3")
+                .replace("output_rate_hz = 10000.0", "output_rate_hz = 200.0")
+                .replace("band_hz = [2.5, 2500.0]", "band_hz = [2.5, 50.0]")
+                .replace("preview_rate_hz = 1000.0", "preview_rate_hz = 100.0")
+            ),
+            ["timestep_s", "stability limit"],
+        ),
+        (lambda s: s.replace("band_hz = [2.5, 2500.0]", "band_hz = [2.5, 8000.0]"), ["excitation.band_hz", "Nyquist"]),
+        (lambda s: s.replace('hand_arm = "bent_arm"', 'hand_arm = "gorilla"'), ["model.hand_arm", "bent_arm"]),
+        (lambda s: s.replace('drive = "handle"', 'drive = "magic"'), ["model.drive", "fixture"]),
+        (lambda s: s.replace('hand_arm = "bent_arm"', 'hand_arm = "none"'), ["model.hand_arm", "fixture"]),
+        (lambda s: s.replace('integrator = "RK4"', 'integrator = "RK45"'), ["simulation.integrator", "RK4"]),
+        (
+            lambda s: _timestep(s, "1e-5").replace("output_rate_hz = 10000.0", "output_rate_hz = 3000.0"),
+            ["output_rate_hz", "whole number"],
+        ),
+        (lambda s: _timestep(s, '"fast"'), ["simulation.timestep_s", "auto"]),
+        (lambda s: s.replace("a_hw = 5.25", "a_hw = -5.25"), ["a_hw"]),
+        (lambda s: s.replace('type = "random"', 'type = "noise"'), ["excitation.type"]),
+        (lambda s: s.replace("grip_n = 30.0", "grip_n = 20.0"), ["no parameter set", "grip 30 N"]),
+        (lambda s: s.replace("[model]", "[model\n"), ["invalid TOML"]),
+    ],
+)
 def test_scenario_errors(tmp_path, edit, words):
     path = tmp_path / "bad.toml"
     path.write_text(edit(DEFAULT.read_text()))

@@ -4,7 +4,8 @@ The logged time series of a multisine run, read back from the MCAP file, give FR
 must equal the linearized compiled model's (the same physics, solved two ways):
 DPMI and transmissibilities within 0.1 % / 0.1 deg up to 500 Hz and 0.1 % at 1 kHz,
 at the "auto" timestep (1e-4 s for the handle-driven bent arm: RK4 with the compensated
-first-order force hold errs by ~6.7 (f h)^4, 6.7e-4 at 1 kHz). A leakage-free multisine with the transient left to decay gives exact
+first-order force hold errs by ~6.7 (f h)^4, 6.7e-4 at 1 kHz). A leakage-free multisine with the
+transient left to decay gives exact
 spectral lines, so there is no estimator bias to allow for.
 """
 
@@ -54,8 +55,9 @@ def _spectrum(x: np.ndarray, fs: float, period: float, freqs: np.ndarray) -> np.
 @pytest.fixture(scope="module")
 def bent_multisine(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("ms")
-    scn = _multisine_scenario(tmp, 'hand_arm = "bent_arm"\ndrive = "handle"', (2.5, 1000.0), RES_HZ,
-                              SETTLE_S + 1 / RES_HZ)
+    scn = _multisine_scenario(
+        tmp, 'hand_arm = "bent_arm"\ndrive = "handle"', (2.5, 1000.0), RES_HZ, SETTLE_S + 1 / RES_HZ
+    )
     out = tmp / "run.mcap"
     pipeline.run_scenario(scn, out)
     return scn, mcap_log.read_log(out), pipeline.build(scn)
@@ -68,16 +70,20 @@ def test_handle_driven_frf_matches_frequency_domain(bent_multisine):
     ch = log.channels
     A = _spectrum(ch["drive_acc_z"], fs, 1 / RES_HZ, f)
     V = A / (2j * np.pi * f)
-    got = {"dpmi": _spectrum(ch["driving_point_force_z"], fs, 1 / RES_HZ, f) / V,
-           "dpmi_fingers": _spectrum(ch["fingers_force_z"], fs, 1 / RES_HZ, f) / V,
-           "dpmi_palm": _spectrum(ch["palm_force_z"], fs, 1 / RES_HZ, f) / V}
+    got = {
+        "dpmi": _spectrum(ch["driving_point_force_z"], fs, 1 / RES_HZ, f) / V,
+        "dpmi_fingers": _spectrum(ch["fingers_force_z"], fs, 1 / RES_HZ, f) / V,
+        "dpmi_palm": _spectrum(ch["palm_force_z"], fs, 1 / RES_HZ, f) / V,
+    }
     for out in ("wrist", "elbow1", "elbow2", "shoulder"):
         got[f"{out}_z"] = _spectrum(ch[f"{out}_acc_z"], fs, 1 / RES_HZ, f) / A
     r = biodynamics.respond(prep.assembly, f)
-    want = {"dpmi": biodynamics.dpmi(prep.assembly, r),
-            "dpmi_fingers": biodynamics.dpmi(prep.assembly, r, "fingers"),
-            "dpmi_palm": biodynamics.dpmi(prep.assembly, r, "palm"),
-            **biodynamics.transmissibility(prep.assembly, r)}
+    want = {
+        "dpmi": biodynamics.dpmi(prep.assembly, r),
+        "dpmi_fingers": biodynamics.dpmi(prep.assembly, r, "fingers"),
+        "dpmi_palm": biodynamics.dpmi(prep.assembly, r, "palm"),
+        **biodynamics.transmissibility(prep.assembly, r),
+    }
     low, high = f <= 500.0, f > 500.0
     for key, w in want.items():
         ratio = got[key] / w
@@ -90,7 +96,7 @@ def test_handle_driven_frf_matches_frequency_domain(bent_multisine):
 
 
 def test_auto_timestep_per_drive(bent_multisine, tmp_path):
-    """"auto" picks the step per drive: the handle-driven bent arm (fastest mode 153 Hz) steps
+    """ "auto" picks the step per drive: the handle-driven bent arm (fastest mode 153 Hz) steps
     at the output period, set by RK4's forcing error at 1 kHz, and the accuracy test above
     ran at it; on the fixture the 3 kHz handle mode sets a step of 1/8 of it."""
     scn, log, prep = bent_multisine
@@ -99,8 +105,9 @@ def test_auto_timestep_per_drive(bent_multisine, tmp_path):
     assert prep.driven.timestep == pytest.approx(period, rel=1e-12)
     assert float(log.metadata["hav_sim.run"]["timestep_s"]) == prep.driven.timestep
     assert "forcing limit" in log.metadata["hav_sim.run"]["timestep_rule"]
-    fixture = pipeline.build(_multisine_scenario(tmp_path, 'hand_arm = "iso10068"\ndrive = "fixture"', (5.0, 1500.0),
-                                                 5.0, 0.8))
+    fixture = pipeline.build(
+        _multisine_scenario(tmp_path, 'hand_arm = "iso10068"\ndrive = "fixture"', (5.0, 1500.0), 5.0, 0.8)
+    )
     h = fixture.driven.timestep
     assert h == pytest.approx(period / 8, rel=1e-12) and "modes limit" in fixture.timestep_rule
     assert h < 0.25 * simulate.stability_limit(fixture.driven)
@@ -120,8 +127,7 @@ def test_driven_point_follows_prescription(bent_multisine):
 def test_fixture_driven_handle_resonance(tmp_path):
     """The 1305 Hz handle mode in the base-to-cap transmissibility, ISO model on the handle."""
     res = 5.0
-    scn = _multisine_scenario(tmp_path, 'hand_arm = "iso10068"\ndrive = "fixture"', (5.0, 1500.0), res,
-                              0.6 + 1 / res)
+    scn = _multisine_scenario(tmp_path, 'hand_arm = "iso10068"\ndrive = "fixture"', (5.0, 1500.0), res, 0.6 + 1 / res)
     out = tmp_path / "fix.mcap"
     pipeline.run_scenario(scn, out)
     log, prep = mcap_log.read_log(out), pipeline.build(scn)

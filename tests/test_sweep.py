@@ -16,7 +16,7 @@ from hav_sim import metrics, sweep
 from hav_sim.errors import HavSimError
 
 SWEEP = f"""
-scenario = "{ROOT / 'scenarios' / 'shaker_bent_arm.toml'}"
+scenario = "{ROOT / "scenarios" / "shaker_bent_arm.toml"}"
 [grid]
 "model.grip_n" = [10.0, 30.0, 50.0]
 "simulation.duration_s" = [1.5]
@@ -48,8 +48,12 @@ def test_grid_results_table(reference):
 def test_resume_after_kill(tmp_path, reference):
     (tmp_path / "s.toml").write_text(SWEEP)
     out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "hav_sim", "sweep", str(tmp_path / "s.toml"), "-o", str(out)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=ROOT)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "hav_sim", "sweep", str(tmp_path / "s.toml"), "-o", str(out)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        cwd=ROOT,
+    )
     deadline = time.time() + 120
     while not (out / "case_0000.json").exists() and time.time() < deadline:
         time.sleep(0.05)
@@ -68,12 +72,15 @@ def test_two_workers_give_the_same_table(tmp_path, reference):
     assert _rows(sweep.run(tmp_path / "s.toml", tmp_path / "out", workers=2)) == reference
 
 
-@pytest.mark.parametrize("text, words", [
-    (SWEEP.replace('"model.grip_n"', '"model.grip_force"'), "model.grip_force"),
-    (SWEEP.replace('"model.grip_n"', '"grip_n"'), "scenario schema"),
-    (SWEEP.replace("[10.0, 30.0, 50.0]", "[]"), "empty"),
-    (SWEEP.replace("[10.0, 30.0, 50.0]", "[20.0]"), "no parameter set"),
-])
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        (SWEEP.replace('"model.grip_n"', '"model.grip_force"'), "model.grip_force"),
+        (SWEEP.replace('"model.grip_n"', '"grip_n"'), "scenario schema"),
+        (SWEEP.replace("[10.0, 30.0, 50.0]", "[]"), "empty"),
+        (SWEEP.replace("[10.0, 30.0, 50.0]", "[20.0]"), "no parameter set"),
+    ],
+)
 def test_bad_sweeps(tmp_path, text, words):
     (tmp_path / "s.toml").write_text(text)
     with pytest.raises(HavSimError, match=words):
@@ -88,8 +95,9 @@ def test_dask_cluster_gives_the_same_table(tmp_path, reference):
     from distributed import LocalCluster
 
     (tmp_path / "s.toml").write_text(SWEEP)
-    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, protocol="tcp", host="127.0.0.1",
-                      dashboard_address=None) as cluster:
+    with LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=False, protocol="tcp", host="127.0.0.1", dashboard_address=None
+    ) as cluster:
         assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
         table = sweep.run(tmp_path / "s.toml", tmp_path / "out", scheduler=cluster.scheduler_address)
     assert _rows(table) == reference
@@ -99,8 +107,16 @@ def test_unreachable_scheduler_is_one_line_error(tmp_path):
     (tmp_path / "s.toml").write_text(SWEEP)
     with pytest.raises(HavSimError, match="cannot reach the Dask scheduler at tcp://127.0.0.1:1"):
         sweep.run(tmp_path / "s.toml", tmp_path / "out", scheduler="tcp://127.0.0.1:1", scheduler_timeout_s=1.0)
-    res = run_cli("sweep", str(tmp_path / "s.toml"), "-o", str(tmp_path / "out"),
-                  "--scheduler", "tcp://127.0.0.1:1", "--scheduler-timeout", "1")
+    res = run_cli(
+        "sweep",
+        str(tmp_path / "s.toml"),
+        "-o",
+        str(tmp_path / "out"),
+        "--scheduler",
+        "tcp://127.0.0.1:1",
+        "--scheduler-timeout",
+        "1",
+    )
     assert res.returncode == 2
     last = res.stderr.strip().splitlines()[-1]
     assert last.startswith("hav-sim: error: --scheduler: cannot reach") and "tcp://127.0.0.1:1" in last
@@ -124,9 +140,14 @@ def test_power_law_fit_noisy_matches_polyfit():
     assert 0.8 < r2 < 1.0
 
 
-@pytest.mark.parametrize("x, y, words", [
-    ([1.0, 1.0], [2.0, 3.0], "two distinct"), ([1.0, -2.0], [1.0, 2.0], "> 0"), ([1.0], [1.0, 2.0], "same"),
-])
+@pytest.mark.parametrize(
+    "x, y, words",
+    [
+        ([1.0, 1.0], [2.0, 3.0], "two distinct"),
+        ([1.0, -2.0], [1.0, 2.0], "> 0"),
+        ([1.0], [1.0, 2.0], "same"),
+    ],
+)
 def test_power_law_fit_bad_input(x, y, words):
     with pytest.raises(HavSimError, match=words):
         metrics.power_law_fit(x, y)
@@ -134,8 +155,9 @@ def test_power_law_fit_bad_input(x, y, words):
 
 def test_summary_fits_vpa_vs_ahw(tmp_path):
     """For a linear model under a fixed spectrum shape, VPA scales exactly as a_hw^2 (b = 2, R^2 = 1)."""
-    (tmp_path / "s.toml").write_text(SWEEP.replace('"model.grip_n" = [10.0, 30.0, 50.0]',
-                                                   '"excitation.a_hw" = [2.5, 5.25, 8.0]'))
+    (tmp_path / "s.toml").write_text(
+        SWEEP.replace('"model.grip_n" = [10.0, 30.0, 50.0]', '"excitation.a_hw" = [2.5, 5.25, 8.0]')
+    )
     out = tmp_path / "out"
     table = sweep.run(tmp_path / "s.toml", out, workers=2)
     rows = _rows(table)
@@ -151,7 +173,9 @@ def test_summary_fits_vpa_vs_ahw(tmp_path):
 def test_dask_without_address_starts_a_local_cluster(tmp_path, reference):
     """--executor dask with no --scheduler: a LocalCluster of worker processes, through the CLI."""
     (tmp_path / "s.toml").write_text(SWEEP)
-    res = run_cli("sweep", str(tmp_path / "s.toml"), "-o", str(tmp_path / "out"), "--executor", "dask", "--workers", "1")
+    res = run_cli(
+        "sweep", str(tmp_path / "s.toml"), "-o", str(tmp_path / "out"), "--executor", "dask", "--workers", "1"
+    )
     assert res.returncode == 0, res.stderr
     assert _rows(tmp_path / "out" / "results.csv") == reference
     assert "3/3" in res.stderr  # the progress bar reached every case

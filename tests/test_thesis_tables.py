@@ -51,8 +51,9 @@ def test_table_3_3_iso10068():
             assert z == pytest.approx(z_want, rel=0.01), key
 
 
-@pytest.mark.parametrize("model, table", [("bent_arm", ref.TABLE_4_5_NATURAL_AFTER_HZ),
-                                          ("extended_arm", ref.TABLE_4_8_NATURAL_HZ)])
+@pytest.mark.parametrize(
+    "model, table", [("bent_arm", ref.TABLE_4_5_NATURAL_AFTER_HZ), ("extended_arm", ref.TABLE_4_8_NATURAL_HZ)]
+)
 def test_tables_4_5_and_4_8_natural_frequencies(model, table):
     asm = assembly.handle_driven(model)
     got = [m.natural_hz for m in modal.modes(linear.linearize(asm.model, asm.driven))]
@@ -61,8 +62,10 @@ def test_tables_4_5_and_4_8_natural_frequencies(model, table):
 
 def test_modes_match_independent_eigen_solution():
     """Natural frequencies equal the reference (M, K) eigenvalues to 1e-9; damped ones to 1e-9."""
-    for model, mck, p in (("bent_arm", ref.bent_arm_mck, ref.TABLE_4_4_AFTER),
-                          ("extended_arm", ref.extended_arm_mck, ref.TABLE_4_7_COMBINED)):
+    for model, mck, p in (
+        ("bent_arm", ref.bent_arm_mck, ref.TABLE_4_4_AFTER),
+        ("extended_arm", ref.extended_arm_mck, ref.TABLE_4_7_COMBINED),
+    ):
         asm = assembly.handle_driven(model)
         ms = modal.modes(linear.linearize(asm.model, asm.driven))
         M, C, K = mck(p)

@@ -1,7 +1,5 @@
 """The percussive-tool elements (hav_sim.tool) and the push preload, against closed forms."""
 
-import math
-
 import mujoco
 import numpy as np
 import pytest
@@ -51,8 +49,15 @@ def _restitution_by_integration(chi: float) -> float:
         return y[0] * (1.0 + chi * y[1]) if y[1] < 0 else 1.0
 
     released.terminal, released.direction = True, -1
-    sol = integrate.solve_ivp(lambda _, y: [y[1], -y[0] * (1.0 + chi * y[1])], (0.0, 50.0), [0.0, 1.0],
-                              events=released, rtol=1e-12, atol=1e-14, max_step=0.01)
+    sol = integrate.solve_ivp(
+        lambda _, y: [y[1], -y[0] * (1.0 + chi * y[1])],
+        (0.0, 50.0),
+        [0.0, 1.0],
+        events=released,
+        rtol=1e-12,
+        atol=1e-14,
+        max_step=0.01,
+    )
     return float(-sol.y_events[0][0][1])
 
 
@@ -147,12 +152,15 @@ def test_tool_bad_input():
         simulate.prepare(asm, "Euler", 1e-5, _point(2000.0, 78.0))
 
 
-@pytest.mark.parametrize("index, value, message", [
-    (3, 2.5, "n_gas .* 2.5 is not physical; allowed 1 .* to 1.67"),
-    (3, 0.9, "n_gas .* 0.9 is not physical"),
-    (0, 0.0, "area, lengths and pressure must be positive"),  # zero bore
-    (4, -0.01, "area, lengths and pressure must be positive"),  # negative air charge
-])
+@pytest.mark.parametrize(
+    "index, value, message",
+    [
+        (3, 2.5, "n_gas .* 2.5 is not physical; allowed 1 .* to 1.67"),
+        (3, 0.9, "n_gas .* 0.9 is not physical"),
+        (0, 0.0, "area, lengths and pressure must be positive"),  # zero bore
+        (4, -0.01, "area, lengths and pressure must be positive"),  # negative air charge
+    ],
+)
 def test_ill_defined_compiled_elements_are_rejected_before_stepping(index, value, message):
     asm = assembly.tool_held("chipping_hammer", "bent_arm")
     m = asm.model

@@ -12,8 +12,9 @@ from hav_sim import assembly, biodynamics, conventions, vpa, weighting
 G = weighting.flat_psd_for_a_hw(5.25, 2.5, 2500.0)
 
 
-@pytest.mark.parametrize("model, arm, p", [("bent_arm", "bent", ref.TABLE_4_4_AFTER),
-                                          ("extended_arm", "extended", ref.TABLE_4_7_COMBINED)])
+@pytest.mark.parametrize(
+    "model, arm, p", [("bent_arm", "bent", ref.TABLE_4_4_AFTER), ("extended_arm", "extended", ref.TABLE_4_7_COMBINED)]
+)
 def test_per_substructure_matches_equations(model, arm, p):
     """Adaptive quadrature on the MuJoCo model vs the reference's trapezoid rule (20000
     log points, converged to ~1e-7): agreement to 1e-5 relative."""
@@ -51,10 +52,12 @@ def test_single_dof_closed_form():
     xml = """<mujoco><compiler angle="radian" inertiafromgeom="false"/><option gravity="0 0 0"/>
     <worldbody><body name="grip"><joint name="grip_z" type="slide" axis="1 0 0"/>
     <body name="pad"><inertial pos="0 0 0" mass="0.01" diaginertia="1e-6 1e-6 1e-6"/></body></body>
-    <body name="m"><joint name="m_z" type="slide" axis="1 0 0"/><inertial pos="0 0 0" mass="2" diaginertia="1 1 1"/></body>
+    <body name="m"><joint name="m_z" type="slide" axis="1 0 0"/>
+    <inertial pos="0 0 0" mass="2" diaginertia="1 1 1"/></body>
     </worldbody><tendon><fixed name="link" stiffness="8000" damping="40" springlength="0">
     <joint joint="m_z" coef="1"/><joint joint="grip_z" coef="-1"/></fixed></tendon>
-    <custom><text name="hav:substructure:link" data="link"/><text name="hav:contact:hand" data="x link"/></custom></mujoco>"""
+    <custom><text name="hav:substructure:link" data="link"/>
+    <text name="hav:contact:hand" data="x link"/></custom></mujoco>"""
     spec = mujoco.MjSpec.from_string(xml)
     asm = assembly.Assembly("sdof", spec.compile(), spec, conventions.parse(spec), "grip_z")
     m, k, c, level = 2.0, 8000.0, 40.0, 0.7

@@ -141,10 +141,16 @@ def pipeline_vs(drive: str, duration: float, repeat: int, tmp: Path, baselines: 
     out = tmp / f"{drive}.mcap"
     times = {"pipeline_s": _best(lambda: pipeline.run_scenario(scn, out, force=True), repeat)}
     for name, fn in baselines.items():
-        times[f"{name}_s"] = _best(lambda: fn(prep), repeat)
-    return {"drive": drive, "duration_s": duration, "timestep_s": prep.driven.timestep,
-            "timestep_rule": prep.timestep_rule, "mcap_mb": out.stat().st_size / 1e6, **times,
-            **{f"pipeline_per_{k[:-2]}": times["pipeline_s"] / v for k, v in times.items() if k != "pipeline_s"}}
+        times[f"{name}_s"] = _best(lambda fn=fn: fn(prep), repeat)
+    return {
+        "drive": drive,
+        "duration_s": duration,
+        "timestep_s": prep.driven.timestep,
+        "timestep_rule": prep.timestep_rule,
+        "mcap_mb": out.stat().st_size / 1e6,
+        **times,
+        **{f"pipeline_per_{k[:-2]}": times["pipeline_s"] / v for k, v in times.items() if k != "pipeline_s"},
+    }
 
 
 def _lines(x: np.ndarray, n_period: int, bins: np.ndarray) -> np.ndarray:
@@ -154,14 +160,18 @@ def _lines(x: np.ndarray, n_period: int, bins: np.ndarray) -> np.ndarray:
 
 def frf_errors(integrator: str, timestep: float, settle: float) -> dict:
     """Largest relative FRF error of a multisine run vs the frequency-domain core."""
-    scn = scenario.parse(MULTISINE.format(duration=settle + 0.1, settle=settle, integrator=integrator,
-                                          timestep=timestep))
+    scn = scenario.parse(
+        MULTISINE.format(duration=settle + 0.1, settle=settle, integrator=integrator, timestep=timestep)
+    )
     prep = pipeline.build(scn)
     fs, f = scn.simulation.output_rate_hz, prep.excitation.frequencies_hz
     groups = simulate.channel_groups(prep.driven)
     blocks = list(simulate.run(prep.driven, prep.excitation, scn.simulation.duration_s, fs, 0.5))
-    ch = {c.name: np.concatenate([b.data[t][:, j] for b in blocks])
-          for t, chans in groups.items() for j, c in enumerate(chans)}
+    ch = {
+        c.name: np.concatenate([b.data[t][:, j] for b in blocks])
+        for t, chans in groups.items()
+        for j, c in enumerate(chans)
+    }
     n_period, bins = int(round(0.1 * fs)), np.rint(f * 0.1).astype(int)
     acc = _lines(ch["drive_acc_z"], n_period, bins)
     got = {"dpmi": _lines(ch["driving_point_force_z"], n_period, bins) / (acc / (2j * np.pi * f))}
@@ -170,10 +180,13 @@ def frf_errors(integrator: str, timestep: float, settle: float) -> dict:
     r = biodynamics.respond(prep.assembly, f)
     want = {"dpmi": biodynamics.dpmi(prep.assembly, r), **biodynamics.transmissibility(prep.assembly, r)}
     err = np.max([np.abs(got[k] / want[k] - 1.0) for k in want], axis=0)
-    return {"integrator": integrator, "timestep_s": timestep,
-            "error_100hz": float(err[np.argmin(np.abs(f - 100.0))]),
-            "error_1khz": float(err[np.argmin(np.abs(f - 1000.0))]),
-            "error_max_500hz": float(err[f <= 500.0].max())}
+    return {
+        "integrator": integrator,
+        "timestep_s": timestep,
+        "error_100hz": float(err[np.argmin(np.abs(f - 100.0))]),
+        "error_1khz": float(err[np.argmin(np.abs(f - 1000.0))]),
+        "error_max_500hz": float(err[f <= 500.0].max()),
+    }
 
 
 def mcap_throughput(duration: float, tmp: Path) -> dict:
@@ -188,14 +201,22 @@ def mcap_throughput(duration: float, tmp: Path) -> dict:
     def write() -> None:
         with mcap_log.LogWriter(path, [group], sample_rate_hz=fs, metadata={}, force=True) as w:
             for i0 in range(0, n, block):
-                w.write_block(i0 / fs, {"/hav/acceleration": data[i0:i0 + block]})
+                w.write_block(i0 / fs, {"/hav/acceleration": data[i0 : i0 + block]})
             w.close(complete=True)
 
     t_write = _best(write, 2)
     t_read = _best(lambda: mcap_log.read_log(path), 2)
     mb = n * nch * 4 / 1e6  # float32 sample data
-    return {"channels": nch, "samples": n, "sample_mb": mb, "file_mb": path.stat().st_size / 1e6,
-            "write_s": t_write, "read_s": t_read, "write_mb_s": mb / t_write, "read_mb_s": mb / t_read}
+    return {
+        "channels": nch,
+        "samples": n,
+        "sample_mb": mb,
+        "file_mb": path.stat().st_size / 1e6,
+        "write_s": t_write,
+        "read_s": t_read,
+        "write_mb_s": mb / t_write,
+        "read_mb_s": mb / t_read,
+    }
 
 
 def sweep_scaling(duration: float, tmp: Path) -> dict:
@@ -207,8 +228,13 @@ def sweep_scaling(duration: float, tmp: Path) -> dict:
         t0 = time.perf_counter()
         sweep.run(path, tmp / f"sweep{workers}", workers=workers)
         times[workers] = time.perf_counter() - t0
-    return {"cases": 8, "case_duration_s": duration, "workers_1_s": times[1], "workers_2_s": times[2],
-            "ratio_2_to_1": times[2] / times[1]}
+    return {
+        "cases": 8,
+        "case_duration_s": duration,
+        "workers_1_s": times[1],
+        "workers_2_s": times[2],
+        "ratio_2_to_1": times[2] / times[1],
+    }
 
 
 def fit_case() -> dict:
@@ -220,8 +246,15 @@ def fit_case() -> dict:
     targets = identify.Targets(f, {"dpmi": np.abs(z)}, {"dpmi": np.degrees(np.angle(z))}, "bench")
     t0 = time.perf_counter()
     r = identify.fit("bent_arm", targets, params.select(folder, "bent_arm"), "combined", starts=1)
-    return {"lines": int(f.size), "wall_s": time.perf_counter() - t0, "evaluations": r.evaluations,
-            "converged": r.status > 0, "stop_reason": r.message, "usable": r.usable, "rms_dpmi": r.rms_error["dpmi"]}
+    return {
+        "lines": int(f.size),
+        "wall_s": time.perf_counter() - t0,
+        "evaluations": r.evaluations,
+        "converged": r.status > 0,
+        "stop_reason": r.message,
+        "usable": r.usable,
+        "rms_dpmi": r.rms_error["dpmi"],
+    }
 
 
 COUPLED = ROOT / "scenarios" / "chipping_hammer_coupled_high_speed_78N.toml"
@@ -260,11 +293,17 @@ def coupled_case(duration: float, repeat: int, study: float, tmp: Path) -> dict:
     scn = scenario.load(COUPLED).with_overrides(duration_s=duration, settle_s=settle)
     prep = pipeline.build(scn)
     out = tmp / "coupled.mcap"
-    times = {"pipeline_s": _best(lambda: pipeline.run_scenario(scn, out, force=True), repeat),
-             "bare_s": _best(lambda: bare_tool(prep), repeat)}
+    times = {
+        "pipeline_s": _best(lambda: pipeline.run_scenario(scn, out, force=True), repeat),
+        "bare_s": _best(lambda: bare_tool(prep), repeat),
+    }
     code = STARTUP.format(path=str(COUPLED))
-    startup = min(float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                                       check=True).stdout.split()[-1]) for _ in range(2))
+    startup = min(
+        float(
+            subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()[-1]
+        )
+        for _ in range(2)
+    )
     h = prep.driven.timestep
     rows = []
     for factor in (2.0, 1.0, 0.5):
@@ -274,9 +313,18 @@ def coupled_case(duration: float, repeat: int, study: float, tmp: Path) -> dict:
     ref = rows[1]
     change = {k: abs(rows[2][k] / ref[k] - 1.0) for k in ("energy_j", "a_hw", "a_rms")}
     coarse = {k: abs(ref[k] / rows[0][k] - 1.0) for k in ("energy_j", "a_hw", "a_rms")}
-    return {"duration_s": duration, "timestep_s": h, "timestep_rule": prep.timestep_rule, **times,
-            "pipeline_per_bare": times["pipeline_s"] / times["bare_s"], "startup_s": startup,
-            "study_duration_s": study, "study": rows, "halving_change": change, "doubling_change": coarse}
+    return {
+        "duration_s": duration,
+        "timestep_s": h,
+        "timestep_rule": prep.timestep_rule,
+        **times,
+        "pipeline_per_bare": times["pipeline_s"] / times["bare_s"],
+        "startup_s": startup,
+        "study_duration_s": study,
+        "study": rows,
+        "halving_change": change,
+        "doubling_change": coarse,
+    }
 
 
 def machine() -> dict:
@@ -287,15 +335,24 @@ def machine() -> dict:
         pass
     import os
 
-    return {"cpu": cpu, "cores": os.cpu_count(), "arch": platform.machine(),
-            "python": platform.python_version(), "mujoco": mujoco.__version__}
+    return {
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "arch": platform.machine(),
+        "python": platform.python_version(),
+        "mujoco": mujoco.__version__,
+    }
 
 
 def main(argv: list[str] | None = None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="short cases, for the smoke test (figures not for the README)")
-    ap.add_argument("--json", default="logs/bench.json", metavar="PATH", help="write the figures here (default logs/bench.json)")
-    ap.add_argument("--duration", type=float, default=None, help="simulated seconds of the pipeline runs (default 60; quick 1)")
+    ap.add_argument(
+        "--json", default="logs/bench.json", metavar="PATH", help="write the figures here (default logs/bench.json)"
+    )
+    ap.add_argument(
+        "--duration", type=float, default=None, help="simulated seconds of the pipeline runs (default 60; quick 1)"
+    )
     ap.add_argument("--repeat", type=int, default=1, help="repetitions of the pipeline timings; the minimum is kept")
     ap.add_argument("--only", default="", help="comma-separated sections to run (default: all)")
     args = ap.parse_args(argv)
@@ -311,8 +368,11 @@ def main(argv: list[str] | None = None) -> dict:
         if want("exact"):
             doc["exact"] = pipeline_vs("handle", duration, args.repeat, tmp, {"zoh": zoh})
         if want("accuracy"):
-            doc["accuracy"] = [frf_errors(integ, h, 1.0 if q else 2.0) for integ in ("RK4", "Euler", "implicitfast")
-                               for h in ((1e-4, 2e-5) if q else (1e-4, 5e-5, 2e-5, 1e-5))]
+            doc["accuracy"] = [
+                frf_errors(integ, h, 1.0 if q else 2.0)
+                for integ in ("RK4", "Euler", "implicitfast")
+                for h in ((1e-4, 2e-5) if q else (1e-4, 5e-5, 2e-5, 1e-5))
+            ]
         if want("mcap"):
             doc["mcap"] = mcap_throughput(2.0 if q else 60.0, tmp)
         if want("analyze"):
@@ -336,8 +396,10 @@ def report(doc: dict) -> None:
     m = doc["machine"]
     print(f"machine: {m['cpu']}, {m['cores']} cores, {m['arch']}, python {m['python']}, mujoco {m['mujoco']}")
     for r in (doc[k] for k in ("overhead", "exact") if k in doc):
-        print(f"{r['drive']}-driven bent arm, {r['duration_s']:g} s simulated, RK4 h = {r['timestep_s']:.4g} s "
-              f"(auto: {r['timestep_rule'].split('; ')[1]}), MCAP {r['mcap_mb']:.1f} MB")
+        print(
+            f"{r['drive']}-driven bent arm, {r['duration_s']:g} s simulated, RK4 h = {r['timestep_s']:.4g} s "
+            f"(auto: {r['timestep_rule'].split('; ')[1]}), MCAP {r['mcap_mb']:.1f} MB"
+        )
         for k in (k for k in r if k.endswith("_s") and k not in ("duration_s", "timestep_s")):
             print(f"  {k[:-2]:9s} {r[k]:8.2f} s wall  ({r[k] / r['duration_s']:.4f} s per simulated s)")
     if "overhead" in doc:
@@ -348,42 +410,62 @@ def report(doc: dict) -> None:
         print("(c) FRF error vs the frequency-domain core (max over DPMI and 4 transmissibilities)")
         print(f"    {'integrator':12s} {'dt (s)':>8s} {'100 Hz':>9s} {'1 kHz':>9s} {'<=500 Hz':>9s}")
         for r in doc["accuracy"]:
-            print(f"    {r['integrator']:12s} {r['timestep_s']:8.0e} {r['error_100hz']:9.2e} {r['error_1khz']:9.2e} "
-                  f"{r['error_max_500hz']:9.2e}")
+            print(
+                f"    {r['integrator']:12s} {r['timestep_s']:8.0e} {r['error_100hz']:9.2e} {r['error_1khz']:9.2e} "
+                f"{r['error_max_500hz']:9.2e}"
+            )
     if "mcap" in doc:
         mc = doc["mcap"]
-        print(f"(d) MCAP {mc['channels']} ch x {mc['samples']} samples ({mc['sample_mb']:.0f} MB float32, "
-              f"file {mc['file_mb']:.0f} MB): write {mc['write_mb_s']:.0f} MB/s, read {mc['read_mb_s']:.0f} MB/s")
+        print(
+            f"(d) MCAP {mc['channels']} ch x {mc['samples']} samples ({mc['sample_mb']:.0f} MB float32, "
+            f"file {mc['file_mb']:.0f} MB): write {mc['write_mb_s']:.0f} MB/s, read {mc['read_mb_s']:.0f} MB/s"
+        )
     if "analyze" in doc:
         a = doc["analyze"]
-        print(f"(e) analyze {a['channels']} ch x {a['samples']} samples at {a['sample_rate_hz']:g} Hz ({a['mb']:.0f} MB): "
-              f"{a['analyze_s']:.2f} s; baseline {a['baseline_s']:.2f} s; ratio {a['ratio']:.2f} (target <= 3)")
+        print(
+            f"(e) analyze {a['channels']} ch x {a['samples']} samples at {a['sample_rate_hz']:g} Hz "
+            f"({a['mb']:.0f} MB): "
+            f"{a['analyze_s']:.2f} s; baseline {a['baseline_s']:.2f} s; ratio {a['ratio']:.2f} (target <= 3)"
+        )
     if "sweep" in doc:
         s = doc["sweep"]
-        print(f"(f) sweep {s['cases']} cases x {s['case_duration_s']:g} s: 1 worker {s['workers_1_s']:.1f} s, "
-              f"2 workers {s['workers_2_s']:.1f} s, ratio {s['ratio_2_to_1']:.3f}  (target <= 0.6)")
+        print(
+            f"(f) sweep {s['cases']} cases x {s['case_duration_s']:g} s: 1 worker {s['workers_1_s']:.1f} s, "
+            f"2 workers {s['workers_2_s']:.1f} s, ratio {s['ratio_2_to_1']:.3f}  (target <= 0.6)"
+        )
     if "fit" in doc:
         fit = doc["fit"]
-        print(f"(g) fit, bent arm, {fit['lines']}-line DPMI, 1 start: {fit['wall_s']:.1f} s, {fit['evaluations']} "
-              f"evaluations, {'converged' if fit['converged'] else 'stopped'} ({fit['stop_reason']}), "
-              f"rms {100 * fit['rms_dpmi']:.2f} %  (target <= 20 s)")
+        print(
+            f"(g) fit, bent arm, {fit['lines']}-line DPMI, 1 start: {fit['wall_s']:.1f} s, {fit['evaluations']} "
+            f"evaluations, {'converged' if fit['converged'] else 'stopped'} ({fit['stop_reason']}), "
+            f"rms {100 * fit['rms_dpmi']:.2f} %  (target <= 20 s)"
+        )
     if "coupled" in doc:
         _report_coupled(doc["coupled"])
 
 
 def _report_coupled(c: dict) -> None:
     d = c["duration_s"]
-    print(f"(h) coupled chipping hammer + bent arm, {d:g} s simulated, RK4 h = {c['timestep_s']:.4g} s "
-          f"(auto: {c['timestep_rule']})")
-    print(f"    pipeline {c['pipeline_s']:.2f} s ({c['pipeline_s'] / d:.3f} s per simulated s), bare stepping "
-          f"{c['bare_s']:.2f} s ({c['bare_s'] / d:.3f} s/s): ratio {c['pipeline_per_bare']:.3f} (target <= 1.3)")
+    print(
+        f"(h) coupled chipping hammer + bent arm, {d:g} s simulated, RK4 h = {c['timestep_s']:.4g} s "
+        f"(auto: {c['timestep_rule']})"
+    )
+    print(
+        f"    pipeline {c['pipeline_s']:.2f} s ({c['pipeline_s'] / d:.3f} s per simulated s), bare stepping "
+        f"{c['bare_s']:.2f} s ({c['bare_s'] / d:.3f} s/s): ratio {c['pipeline_per_bare']:.3f} (target <= 1.3)"
+    )
     print(f"    start-up (fresh interpreter to the first step) {c['startup_s']:.2f} s (target <= 2)")
     print(f"    timestep study, {c['study_duration_s']:g} s runs:")
     for r in c["study"]:
-        print(f"      h = {r['timestep_s']:.3g} s: blow energy {r['energy_j']:.4f} J, a_hw {r['a_hw']:.4f}, "
-              f"a_rms {r['a_rms']:.4f} m/s^2 ({r['wall_s']:.1f} s wall)")
-    print("    halving the auto step changes: " + ", ".join(f"{k} {100 * v:.3f} %" for k, v in c["halving_change"].items())
-          + " (rule: < 0.5 %)")
+        print(
+            f"      h = {r['timestep_s']:.3g} s: blow energy {r['energy_j']:.4f} J, a_hw {r['a_hw']:.4f}, "
+            f"a_rms {r['a_rms']:.4f} m/s^2 ({r['wall_s']:.1f} s wall)"
+        )
+    print(
+        "    halving the auto step changes: "
+        + ", ".join(f"{k} {100 * v:.3f} %" for k, v in c["halving_change"].items())
+        + " (rule: < 0.5 %)"
+    )
     print("    doubling it would change: " + ", ".join(f"{k} {100 * v:.3f} %" for k, v in c["doubling_change"].items()))
 
 

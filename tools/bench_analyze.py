@@ -44,8 +44,15 @@ def measure(log_path: Path, tmp: Path, repeat: int = 3) -> dict:
         np.save(tmp / f"{n}.npy", log.channels[n])
     fs = log.sample_rate_hz
     ref = "drive_acc_z"
-    pairs = ["driving_point_force_z", "fingers_force_z", "palm_force_z",
-             "wrist_acc_z", "elbow1_acc_z", "elbow2_acc_z", "shoulder_acc_z"]
+    pairs = [
+        "driving_point_force_z",
+        "fingers_force_z",
+        "palm_force_z",
+        "wrist_acc_z",
+        "elbow1_acc_z",
+        "elbow2_acc_z",
+        "shoulder_acc_z",
+    ]
     pairs = [p for p in pairs if p in log.channels]
     t_analyze, t_base = [], []
     for _ in range(repeat):
@@ -58,9 +65,16 @@ def measure(log_path: Path, tmp: Path, repeat: int = 3) -> dict:
             signal.csd(arrays[ref], arrays[p], fs=fs, nperseg=int(fs / result["resolution_hz"]))
         t_base.append(time.perf_counter() - t0)
         del arrays
-    return {"analyze_s": min(t_analyze), "baseline_s": min(t_base), "ratio": min(t_analyze) / min(t_base),
-            "channels": len(names), "samples": int(log.channels[ref].size), "sample_rate_hz": fs,
-            "frf_pairs": len(pairs), "mb": log_path.stat().st_size / 1e6}
+    return {
+        "analyze_s": min(t_analyze),
+        "baseline_s": min(t_base),
+        "ratio": min(t_analyze) / min(t_base),
+        "channels": len(names),
+        "samples": int(log.channels[ref].size),
+        "sample_rate_hz": fs,
+        "frf_pairs": len(pairs),
+        "mb": log_path.stat().st_size / 1e6,
+    }
 
 
 def default_log(path: Path, duration_s: float) -> Path:
@@ -80,8 +94,10 @@ def main() -> None:
         log_path = Path(args.log) if args.log else default_log(Path(tmp) / "bench.mcap", args.duration)
         r = measure(log_path, Path(tmp), args.repeat)
     print(f"log: {r['channels']} channels x {r['samples']} samples at {r['sample_rate_hz']:g} Hz, {r['mb']:.1f} MB")
-    print(f"  analyze   {r['analyze_s']:7.2f} s  (MCAP read, {r['frf_pairs']} H1 FRFs + coherence, VPA both domains, "
-          "model, ISO 5349-1)")
+    print(
+        f"  analyze   {r['analyze_s']:7.2f} s  (MCAP read, {r['frf_pairs']} H1 FRFs + coherence, VPA both domains, "
+        "model, ISO 5349-1)"
+    )
     print(f"  baseline  {r['baseline_s']:7.2f} s  (.npy load of all channels, one scipy.signal.csd per FRF pair)")
     print(f"ratio analyze / baseline = {r['ratio']:.2f}  (target <= 3)")
 

@@ -24,9 +24,12 @@ from pathlib import Path
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
 CASES = [
-    ("low", 78, "bent_arm", None), ("low", 118, "bent_arm", None),
-    ("high", 78, "bent_arm", None), ("high", 118, "bent_arm", None),
-    ("high", 78, "extended_arm", None), ("high", 78, "iso10068", None),
+    ("low", 78, "bent_arm", None),
+    ("low", 118, "bent_arm", None),
+    ("high", 78, "bent_arm", None),
+    ("high", 118, "bent_arm", None),
+    ("high", 78, "extended_arm", None),
+    ("high", 78, "iso10068", None),
     ("high", 78, "bent_arm", "sds_max_isolated_handle.toml"),
 ]
 
@@ -47,15 +50,16 @@ def run_case(case, duration: float, settle: float, folder: str) -> str:
     s = pipeline.run_scenario(scn, out, force=True)
     r = analysis.analyze(out)
     nan = float("nan")
-    b = {"blow_rate_hz": nan, "energy_j_mean": nan, "impact_velocity_m_s_mean": nan,
-         **r["tool"]["blow_statistics"]}
+    b = {"blow_rate_hz": nan, "energy_j_mean": nan, "impact_velocity_m_s_mean": nan, **r["tool"]["blow_statistics"]}
     handle = "isolated" if params else "rigid"
     warn = "; ".join(r["warnings"]) or "none"
-    return (f"| {speed} ({scn.tool.blows_per_min:g}/min) | {push} | {hand} | {handle} | "
-            f"{b['blow_rate_hz']:.3f} / {b['crank_hz']:.3f} | {b['energy_j_mean']:.2f} | "
-            f"{b['impact_velocity_m_s_mean']:.2f} | {s.a_rms:.1f} | {s.a_hw:.2f} | "
-            f"{r['vpa_time_mw']['total']:.0f} / {r['vpa_frequency_mw']['total']:.0f} | "
-            f"{100 * s.energy_closure:+.3f} % | {warn} |")
+    return (
+        f"| {speed} ({scn.tool.blows_per_min:g}/min) | {push} | {hand} | {handle} | "
+        f"{b['blow_rate_hz']:.3f} / {b['crank_hz']:.3f} | {b['energy_j_mean']:.2f} | "
+        f"{b['impact_velocity_m_s_mean']:.2f} | {s.a_rms:.1f} | {s.a_hw:.2f} | "
+        f"{r['vpa_time_mw']['total']:.0f} / {r['vpa_frequency_mw']['total']:.0f} | "
+        f"{100 * s.energy_closure:+.3f} % | {warn} |"
+    )
 
 
 def main() -> None:
@@ -66,12 +70,15 @@ def main() -> None:
     ap.add_argument("--speeds", help="comma-separated crank speeds (blows/min) for the operating map")
     args = ap.parse_args()
     cases = CASES if not args.speeds else [("low", 78, "bent_arm", None, float(v)) for v in args.speeds.split(",")]
-    print("| speed | push (N) | hand-arm | handle | blow rate / crank (Hz) | blow energy (J) | impact velocity (m/s) "
-          "| a_rms (m/s²) | a_hw (m/s²) | VPA time / freq. (mW) | ledger residual | warnings |")
+    print(
+        "| speed | push (N) | hand-arm | handle | blow rate / crank (Hz) | blow energy (J) | impact velocity (m/s) "
+        "| a_rms (m/s²) | a_hw (m/s²) | VPA time / freq. (mW) | ledger residual | warnings |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     with tempfile.TemporaryDirectory() as folder, ProcessPoolExecutor(args.workers) as pool:
-        rows = pool.map(run_case, cases, [args.duration] * len(cases), [args.settle] * len(cases),
-                        [folder] * len(cases))
+        rows = pool.map(
+            run_case, cases, [args.duration] * len(cases), [args.settle] * len(cases), [folder] * len(cases)
+        )
         for row in rows:
             print(row, flush=True)
 

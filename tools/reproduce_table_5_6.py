@@ -20,14 +20,46 @@ import argparse
 from hav_sim import assembly, percussion, vpa
 
 TABLE_5_6 = {  # mW, Adewusi (2009) Table 5.6
-    "low_78N": {"fingers": 31.21, "palm": 61.58, "hand_back": 4.61, "wrist": 184.27, "elbow": 52.79,
-                "shoulder": 7.10, "trunk": 0.02, "total": 341.56},
-    "low_118N": {"fingers": 27.02, "palm": 40.24, "hand_back": 2.95, "wrist": 135.03, "elbow": 39.33,
-                 "shoulder": 5.29, "trunk": 0.01, "total": 249.87},
-    "high_78N": {"fingers": 79.56, "palm": 307.37, "hand_back": 20.09, "wrist": 853.90, "elbow": 177.88,
-                 "shoulder": 25.65, "trunk": 0.04, "total": 1464.48},
-    "high_118N": {"fingers": 88.52, "palm": 168.30, "hand_back": 11.97, "wrist": 390.71, "elbow": 81.54,
-                  "shoulder": 11.78, "trunk": 0.04, "total": 752.86},
+    "low_78N": {
+        "fingers": 31.21,
+        "palm": 61.58,
+        "hand_back": 4.61,
+        "wrist": 184.27,
+        "elbow": 52.79,
+        "shoulder": 7.10,
+        "trunk": 0.02,
+        "total": 341.56,
+    },
+    "low_118N": {
+        "fingers": 27.02,
+        "palm": 40.24,
+        "hand_back": 2.95,
+        "wrist": 135.03,
+        "elbow": 39.33,
+        "shoulder": 5.29,
+        "trunk": 0.01,
+        "total": 249.87,
+    },
+    "high_78N": {
+        "fingers": 79.56,
+        "palm": 307.37,
+        "hand_back": 20.09,
+        "wrist": 853.90,
+        "elbow": 177.88,
+        "shoulder": 25.65,
+        "trunk": 0.04,
+        "total": 1464.48,
+    },
+    "high_118N": {
+        "fingers": 88.52,
+        "palm": 168.30,
+        "hand_back": 11.97,
+        "wrist": 390.71,
+        "elbow": 81.54,
+        "shoulder": 11.78,
+        "trunk": 0.04,
+        "total": 752.86,
+    },
 }
 
 
@@ -53,8 +85,11 @@ def main() -> None:
     for k in keys:
         cells = [f"{TABLE_5_6[n][k]:.2f} / {results[n][1][k]:.2f}" for n in TABLE_5_6]
         print(f"| {k} | " + " | ".join(cells) + " |")
-    print("| a_rms / a_hw (m/s^2) | " + " | ".join(f"{results[n][0].a_rms:.2f} / {results[n][0].a_hw:.2f}"
-                                                 for n in TABLE_5_6) + " |")
+    print(
+        "| a_rms / a_hw (m/s^2) | "
+        + " | ".join(f"{results[n][0].a_rms:.2f} / {results[n][0].a_hw:.2f}" for n in TABLE_5_6)
+        + " |"
+    )
     for n, (_, r) in results.items():
         share = max((v, k) for k, v in r.items() if k != "total")
         print(f"{n}: largest share {share[1]} ({100 * share[0] / r['total']:.0f} %), total {r['total']:.1f} mW")
