@@ -354,6 +354,21 @@ def analyze(
     return result
 
 
+#: Time- and frequency-domain VPA of one log differ by more than this (%) only when the run
+#: is not the steady, linear response of the logged model to its logged handle motion: in a
+#: settled run they agree to 1e-5 (periodic excitation) or about 1 % (tools, records).
+DOMAIN_TOLERANCE_PCT = 5.0
+
+
+def _check_domains(total_pct: float, warnings: list[str]) -> None:
+    if abs(total_pct) > DOMAIN_TOLERANCE_PCT:
+        warnings.append(
+            f"time- and frequency-domain VPA differ by {total_pct:+.1f} % (more than {DOMAIN_TOLERANCE_PCT:g} %): "
+            "the run is not the steady response of its model (not settled, diverging, or a timestep too "
+            "coarse for it); do not trust its VPA"
+        )
+
+
 def _vpa(result, log, run, sel, fl, A, band, centers, resolution_hz, model, warnings) -> None:
     dampers = _meta_json(run, "dampers", "{}")
     subs = _substructures(run)
@@ -407,6 +422,7 @@ def _vpa(result, log, run, sel, fl, A, band, centers, resolution_hz, model, warn
         result["difference_pct"] = {
             k: 100.0 * (result["vpa_time_mw"][k] / v - 1.0) if v else 0.0 for k, v in result["vpa_frequency_mw"].items()
         }
+        _check_domains(result["difference_pct"].get("total", 0.0), warnings)
         fd_lines = {k: np.zeros(fl.size) for k in fd}
         for k, v in fd.items():
             fd_lines[k][in_band] = v

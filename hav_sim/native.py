@@ -52,26 +52,34 @@ def _data_pointer(model: mujoco.MjModel, data: mujoco.MjData) -> int:
 
 @lru_cache(maxsize=1)
 def offsets() -> dict[str, int]:
-    """Byte offsets in ``mjData`` of ``time`` and of the array pointers the kernel reads."""
+    """Byte offsets in ``mjData`` of ``time`` and of the array pointers the kernel reads.
+
+    The struct is scanned a small chunk at a time and the scan stops at the last field
+    found: every field lies inside the struct, so no read goes more than one chunk past
+    a field, never beyond the struct's end into memory that may not be mapped.
+    """
     model = mujoco.MjModel.from_xml_string(_PROBE)
     data = mujoco.MjData(model)
     base = _data_pointer(model, data)
-    span = 1 << 20  # the struct (with its solver statistics) is a few hundred kB
-    words = np.ctypeslib.as_array((ctypes.c_uint64 * (span // 8)).from_address(base))
-    out = {}
-    for name in _FIELDS:
-        hits = np.flatnonzero(words == getattr(data, name).ctypes.data)
-        # A zero-size array just before shares the pointer; ours (non-empty) is the last.
-        if hits.size == 0:
-            raise HavSimError(f"internal: cannot locate mjData.{name} in this MuJoCo build")
-        out[f"OFF_{name.upper()}"] = int(hits[-1]) * 8
     data.time = 7.3197e5 + np.pi
-    values = np.ctypeslib.as_array((ctypes.c_double * (span // 8)).from_address(base))
-    hits = np.flatnonzero(values == data.time)
-    if hits.size != 1:
-        raise HavSimError("internal: cannot locate mjData.time in this MuJoCo build")
-    out["OFF_TIME"] = int(hits[0]) * 8
-    return out
+    targets = {f"OFF_{name.upper()}": getattr(data, name).ctypes.data for name in _FIELDS}
+    time_bits = int(np.array(data.time).view(np.uint64))
+    hits: dict[str, list[int]] = {name: [] for name in targets}
+    time_at = None
+    chunk = 32  # words
+    for start in range(0, (1 << 20) // 8, chunk):
+        words = np.ctypeslib.as_array((ctypes.c_uint64 * chunk).from_address(base + 8 * start))
+        for name, address in targets.items():
+            hits[name] += [8 * (start + int(i)) for i in np.flatnonzero(words == address)]
+        if time_at is None and np.any(words == time_bits):
+            time_at = 8 * (start + int(np.flatnonzero(words == time_bits)[0]))
+        # A zero-size array just before shares a field's pointer; ours (non-empty) is the
+        # last of them, and the next field differs, so one more chunk settles each.
+        if time_at is not None and all(hits.values()) and start * 8 > max(h[-1] for h in hits.values()) + 64:
+            break
+    else:
+        raise HavSimError("internal: cannot locate the mjData fields the tool kernel needs in this MuJoCo build")
+    return {"OFF_TIME": int(time_at), **{name: int(h[-1]) for name, h in hits.items()}}
 
 
 def _cache_dir() -> Path:

@@ -550,6 +550,29 @@ def test_metadata_that_does_not_match_the_attached_model_is_flagged(tmp_path, mo
     assert any("does not describe the model that made its data" in w for w in r["warnings"])
 
 
+def test_time_and_frequency_vpa_that_disagree_are_flagged(tmp_path, monkeypatch, short_log):
+    """Class 9: an absurd run's VPA domains differed by 58 % and were reported without a word.
+
+    Here the log's damper coefficients claim twice the model's: the time-domain VPA doubles,
+    the model's frequency-domain VPA does not, and the analysis must say so.
+    """
+    r = analysis.analyze(short_log)
+    assert abs(r["difference_pct"]["total"]) < 1.0 and not any("domain VPA differ" in w for w in r["warnings"])
+    real = pipeline._metadata
+
+    def doubled(prep):
+        meta = real(prep)
+        meta["dampers"] = json.dumps({k: 2.0 * v for k, v in json.loads(meta["dampers"]).items()})
+        return meta
+
+    monkeypatch.setattr(pipeline, "_metadata", doubled)
+    (tmp_path / "s.toml").write_text(SHORT)
+    pipeline.run_scenario(scenario.load(tmp_path / "s.toml"), tmp_path / "doubled.mcap")
+    r = analysis.analyze(tmp_path / "doubled.mcap")
+    assert r["difference_pct"]["total"] == pytest.approx(100.0, rel=0.01)
+    assert any("time- and frequency-domain VPA differ by +100.0 %" in w for w in r["warnings"])
+
+
 # ---------------------------------------------------------------- class 15: misleading messages
 
 
