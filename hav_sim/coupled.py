@@ -141,22 +141,10 @@ def accumulator_names(model: mujoco.MjModel) -> list[str]:
     return names
 
 
-def add_accumulators(spec: mujoco.MjSpec, model: mujoco.MjModel) -> None:
-    """Give a tool's stepped specification its accumulator actuators and program space."""
-    joint = spec.joints[0].name
-    for name in accumulator_names(model):
-        act = spec.add_actuator(
-            name=f"hav_acc:{name}",
-            target=joint,
-            trntype=mujoco.mjtTrn.mjTRN_JOINT,
-            dyntype=mujoco.mjtDyn.mjDYN_USER,
-            gaintype=mujoco.mjtGain.mjGAIN_FIXED,
-            biastype=mujoco.mjtBias.mjBIAS_NONE,
-        )
-        act.gainprm[0] = 0.0
-        act.ctrllimited = act.actlimited = mujoco.mjtLimited.mjLIMITED_FALSE
+def program_size(model: mujoco.MjModel) -> int:
+    """Length of the kernel's program (``mjData.userdata``) for a tool model."""
     names = accumulator_names(model)
-    spec.nuserdata = tool.program(model, tool.elements(model), 0.0, dict.fromkeys(names, 0), 0).size
+    return tool.program(model, tool.elements(model), 0.0, dict.fromkeys(names, 0), 0).size
 
 
 def accumulators(model: mujoco.MjModel) -> tuple[dict[str, int], int]:
@@ -167,7 +155,7 @@ def accumulators(model: mujoco.MjModel) -> tuple[dict[str, int], int]:
         if (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, i) or "").startswith("hav_acc:")
     ]
     if not ids or ids != list(range(ids[0], ids[0] + len(ids))):
-        raise HavSimError("model: the tool's accumulator actuators must be contiguous (add_accumulators)")
+        raise HavSimError("model: the tool's accumulator actuators must be contiguous (simulate.add_accumulators)")
     names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, i).split(":", 1)[1] for i in ids]
     return {n: int(model.actuator_actadr[i]) for n, i in zip(names, ids)}, ids[0]
 

@@ -482,17 +482,7 @@ def chipping_hammer(
 
 
 def _hammer(
-    preset_name: str | None,
-    duration_s: Any,
-    blow_rate_hz: Any,
-    a_rms: Any,
-    a_hw: Any,
-    seed: Any,
-    jitter: Any,
-    sample_rate_hz: Any,
-    ringing: Any,
-    pulse_ms: Any,
-    subharmonic: Any,
+    preset_name, duration_s, blow_rate_hz, a_rms, a_hw, seed, jitter, sample_rate_hz, ringing, pulse_ms, subharmonic
 ) -> Excitation:
     """:func:`chipping_hammer`, recording ``preset_name`` (None: user parameters)."""
     duration = _positive("duration_s", duration_s, "s")
@@ -693,16 +683,7 @@ def tool_spectrum(
     return _tool(None, duration_s, operating_hz, a_hw, a_rms, seed, harmonics, broadband)
 
 
-def _tool(
-    preset_name: str | None,
-    duration_s: Any,
-    operating_hz: Any,
-    a_hw: Any,
-    a_rms: Any,
-    seed: Any,
-    harmonics: Any,
-    broadband: Any,
-) -> Excitation:
+def _tool(preset_name, duration_s, operating_hz, a_hw, a_rms, seed, harmonics, broadband) -> Excitation:
     """:func:`tool_spectrum`, recording ``preset_name`` (None: user parameters)."""
     duration = _positive("duration_s", duration_s, "s")
     f_op_nominal = _positive("operating_hz", operating_hz, "Hz")

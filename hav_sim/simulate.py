@@ -195,7 +195,7 @@ def prepare(
         _add_force_actuators(spec)
     if tool_point is not None:
         coupled.check_operating_point(full, tool_point.blows_per_min, tool_point.push_n)
-        coupled.add_accumulators(spec, full)
+        add_accumulators(spec, full)
     spec.option.integrator = INTEGRATORS[integrator]
     if timestep is not None:
         spec.option.timestep = timestep
@@ -238,20 +238,36 @@ def _remove_driven(spec: mujoco.MjSpec, full: mujoco.MjModel, lin: linear.Linear
     spec.delete(spec.joint(driven))
 
 
+def _joint_actuator(spec: mujoco.MjSpec, name: str, joint: str, dyntype, gain: float) -> None:
+    act = spec.add_actuator(
+        name=name,
+        target=joint,
+        trntype=mujoco.mjtTrn.mjTRN_JOINT,
+        dyntype=dyntype,
+        gaintype=mujoco.mjtGain.mjGAIN_FIXED,
+        biastype=mujoco.mjtBias.mjBIAS_NONE,
+    )
+    act.gainprm[0] = gain
+    act.ctrllimited = act.actlimited = mujoco.mjtLimited.mjLIMITED_FALSE
+
+
 def _add_force_actuators(spec: mujoco.MjSpec) -> None:
     """One integrator-dynamics actuator per coordinate (activation = base-motion force,
     control = its slope; see the module notes)."""
     for joint in list(spec.joints):
-        act = spec.add_actuator(
-            name=f"hav_force:{joint.name}",
-            target=joint.name,
-            trntype=mujoco.mjtTrn.mjTRN_JOINT,
-            dyntype=mujoco.mjtDyn.mjDYN_INTEGRATOR,
-            gaintype=mujoco.mjtGain.mjGAIN_FIXED,
-            biastype=mujoco.mjtBias.mjBIAS_NONE,
-        )
-        act.gainprm[0] = 1.0
-        act.ctrllimited = act.actlimited = mujoco.mjtLimited.mjLIMITED_FALSE
+        _joint_actuator(spec, f"hav_force:{joint.name}", joint.name, mujoco.mjtDyn.mjDYN_INTEGRATOR, 1.0)
+
+
+def add_accumulators(spec: mujoco.MjSpec, model: mujoco.MjModel) -> None:
+    """Give a tool's stepped specification its ledger activations and the kernel's program space.
+
+    Each accumulator is a user-dynamics actuator without force (gain 0) whose activation
+    rate the kernel sets (:mod:`hav_sim.coupled`); they come last, in one contiguous run.
+    """
+    joint = spec.joints[0].name
+    for name in coupled.accumulator_names(model):
+        _joint_actuator(spec, f"hav_acc:{name}", joint, mujoco.mjtDyn.mjDYN_USER, 0.0)
+    spec.nuserdata = coupled.program_size(model)
 
 
 def _add_sensors(spec: mujoco.MjSpec, site_names: list[str], tendon_names: list[str]) -> None:

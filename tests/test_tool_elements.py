@@ -93,7 +93,7 @@ def test_contact_restitution_in_the_stepped_model(e):
       <custom><numeric name="hav:restitution:gap" data="E"/></custom>
     </mujoco>"""
     spec = mujoco.MjSpec.from_string(xml.replace('data="E"', f'data="{e}"'))
-    coupled.add_accumulators(spec, spec.copy().compile())
+    simulate.add_accumulators(spec, spec.copy().compile())
     m = spec.compile()
     acts, first = coupled.accumulators(m)
     d = mujoco.MjData(m)
