@@ -302,7 +302,7 @@ def coupled_case(duration: float, repeat: int, study: float, tmp: Path) -> dict:
         float(
             subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()[-1]
         )
-        for _ in range(2)
+        for _ in range(max(2, repeat) if duration >= 1.0 else 1)  # one launch for the smoke test
     )
     h = prep.driven.timestep
     rows = []
@@ -379,9 +379,9 @@ def main(argv: list[str] | None = None) -> dict:
             log = bench_analyze.default_log(tmp / "analyze.mcap", 3.0 if q else 60.0)
             doc["analyze"] = bench_analyze.measure(log, tmp, 1 if q else 3)
         if want("sweep"):
-            doc["sweep"] = sweep_scaling(2.0 if q else 20.0, tmp)
+            doc["sweep"] = sweep_scaling(1.5 if q else 20.0, tmp)
         if want("coupled"):
-            doc["coupled"] = coupled_case(0.3 if q else 10.0, args.repeat, 0.3 if q else 4.0, tmp)
+            doc["coupled"] = coupled_case(0.3 if q else 10.0, args.repeat, 0.2 if q else 4.0, tmp)
         if want("fit"):
             doc["fit"] = fit_case()
     report(doc)
