@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ast
+import functools
 import re
 from pathlib import Path
 
@@ -40,6 +41,7 @@ def _imports(path: Path) -> set[str]:
     return found
 
 
+@functools.lru_cache(maxsize=1)  # parsed once for the whole module: ~1 s a parse
 def _graph() -> dict[str, set[str]]:
     skip = {"__init__", "__main__"}
     return {p.stem: _imports(p) - {p.stem} for p in sorted(PACKAGE.glob("*.py")) if p.stem not in skip}

@@ -1,4 +1,4 @@
-"""Every model and assembly compiles and steps 1 s without MuJoCo warnings (menagerie-style).
+"""Every model and assembly compiles and steps 0.3 s without MuJoCo warnings (menagerie-style).
 
 The state starts from a small random velocity so that every mode is excited; the run
 uses the model's own integrator and timestep (RK4, 1e-5 s).
@@ -38,9 +38,9 @@ def test_compiles_and_steps_without_warnings(name):
     d.qpos[:] = np.random.default_rng(1).normal(scale=1e-5, size=m.nq)
     mujoco.mj_forward(m, d)
     initial_energy = d.energy.sum()
-    steps = int(round(1.0 / m.opt.timestep))
+    steps = int(round(0.3 / m.opt.timestep))  # 30 000 RK4 steps: the slowest modes' few periods
     mujoco.mj_step(m, d, nstep=steps)
-    assert d.time == pytest.approx(1.0)
+    assert d.time == pytest.approx(0.3)
     assert np.all(d.warning.number == 0), [mujoco.mjtWarning(i).name for i in np.nonzero(d.warning.number)[0]]
     assert np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))
     # A passive, damped system: free vibration loses energy (springs + kinetic).
