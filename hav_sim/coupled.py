@@ -270,7 +270,6 @@ class RunState:
     retainer_fraction: float = 0.0
     buffer_open_fraction: float = 0.0
     vent_open_fraction: float = 0.0
-    collapsed_at: float | None = None
 
 
 class BlowTracker:
@@ -375,7 +374,6 @@ class Samples:
     """The tool's view of one block of output samples (all SI)."""
 
     t: np.ndarray  # (n,) time
-    q: np.ndarray  # (n, nq) coordinates
     v: np.ndarray  # (n, nv) velocities
     act: np.ndarray  # (n, na) activations at the sample
     act_next: np.ndarray  # (n, na) activations after the step that starts at the sample

@@ -993,7 +993,6 @@ class _ToolRun:
         self.tracker.feed(starts[:, 0], starts[:, 1 : 1 + nq], starts[:, 1 + nq : 1 + nq + nv], act_after)
         tool_smp = coupled.Samples(
             t=smp.state[:, 0],
-            q=smp.q,
             v=smp.qd,
             act=smp.act,
             act_next=act_after[::decim][: len(smp.z)],
