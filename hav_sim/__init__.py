@@ -14,7 +14,7 @@ ones, and no two modules import each other (``tests/test_hygiene.py`` checks thi
 4. excitation: phasors, percussion, excitation
 5. simulation: tool, _tool_kernel, native, coupled, simulate
 6. log: mcap_log, pipeline
-7. analysis: analysis
+7. analysis: analysis, tool_fit
 8. report: report, plots, spectrum_plots
 9. interface: api, sweep, cli
 """

@@ -172,6 +172,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="overwrite an existing output file")
     p.add_argument("--json", action="store_true", help="print JSON")
 
+    p = sub.add_parser("fit-tool", help="calibrate a free-running tool to measured handle vibration (Table 5.1)")
+    p.add_argument("spec", nargs="?", help="calibration spec (TOML; default: the chipping hammer's fit_tool.toml)")
+    p.add_argument("--params", metavar="SYM,...", help="tool parameters to fit (default: the spec's subset)")
+    p.add_argument("--start", metavar="PARAMS", help="start parameter file (default: the spec's selection.start)")
+    p.add_argument(
+        "--bound", action="append", metavar="SYM=LOWER,UPPER", help='bounds with units, e.g. "L_charge=24 mm,34 mm"'
+    )
+    p.add_argument("--max-evaluations", type=int, metavar="N", help="trial budget (default: the spec's)")
+    p.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
+    p.add_argument("--no-predict", action="store_true", help="skip the prediction conditions after the fit")
+    p.add_argument("-o", "--output", metavar="PARAMS.toml", help="write the calibrated parameter file")
+    p.add_argument("--default", action="store_true", help="mark the written file as the tool's default set")
+    p.add_argument("--force", action="store_true", help="overwrite an existing output file")
+    p.add_argument("--json", action="store_true", help="print JSON")
+
     p = sub.add_parser("sweep", help="run a grid or list of scenario variants and tabulate the results")
     p.add_argument("sweep", help="sweep file (TOML): base scenario and [grid] or [[cases]]")
     p.add_argument("-o", "--output", metavar="DIR", default=None, help="output folder (default logs/<sweep name>)")
@@ -626,6 +641,28 @@ def _fit_verdict(result) -> str:
     return f"{how} after {result.evaluations} evaluations: {result.message} The fit is {use}."
 
 
+def cmd_fit_tool(args) -> int:
+    from hav_sim import tool_fit
+
+    if args.output is not None:
+        outputs.check_target(args.output, args.force, "--output")
+    bounds = dict(tool_fit.parse_bound_option(b) for b in args.bound or [])
+    spec = tool_fit.load_spec(args.spec, args.params, args.start, args.max_evaluations, bounds)
+
+    def progress(n, trial):
+        values = ", ".join(f"{k} {v}" for k, v in tool_fit.value_texts(spec.start, trial.values).items())
+        print(f"trial {n}: cost {trial.cost:.4g} ({values})", file=sys.stderr, flush=True)
+
+    result = tool_fit.fit_tool(spec, args.workers, progress)
+    if not args.no_predict:
+        tool_fit.predict(result, args.workers)
+    if args.output:
+        command = "hav-sim fit-tool " + " ".join(sys.argv[2:] if sys.argv[1:2] == ["fit-tool"] else [])
+        tool_fit.write_calibrated(result, args.output, command.strip(), args.default, args.force)
+    print(json.dumps(tool_fit.summary(result), indent=2) if args.json else tool_fit.text(result))
+    return 0
+
+
 def cmd_fit(args) -> int:
     from hav_sim import identify
 
@@ -864,6 +901,7 @@ def _tool_spectrum_command(args) -> str:
 COMMANDS = {
     "sweep": cmd_sweep,
     "fit": cmd_fit,
+    "fit-tool": cmd_fit_tool,
     "sensitivity": cmd_sensitivity,
     "modes": cmd_modes,
     "frf": cmd_frf,
