@@ -1,0 +1,224 @@
+#!/usr/bin/env python3
+"""The calibrated chipping hammer against Table 5.1: the README table and figures ("Percussion tools: calibration").
+
+Usage: ``nice .venv/bin/python tools/tool_calibration.py {table,push,cycle,spectrum,all} [--settle 1] [--duration 3]
+[--workers 2] [--figures docs/figures]``
+
+- ``table``: the uncalibrated (``sds_max.toml``) and calibrated (``sds_max_calibrated.toml``) sets at the
+  four Table 5.1 conditions, bent arm in its state at each push: a_rms (2.5-1000 Hz), a_hw, blow energy,
+  impact speed, blows per crank turn, with the measured values (markdown).
+- ``push``: the calibrated set from 58 to 138 N push at both speeds: a_hw against the push, with the
+  mechanism's internal quantities (the nose buffer's mean compression, which sets where the striker meets
+  the chisel, and the blow energy); ``tool_push_effect.png``.
+- ``cycle``: two blow cycles at high speed and 78 N: piston, striker, cushion pressure, impact and buffer
+  forces; ``tool_blow_cycle.png``.
+- ``spectrum``: the handle spectrum at the four conditions, narrowband and one-third-octave, model
+  against the identified spectrum; ``tool_handle_spectra.png``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+PARAMS = ROOT / "models_mjcf" / "chipping_hammer" / "params"
+SETS = {"uncalibrated": PARAMS / "sds_max.toml", "calibrated": PARAMS / "sds_max_calibrated.toml"}
+CONDITIONS = ("low_speed_78N", "low_speed_118N", "high_speed_78N", "high_speed_118N")
+PUSHES = (58.0, 78.0, 98.0, 118.0, 138.0)
+
+
+def _spec():
+    from hav_sim import tool_fit
+
+    return tool_fit.load_spec()
+
+
+def _run(args):
+    """One run, its log kept in ``folder``: (ConditionRun, log path)."""
+    from hav_sim import tool_fit
+
+    cond, params_file, settle, duration, folder = args
+    log = Path(folder) / f"{cond.name}_{cond.push_n:g}_{Path(params_file).stem}.mcap"
+    run = tool_fit.run_condition(cond, params_file, None, "bent_arm", settle, duration, log_path=log)
+    return run, log
+
+
+def _runs(jobs, workers: int):
+    with ProcessPoolExecutor(workers) as pool:
+        return list(pool.map(_run, jobs))
+
+
+def table(args) -> str:
+    from hav_sim import tool_fit
+
+    spec = _spec()
+    with tempfile.TemporaryDirectory() as folder:
+        jobs = [(spec.conditions[c], f, args.settle, args.duration, folder) for f in SETS.values() for c in CONDITIONS]
+        runs = _runs(jobs, args.workers)
+    lines = [
+        "| condition | set | a_rms (m/s²) | a_hw (m/s²) | blow energy (J) | impact speed (m/s) | blows per turn |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for c in CONDITIONS:
+        t = tool_fit.target(c)
+        lines.append(f"| {c} | measured (Table 5.1) | {t.a_rms:.2f} | {t.a_hw:.2f} | – | – | – |")
+        for name, (run, _) in zip(SETS, [r for r in runs if r[0].condition.name == c]):
+            s = run.summary()
+            lines.append(
+                f"| {c} | {name} | {s['a_rms_m_s2']:.2f} ({s['a_rms_m_s2'] / t.a_rms - 1:+.0%}) | "
+                f"{s['a_hw_m_s2']:.2f} ({s['a_hw_m_s2'] / t.a_hw - 1:+.0%}) | {s['blow_energy_j']:.2f} | "
+                f"{s['impact_velocity_m_s']:.2f} | {s['blows_per_revolution']:.3f} |"
+            )
+    return "\n".join(lines)
+
+
+def _buffer_compression_mm(log_path: Path, settle: float, k_buffer: float) -> float:
+    from hav_sim import mcap_log
+
+    log = mcap_log.read_log(log_path, channels=lambda n: n == "buffer_force_n")
+    force = log.channels["buffer_force_n"][int(settle * log.sample_rate_hz) :]
+    return 1e3 * float(np.mean(force)) / k_buffer  # a linear spring: mean compression = mean force / k
+
+
+def _tool_warnings(run) -> list[str]:
+    """The run's operating warnings (not the note that the hand-arm set is extrapolated)."""
+    return [w for w in run.warnings if "extrapolated" not in w]
+
+
+def push(args) -> Path:
+    from matplotlib.figure import Figure
+
+    from hav_sim import params, tool_fit
+
+    k_buffer = params.load(SETS["calibrated"]).values["k_buffer"].value
+    speeds = {"low speed (1830/min)": 1830.0, "high speed (2600/min)": 2600.0}
+    with tempfile.TemporaryDirectory() as folder:
+        jobs = [
+            (tool_fit.Condition(f"{s:g}", s, p), SETS["calibrated"], args.settle, args.duration, folder)
+            for s in speeds.values()
+            for p in PUSHES
+        ]
+        runs = _runs(jobs, args.workers)
+        comp = [_buffer_compression_mm(log, args.settle, k_buffer) for _, log in runs]
+    fig = Figure(figsize=(9, 3.6), layout="constrained")
+    ax, ax2 = fig.subplots(1, 2)
+    ax3 = ax2.twinx()
+    for i, (label, s) in enumerate(speeds.items()):
+        sel = slice(i * len(PUSHES), (i + 1) * len(PUSHES))
+        a_hw = [r.a_hw for r, _ in runs[sel]]
+        (line,) = ax.plot(PUSHES, a_hw, "o-", label=f"model, {label}")
+        measured = [tool_fit.target(f"{'low' if s < 2000 else 'high'}_speed_{p}N").a_hw for p in (78, 118)]
+        ax.plot([78, 118], measured, "s--", color=line.get_color(), mfc="none", label=f"Table 5.1, {label}")
+        ax2.plot(PUSHES, comp[sel], "o-", color=line.get_color(), label=f"buffer compression, {label}")
+        warned = [(p, r.a_hw) for p, (r, _) in zip(PUSHES, runs[sel]) if _tool_warnings(r)]
+        if warned:
+            ax.plot(*zip(*warned), "kx", ms=9, label="operating warning (e.g. the tool lifts off)" if i else None)
+        ax3.plot(PUSHES, [r.stats.get("energy_j_mean", np.nan) for r, _ in runs[sel]], "^:", color=line.get_color())
+    for (r, _), c in zip(runs, comp):
+        e, v = r.stats.get("energy_j_mean", np.nan), r.stats.get("impact_velocity_m_s_mean", np.nan)
+        print(
+            f"{r.condition.blows_per_min:g}/min {r.condition.push_n:g} N: a_hw {r.a_hw:.2f} m/s², a_rms {r.a_rms:.2f}, "
+            f"buffer {c:.2f} mm (open {r.buffer_open_fraction:.1%}), blow {e:.2f} J at {v:.2f} m/s; "
+            + ("; ".join(_tool_warnings(r)) or "no warning")
+        )
+    ax.set(xlabel="push force (N)", ylabel="handle a_hw (m/s²)", title="a_hw against push (bent arm at each push)")
+    ax.legend(fontsize=7)
+    ax2.set(xlabel="push force (N)", ylabel="mean nose-buffer compression (mm), o", title="the mechanism")
+    ax3.set_ylabel("blow energy (J), triangles")
+    ax2.legend(fontsize=7, loc="upper left")
+    return _save(fig, args, "tool_push_effect.png")
+
+
+def cycle(args) -> Path:
+    from matplotlib.figure import Figure
+
+    from hav_sim import mcap_log
+
+    spec = _spec()
+    cond = spec.conditions["high_speed_78N"]
+    with tempfile.TemporaryDirectory() as folder:
+        _, log_path = _run((cond, SETS["calibrated"], args.settle, args.duration, folder))
+        log = mcap_log.read_log(log_path)
+    fs, f_crank = log.sample_rate_hz, cond.blows_per_min / 60.0
+    i0 = int(round((args.settle + 0.5) * fs))
+    sel = slice(i0, i0 + int(round(2.0 / f_crank * fs)))
+    t = 1e3 * (np.arange(sel.stop - sel.start) / fs)
+    ch = {k: v[sel] for k, v in log.channels.items()}
+    fig = Figure(figsize=(8, 6.5), layout="constrained")
+    axes = fig.subplots(4, 1, sharex=True)
+    axes[0].plot(t, 1e3 * ch["piston_offset_m"], label="piston offset from the housing (mm)")
+    axes[1].plot(t, ch["striker_vel_m_s"], label="striker velocity (m/s)")
+    axes[2].plot(t, 1e-5 * ch["cushion_pressure_pa"], label="cushion pressure (bar, absolute)")
+    axes[3].plot(t, 1e-3 * ch["tip_force_n"], label="chisel-absorber force (kN)")
+    axes[3].plot(t, 1e-3 * ch["impact_force_n"], ".-", ms=3, label="striker-chisel force (kN, 10 kHz samples)")
+    axes[3].plot(t, 1e-3 * 20 * ch["buffer_force_n"], label="nose-buffer force (kN, x20)")
+    for ax in axes:
+        ax.legend(fontsize=7, loc="upper right")
+    axes[-1].set_xlabel("time (ms), two crank turns at 2600/min, 78 N push, calibrated set")
+    return _save(fig, args, "tool_blow_cycle.png")
+
+
+def spectrum(args) -> Path:
+    from matplotlib.figure import Figure
+
+    from hav_sim import mcap_log, metrics, spectrum_id, tool_fit
+
+    spec = _spec()
+    with tempfile.TemporaryDirectory() as folder:
+        runs = _runs(
+            [(spec.conditions[c], SETS["calibrated"], args.settle, args.duration, folder) for c in CONDITIONS], 2
+        )
+        accs = []
+        for _, log_path in runs:
+            log = mcap_log.read_log(log_path, channels=lambda n: n == "drive_acc_z")
+            accs.append(log.channels["drive_acc_z"][int(args.settle * log.sample_rate_hz) :])
+    fig = Figure(figsize=(10, 8), layout="constrained")
+    axes = fig.subplots(4, 2)
+    for row, (c, (run, _), acc) in enumerate(zip(CONDITIONS, runs, accs)):
+        ident = spectrum_id.load_identified(c)
+        n = tool_fit.whole_turns(acc.size, log.sample_rate_hz, spec.conditions[c].blows_per_min / 60.0)
+        f, X = metrics.line_spectrum(acc[:n], log.sample_rate_hz)
+        df = f[1] - f[0]
+        axes[row, 0].semilogy(f, np.abs(X) ** 2 / 2 / df, lw=0.7, label="model (calibrated)")
+        axes[row, 0].semilogy(*ident.narrowband(df), lw=0.7, alpha=0.8, label="identified (Tables 5.1, 5.6)")
+        axes[row, 0].set(xlim=(0, 1000), ylim=(1e-4, None), ylabel="PSD ((m/s²)²/Hz)", title=c)
+        bands = ident.third_octave_rms(run.centres_hz)
+        x = np.arange(run.centres_hz.size)
+        axes[row, 1].bar(x - 0.2, run.band_rms, 0.4, label="model (calibrated)")
+        axes[row, 1].bar(x + 0.2, bands["rms_m_s2"], 0.4, label="identified")
+        axes[row, 1].set_xticks(x[::3], [f"{v:g}" for v in bands["nominal_hz"][::3]])
+        axes[row, 1].set(ylabel="band rms (m/s²)", title=f"{c}: one-third octaves")
+    axes[0, 0].legend(fontsize=7)
+    axes[0, 1].legend(fontsize=7)
+    axes[-1, 0].set_xlabel("frequency (Hz)")
+    axes[-1, 1].set_xlabel("band centre (Hz)")
+    return _save(fig, args, "tool_handle_spectra.png")
+
+
+def _save(fig, args, name: str) -> Path:
+    path = Path(args.figures) / name
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    return path
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("what", choices=("table", "push", "cycle", "spectrum", "all"))
+    ap.add_argument("--settle", type=float, default=1.0)
+    ap.add_argument("--duration", type=float, default=3.0)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--figures", default=str(ROOT / "docs" / "figures"))
+    args = ap.parse_args()
+    for what in ("table", "push", "cycle", "spectrum") if args.what == "all" else (args.what,):
+        out = {"table": table, "push": push, "cycle": cycle, "spectrum": spectrum}[what](args)
+        print(out, flush=True)
+
+
+if __name__ == "__main__":
+    main()
