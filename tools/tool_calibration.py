@@ -2,7 +2,7 @@
 """The calibrated chipping hammer against Table 5.1: the README table and figures ("Percussion tools: calibration").
 
 Usage: ``nice .venv/bin/python tools/tool_calibration.py {table,push,cycle,spectrum,all} [--settle 1] [--duration 3]
-[--workers 2] [--figures docs/figures]``
+[--workers 2] [--figures models_mjcf/chipping_hammer/figures]``
 
 - ``table``: the uncalibrated (``sds_max.toml``) and calibrated (``sds_max_calibrated.toml``) sets at the
   four Table 5.1 conditions, bent arm in its state at each push: a_rms (2.5-1000 Hz), a_hw, blow energy,
@@ -213,7 +213,7 @@ def main() -> None:
     ap.add_argument("--settle", type=float, default=1.0)
     ap.add_argument("--duration", type=float, default=3.0)
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--figures", default=str(ROOT / "docs" / "figures"))
+    ap.add_argument("--figures", default=str(ROOT / "models_mjcf" / "chipping_hammer" / "figures"))
     args = ap.parse_args()
     for what in ("table", "push", "cycle", "spectrum") if args.what == "all" else (args.what,):
         out = {"table": table, "push": push, "cycle": cycle, "spectrum": spectrum}[what](args)
