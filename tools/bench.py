@@ -385,9 +385,9 @@ def main(argv: list[str] | None = None) -> dict:
             log = bench_analyze.default_log(tmp / "analyze.mcap", 3.0 if q else 60.0)
             doc["analyze"] = bench_analyze.measure(log, tmp, 1 if q else 3)
         if want("sweep"):
-            doc["sweep"] = sweep_scaling(0.5 if q else 20.0, tmp)
+            doc["sweep"] = sweep_scaling(0.2 if q else 20.0, tmp)
         if want("coupled"):
-            doc["coupled"] = coupled_case(0.3 if q else 10.0, args.repeat, 0.2 if q else 4.0, tmp)
+            doc["coupled"] = coupled_case(0.15 if q else 10.0, args.repeat, 0.1 if q else 4.0, tmp)
         if want("fit"):
             doc["fit"] = fit_case()
     report(doc)
