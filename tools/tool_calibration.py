@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """The calibrated chipping hammer against Table 5.1: the README table and figures ("Percussion tools: calibration").
 
-Usage: ``nice .venv/bin/python tools/tool_calibration.py {table,push,cycle,spectrum,all} [--settle 1] [--duration 3]
-[--workers 2] [--figures models_mjcf/chipping_hammer/figures]``
+Usage: ``nice .venv/bin/python tools/tool_calibration.py {table,push,cycle,spectrum,scan,all} [--settle 1]
+[--duration 3] [--workers 2] [--figures models_mjcf/chipping_hammer/figures] [--set ...] [--grid ...]``
 
 - ``table``: the uncalibrated (``sds_max.toml``) and calibrated (``sds_max_calibrated.toml``) sets at the
   four Table 5.1 conditions, bent arm in its state at each push: a_rms (2.5-1000 Hz), a_hw, blow energy,
@@ -14,12 +14,17 @@ Usage: ``nice .venv/bin/python tools/tool_calibration.py {table,push,cycle,spect
   forces; ``tool_blow_cycle.png``.
 - ``spectrum``: the handle spectrum at the four conditions, narrowband and one-third-octave, model
   against the identified spectrum; ``tool_handle_spectra.png``.
+- ``scan``: the estimate (``sds_max.toml``) with the values of ``--set "SYM=VALUE;..."`` replaced, at the two
+  78 N conditions, over every combination of ``--grid "SYM=V1|V2|..."`` (repeatable): a_hw, a_rms, blow
+  energy and blows per turn at both speeds, the high/low a_hw ratio and how long the nose buffer stands open
+  (markdown). It maps where the mechanism can and cannot go (README, "Shortfalls").
 """
 
 from __future__ import annotations
 
 import argparse
 import tempfile
+import itertools
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
@@ -74,6 +79,57 @@ def table(args) -> str:
                 f"{s['a_hw_m_s2']:.2f} ({s['a_hw_m_s2'] / t.a_hw - 1:+.0%}) | {s['blow_energy_j']:.2f} | "
                 f"{s['impact_velocity_m_s']:.2f} | {s['blows_per_revolution']:.3f} |"
             )
+    return "\n".join(lines)
+
+
+def _scan_run(args):
+    from hav_sim import tool_fit
+
+    cond, replaced, settle, duration = args
+    return tool_fit.run_condition(cond, SETS["uncalibrated"], replaced, "bent_arm", settle, duration)
+
+
+def _assignments(text: str, sep: str) -> dict[str, list[str]]:
+    """``"A=1 mm;B=2 kg"`` (sep ``;``) or ``"A=1 mm|2 mm"`` (values split on ``|``) as name -> values."""
+    out = {}
+    for item in filter(None, (t.strip() for t in text.split(sep))):
+        name, _, values = item.partition("=")
+        if not values:
+            raise SystemExit(f"tool_calibration.py: {item!r} is not SYM=VALUE")
+        out[name.strip()] = [v.strip() for v in values.split("|")]
+    return out
+
+
+def scan(args) -> str:
+    spec = _spec()
+    fixed = {k: v[0] for k, v in _assignments(args.set or "", ";").items()}
+    grid = {}
+    for g in args.grid or []:
+        grid.update(_assignments(g, ";"))
+    combos = [dict(zip(grid, vals)) for vals in itertools.product(*grid.values())] or [{}]
+    names = ("low_speed_78N", "high_speed_78N")
+    jobs = [(spec.conditions[c], {**fixed, **combo}, args.settle, args.duration) for combo in combos for c in names]
+    with ProcessPoolExecutor(args.workers) as pool:
+        runs = list(pool.map(_scan_run, jobs))
+    head = " | ".join(grid) or "values"
+    lines = [
+        f"| {head} | low a_hw | low a_rms | low E (J) | low blows/turn | high a_hw | high a_rms | high E (J) "
+        "| high blows/turn | high buffer open | a_hw high/low |",
+        "|" + "---|" * (len(grid or [0]) + 10),
+    ]
+    for i, combo in enumerate(combos):
+        lo, hi = runs[2 * i], runs[2 * i + 1]
+        cells = " | ".join(combo.values()) or "the estimate"
+        if lo.failed or hi.failed:
+            lines.append(f"| {cells} | failed: {(lo.failed or hi.failed)[:60]} |")
+            continue
+        row = []
+        for r in (lo, hi):
+            s = r.summary()
+            row += [f"{s['a_hw_m_s2']:.2f}", f"{s['a_rms_m_s2']:.1f}", f"{s['blow_energy_j']:.1f}"]
+            row += [f"{s['blows_per_revolution']:.2f}"]
+        row.insert(8, f"{hi.buffer_open_fraction:.0%}")
+        lines.append(f"| {cells} | " + " | ".join(row) + f" | {hi.a_hw / lo.a_hw:.2f} |")
     return "\n".join(lines)
 
 
@@ -209,14 +265,16 @@ def _save(fig, args, name: str) -> Path:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("what", choices=("table", "push", "cycle", "spectrum", "all"))
+    ap.add_argument("what", choices=("table", "push", "cycle", "spectrum", "scan", "all"))
+    ap.add_argument("--set", default="", help='scan: values replaced in the estimate, "SYM=VALUE;..."')
+    ap.add_argument("--grid", action="append", help='scan: "SYM=V1|V2|..." (repeatable); every combination')
     ap.add_argument("--settle", type=float, default=1.0)
     ap.add_argument("--duration", type=float, default=3.0)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--figures", default=str(ROOT / "models_mjcf" / "chipping_hammer" / "figures"))
     args = ap.parse_args()
     for what in ("table", "push", "cycle", "spectrum") if args.what == "all" else (args.what,):
-        out = {"table": table, "push": push, "cycle": cycle, "spectrum": spectrum}[what](args)
+        out = {"table": table, "push": push, "cycle": cycle, "spectrum": spectrum, "scan": scan}[what](args)
         print(out, flush=True)
 
 
