@@ -49,6 +49,12 @@ USABLE_ERROR = 0.10
 ENERGY_RANGE_J = (3.0, 12.0)
 IMPACT_SPEED_RANGE_M_S = (6.0, 13.0)
 BLOWS_PER_TURN_TOLERANCE = 0.01
+#: The tool's mass (its bodies, the workpiece's anvil not counted), kg: the SDS-max class.
+TOOL_MASS_RANGE_KG = (5.5, 7.1)
+TOOL_MASSES = ("m_housing", "m_handle", "m_piston", "m_striker", "m_chisel")
+#: The penalty windows of blow energy and impact speed are this fraction inside the ranges
+#: above, so that a fitted point stays inside them with runs of other lengths (0.6 % apart).
+WINDOW_MARGIN = 0.01
 #: Weight of a physical-window violation (per unit log ratio outside the window).
 PENALTY_WEIGHT = 10.0
 #: Residual of each entry of a trial whose run failed (the cushion collapsed, it diverged).
@@ -99,6 +105,10 @@ class FitSpec:
     max_evaluations: int
     diff_step: float
     source: dict = field(default_factory=dict)
+    #: Where the search starts: subset symbol -> value text (the start file's, or the
+    #: spec's ``[optimizer.start_values]``), and the same in SI.
+    start_texts: dict[str, str] = field(default_factory=dict)
+    start_values: dict[str, float] = field(default_factory=dict)
 
 
 def spec_file(model: str = "chipping_hammer") -> Path:
@@ -201,6 +211,21 @@ def _subset(names, symbols: tuple[str, ...], bounds_table: dict, where: str) -> 
     return tuple(names)
 
 
+def _start_point(
+    table: dict, subset: tuple[str, ...], resolved: dict[str, params.Quantity], where: str
+) -> dict[str, params.Quantity]:
+    """The start of the search: the start file's values, those in ``table`` replaced (each of the subset)."""
+    out = {n: resolved[n] for n in subset}
+    for name, text in table.items():
+        if name not in subset:
+            raise HavSimError(f"{where}.{name}: not a fitted parameter (allowed: {', '.join(subset)})")
+        q = _quantity(f"{where}.{name}", text, resolved[name].quantity)
+        if not (math.isfinite(q.value) and q.value > 0):
+            raise validate.fail(f"{where}.{name}", text, "a positive finite value with its unit")
+        out[name] = q
+    return out
+
+
 def _bounds(table: dict, subset: tuple[str, ...], start: dict[str, params.Quantity], where: str):
     out = {}
     for name in subset:
@@ -268,6 +293,14 @@ def load_spec(
     for name, (lo, hi) in (bounds or {}).items():
         table[name] = {**table.get(name, {}), "lower": lo, "upper": hi}
     chosen = _subset(subset if subset is not None else opt.get("subset"), symbols, table, "--params")
+    # A start point given in the spec belongs to its own subset; another subset starts from the file.
+    own = subset is None and start is None
+    begin = _start_point(
+        _table(opt, "start_values", f"{where}: optimizer") if own else {},
+        chosen,
+        resolved,
+        f"{where}: optimizer.start_values",
+    )
     conditions = _conditions(doc, where)
     targets = _table(doc, "targets", where)
     return FitSpec(
@@ -279,7 +312,7 @@ def load_spec(
         calibrate=_names(targets.get("calibrate"), f"{where}: targets.calibrate", list(conditions)),
         predict=_names(targets.get("predict", list(conditions)), f"{where}: targets.predict", list(conditions)),
         subset=chosen,
-        bounds=_bounds(table, chosen, resolved, "bounds"),
+        bounds=_bounds(table, chosen, begin, "bounds"),
         weights=_weights(_table(doc, "weights", where), where),
         spectrum_band_hz=_band(targets.get("spectrum_band_hz", [20.0, 1000.0]), where),
         settle_s=validate.positive(f"{where}: run.settle_s", run.get("settle_s", 0.5), "s"),
@@ -289,6 +322,8 @@ def load_spec(
         ),
         diff_step=validate.positive(f"{where}: optimizer.diff_step", opt.get("diff_step", 0.03), maximum=0.5),
         source=_table(doc, "source", where),
+        start_texts={n: q.text for n, q in begin.items()},
+        start_values={n: q.value for n, q in begin.items()},
     )
 
 
@@ -519,11 +554,32 @@ def penalties(run: ConditionRun) -> np.ndarray:
     bpr = s.get("blows_per_revolution", 0.0)
     return PENALTY_WEIGHT * np.array(
         [
-            _window(s.get("energy_j_mean", 0.0), *ENERGY_RANGE_J),
-            _window(s.get("impact_velocity_m_s_mean", 0.0), *IMPACT_SPEED_RANGE_M_S),
+            _window(s.get("energy_j_mean", 0.0), *_inside(ENERGY_RANGE_J)),
+            _window(s.get("impact_velocity_m_s_mean", 0.0), *_inside(IMPACT_SPEED_RANGE_M_S)),
             _window(bpr, 1.0 - BLOWS_PER_TURN_TOLERANCE, 1.0 + BLOWS_PER_TURN_TOLERANCE),
         ]
     )
+
+
+def _inside(window: tuple[float, float]) -> tuple[float, float]:
+    return window[0] * (1.0 + WINDOW_MARGIN), window[1] * (1.0 - WINDOW_MARGIN)
+
+
+def tool_mass_kg(start: params.ParameterSet, values: dict[str, float]) -> float:
+    """The tool's mass (:data:`TOOL_MASSES`), kg: ``values`` (SI) replacing the start file's.
+
+    Examples
+    --------
+    >>> estimate = params.default_set("chipping_hammer")
+    >>> round(tool_mass_kg(estimate, {}), 3), round(tool_mass_kg(estimate, {"m_handle": 1.0}), 3)
+    (5.955, 6.605)
+    """
+    return float(sum(values.get(n, start.values[n].value) for n in TOOL_MASSES))
+
+
+def mass_penalty(start: params.ParameterSet, values: dict[str, float]) -> float:
+    """The tool-mass window (:data:`TOOL_MASS_RANGE_KG`) as a residual, weighted as the other penalties."""
+    return PENALTY_WEIGHT * _window(tool_mass_kg(start, values), *TOOL_MASS_RANGE_KG)
 
 
 def spectrum_mask(t: Target, band_hz: tuple[float, float]) -> np.ndarray:
@@ -669,6 +725,7 @@ class _Problem:
         spec = self.spec
         r = np.concatenate(
             [residuals(runs[c], self.targets[c], spec.weights, spec.spectrum_band_hz) for c in spec.calibrate]
+            + [[mass_penalty(spec.start, values)]]
         )
         trial = Trial(values, float(0.5 * r @ r), runs)
         self.trials.append(trial)
@@ -681,7 +738,9 @@ class _Problem:
         return min(self.trials, key=lambda t: t.cost)
 
 
-def _usable(runs: dict[str, ConditionRun], targets: dict[str, Target], band_hz) -> bool:
+def _usable(runs: dict[str, ConditionRun], targets: dict[str, Target], band_hz, mass_kg: float) -> bool:
+    if not TOOL_MASS_RANGE_KG[0] <= mass_kg <= TOOL_MASS_RANGE_KG[1]:
+        return False
     for c, run in runs.items():
         e = errors(run, targets[c], band_hz)
         if not in_window(run) or not abs(e["a_rms"]) <= USABLE_ERROR or not abs(e["a_hw"]) <= USABLE_ERROR:
@@ -706,7 +765,7 @@ def fit_tool(spec: FitSpec, workers: int = 2, progress=None) -> ToolFitResult:
     workers = validate.count("--workers", workers, 1, 64)
     with _pool(workers) as pool:
         problem = _Problem(spec, pool, progress)
-        start = {n: spec.start.values[n].value for n in spec.subset}
+        start = dict(spec.start_values)
         u0 = problem.u_of(start)
         problem(u0)
         status, message = -1, f"trial budget of {spec.max_evaluations} reached"
@@ -751,7 +810,7 @@ def _result(spec: FitSpec, problem: _Problem, start: dict, status: int, message:
         message=message,
         evaluations=len(problem.trials),
         failures=sum(any(r.failed for r in t.runs.values()) for t in problem.trials),
-        usable=_usable(best.runs, problem.targets, spec.spectrum_band_hz),
+        usable=_usable(best.runs, problem.targets, spec.spectrum_band_hz, tool_mass_kg(spec.start, best.values)),
         runs=best.runs,
         targets=problem.targets,
         history=[(t.values, t.cost) for t in problem.trials],
@@ -792,8 +851,12 @@ def summary(result: ToolFitResult) -> dict:
         "hand_arm": spec.hand_arm,
         "subset": list(spec.subset),
         "bounds": {n: {"lower": b.text[0], "upper": b.text[1], "why": b.why} for n, b in spec.bounds.items()},
-        "start_values": {n: spec.start.values[n].text for n in spec.subset},
+        "start_values": dict(spec.start_texts),
         "fitted_values": texts,
+        "tool_mass_kg": {
+            "start": tool_mass_kg(spec.start, spec.start_values),
+            "fitted": tool_mass_kg(spec.start, result.values),
+        },
         "optimizer": {
             "method": "scipy.optimize.least_squares (trf), u in [0, 1] log-uniform in the bounds, forward differences",
             "diff_step": spec.diff_step,
@@ -898,10 +961,13 @@ def text(result: ToolFitResult) -> str:
         f"{opt['max_evaluations']}, {opt['failed_trials']} failed; "
         f"cost {opt['cost']:.4g} (start {opt['start_cost']:.4g})",
         f"usable: {'yes' if opt['usable'] else 'no'} (a_rms and a_hw within {USABLE_ERROR:.0%} at every "
-        "calibration condition, inside the physical window)",
+        "calibration condition, inside the physical window and the tool-mass window)",
         "values:",
     ]
     lines += [f"  {n:10s} {doc['start_values'][n]:>14s} -> {v}" for n, v in doc["fitted_values"].items()]
+    m = doc["tool_mass_kg"]
+    lo, hi = TOOL_MASS_RANGE_KG
+    lines.append(f"tool mass: {m['start']:.3f} -> {m['fitted']:.3f} kg (window {lo:g}-{hi:g} kg)")
     lines.append("calibration conditions:")
     lines += [_row(c, f) for c, f in doc["calibration"].items()]
     if doc["predictions"]:

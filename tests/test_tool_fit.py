@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import doctest
 import math
+import re
 
 import numpy as np
 import pytest
@@ -29,9 +30,17 @@ def test_spec_as_shipped():
     # the 118 N conditions are predictions only
     assert not set(spec.calibrate) & set(spec.predict)
     assert all(spec.conditions[c].push_n == 78.0 for c in spec.calibrate)
+    assert set(spec.start_values) == set(spec.subset) == set(spec.start_texts)
     for name in spec.subset:
-        b, start = spec.bounds[name], spec.start.values[name].value
+        b, start = spec.bounds[name], spec.start_values[name]
         assert 0 < b.lower <= start <= b.upper and b.why
+        assert params.parse_quantity(name, spec.start_texts[name]).value == pytest.approx(start, rel=1e-12)
+    # a parameter the spec gives no start value starts from the start file
+    given = tool_fit.files.read_toml(tool_fit.spec_file(), "spec")[0]["optimizer"]["start_values"]
+    for name in set(spec.subset) - set(given):
+        assert spec.start_values[name] == spec.start.values[name].value
+    # another subset starts from the start file
+    assert tool_fit.load_spec(subset="L_charge").start_values["L_charge"] == spec.start.values["L_charge"].value
     # every parameter the spec bounds is one the tool model has
     doc = tool_fit.files.read_toml(tool_fit.spec_file(), "spec")[0]
     assert set(doc["bounds"]) <= set(tool_fit.tool_symbols())
@@ -70,6 +79,13 @@ def test_bad_calibration_input_is_one_line(kwargs, message):
     assert "\n" not in str(err.value)
 
 
+def _start_of(text: str, line: str) -> str:
+    """The spec with its start value of m_handle replaced by ``line``."""
+    out, n = re.subn(r'^m_handle = "[^"]*"$', line, text, flags=re.M)
+    assert n == 1
+    return out
+
+
 def test_bad_spec_files(tmp_path):
     good = tool_fit.spec_file().read_text()
     cases = {
@@ -81,6 +97,18 @@ def test_bad_spec_files(tmp_path):
         ),
         "bad band": (good.replace("[20.0, 1000.0]", "[1000.0, 20.0]"), "targets.spectrum_band_hz"),
         "bad push": (good.replace("push_n = 118.0", "push_n = -118.0", 1), r"conditions.low_speed_118N.push_n"),
+        "start of an unfitted parameter": (
+            _start_of(good, 'm_handle = "1.8 kg"\nk_impact = "6e7 N/m"'),
+            r"optimizer.start_values.k_impact: not a fitted parameter \(allowed: L_charge, ",
+        ),
+        "start of the wrong kind": (
+            _start_of(good, 'm_handle = "1.8 mm"'),
+            "'1.8 mm' is a length; the parameter is a mass",
+        ),
+        "start outside its bounds": (
+            _start_of(good, 'm_handle = "3 kg"'),
+            r"bounds.m_handle: the start value 3 kg lies outside \[0.35 kg, 2.5 kg\]",
+        ),
     }
     for name, (textual, message) in cases.items():
         path = tmp_path / f"{name.replace(' ', '_')}.toml"
@@ -127,16 +155,28 @@ def test_residuals_are_weighted_log_ratios():
 
 def test_physical_window_penalties():
     assert np.all(tool_fit.penalties(_run(1, 1, [])) == 0.0)
+    # the energy and speed windows sit 1 % inside the ranges (3-12 J, 6-13 m/s)
     weak = tool_fit.penalties(_run(1, 1, [], energy_j_mean=1.5))
-    assert weak[0] == pytest.approx(tool_fit.PENALTY_WEIGHT * math.log(2.0)) and weak[1:].sum() == 0
+    assert weak[0] == pytest.approx(tool_fit.PENALTY_WEIGHT * math.log(3.03 / 1.5)) and weak[1:].sum() == 0
+    assert tool_fit.penalties(_run(1, 1, [], energy_j_mean=3.02))[0] > 0
+    assert tool_fit.penalties(_run(1, 1, [], energy_j_mean=3.04))[0] == 0
     fast = tool_fit.penalties(_run(1, 1, [], impact_velocity_m_s_mean=14.3))
-    assert fast[1] == pytest.approx(tool_fit.PENALTY_WEIGHT * math.log(14.3 / 13.0))
+    assert fast[1] == pytest.approx(tool_fit.PENALTY_WEIGHT * math.log(14.3 / 12.87))
     double = tool_fit.penalties(_run(1, 1, [], blows_per_revolution=2.0))
     assert double[2] == pytest.approx(tool_fit.PENALTY_WEIGHT * math.log(2.0 / 1.01))
     failed = tool_fit.ConditionRun(tool_fit.Condition("x", 1830.0, 78.0), failed="the air cushion collapsed")
     t = tool_fit.Target("x", 20.0, 5.0, metrics.third_octave_centers(10.0, 1000.0), np.ones(21))
     assert np.all(tool_fit.residuals(failed, t, {"a_rms": 1, "a_hw": 1, "spectrum": 1}, (20, 1000)) == 3.0)
     assert not tool_fit.in_window(failed)
+
+
+def test_tool_mass_window():
+    """The estimate's bodies (README: 4.9 + 0.35 + 0.05 + 0.105 + 0.55 kg) and the window 5.5-7.1 kg."""
+    estimate = params.load(PARAMS / "sds_max.toml")
+    assert tool_fit.tool_mass_kg(estimate, {}) == pytest.approx(5.955, abs=1e-12)
+    assert tool_fit.mass_penalty(estimate, {}) == 0.0
+    heavy = {"m_housing": 4.5, "m_handle": 2.4}  # 4.5 + 2.4 + 0.05 + 0.105 + 0.55 = 7.605 kg
+    assert tool_fit.mass_penalty(estimate, heavy) == pytest.approx(tool_fit.PENALTY_WEIGHT * math.log(7.605 / 7.1))
 
 
 def test_handle_bands_of_known_lines():
@@ -169,7 +209,7 @@ def test_shipped_calibrated_file_and_its_provenance():
         value = ps.values[name].value
         assert spec.bounds[name].lower <= value <= spec.bounds[name].upper
         assert params.parse_quantity(name, cal["fitted_values"][name]).value == pytest.approx(value, rel=1e-7)
-        assert cal["start_values"][name] == start.values[name].text
+        assert cal["start_values"][name] == spec.start_texts[name]
     # what was not fitted is the engineering estimate's
     for name in set(start.values) - set(spec.subset):
         assert ps.values[name].value == start.values[name].value, name

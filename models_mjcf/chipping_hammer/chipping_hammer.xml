@@ -54,7 +54,9 @@
 
   <worldbody>
     <light name="key" pos="0.5 -1 2.5" dir="-0.2 0.4 -1"/>
-    <!-- Main handle: the surface the hand grips. -->
+    <!-- Main handle: the surface the hand grips. Its mass is the body the hand holds: the handle
+         alone on a stiff housing, or with the motor housing it is moulded to (the calibrated set:
+         the housing's first axial mode then lies in handle_mount). -->
     <body name="grip" pos="0.36 -0.19 1.215">
       <joint name="grip_z" class="tool_slide"/>
       <inertial pos="0 0 0" mass="0.35" diaginertia="2e-4 2e-4 2e-4"/>
@@ -98,7 +100,8 @@
   </worldbody>
 
   <tendon>
-    <!-- Handle on the housing (rigid handle: the mount's own stiffness; an isolator: params). -->
+    <!-- Handle on the housing (rigid handle: the mount's own stiffness; the joint of motor housing
+         and gear case when the held body includes the motor housing; an isolator: params). -->
     <fixed name="handle_mount" class="tool_link" stiffness="1e7" damping="400">
       <joint joint="grip_z" coef="1"/>
       <joint joint="housing_z" coef="-1"/>
