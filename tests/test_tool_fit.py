@@ -218,3 +218,41 @@ def test_shipped_calibrated_file_and_its_provenance():
         t = tool_fit.target(c)
         assert f["a_hw_target_m_s2"] == pytest.approx(t.a_hw) and f["a_rms_target_m_s2"] == pytest.approx(t.a_rms)
         assert f["a_hw_error"] == pytest.approx(f["a_hw_m_s2"] / t.a_hw - 1.0)
+
+
+def test_report_of_a_fit_states_values_mass_and_stop_reason():
+    """text() and summary() of a result built from known runs (no simulation)."""
+    spec = tool_fit.load_spec(subset="m_handle,k_mount")
+    values = {"m_handle": 1.0, "k_mount": 1e6}
+    targets = {c: tool_fit.target(c) for c in spec.calibrate}
+    stats = {"energy_j_mean": 5.0, "impact_velocity_m_s_mean": 9.0, "blows_per_revolution": 1.0}
+    runs = {
+        c: tool_fit.ConditionRun(
+            spec.conditions[c], 20.0, 20.0, 5.0, t.centres_hz, np.ones(t.centres_hz.size), dict(stats)
+        )
+        for c, t in targets.items()
+    }
+    result = tool_fit.ToolFitResult(
+        spec=spec,
+        values=values,
+        start=dict(spec.start_values),
+        parameter_set=params.with_values(spec.start, tool_fit.value_texts(spec.start, values), "fit-tool"),
+        cost=0.5,
+        start_cost=1.0,
+        status=-1,
+        message="trial budget of 2 reached",
+        evaluations=2,
+        failures=0,
+        usable=False,
+        runs=runs,
+        targets=targets,
+    )
+    doc = tool_fit.summary(result)
+    # the estimate's bodies weigh 5.955 kg; a 1.0 kg held body for the 0.35 kg handle: 6.605 kg
+    assert doc["tool_mass_kg"] == pytest.approx({"start": 5.955, "fitted": 6.605}, abs=1e-12)
+    assert doc["start_values"] == {"m_handle": "0.35 kg", "k_mount": "1e7 N/m"}
+    text = tool_fit.text(result)
+    assert "tool mass: 5.955 -> 6.605 kg (window 5.5-7.1 kg)" in text
+    assert "trial budget of 2 reached" in text and "usable: no" in text
+    t = tool_fit.target("low_speed_78N")
+    assert doc["calibration"]["low_speed_78N"]["a_hw_error"] == pytest.approx(5.0 / t.a_hw - 1.0)
