@@ -20,6 +20,32 @@ from hav_sim import models, params
 
 ROOT = Path(__file__).resolve().parent.parent
 
+# The longest files first (CPU seconds on the 2-core VM, about: 155, 67, 55, 45, 42, 30, 28,
+# 25, 18, 16, 12, 11, 11, 11). `make test` hands whole files to three workers in collection
+# order, and a long file handed out last would run alone at the end.
+LONGEST_FIRST = (
+    "test_coupled_hammer.py",
+    "test_coupled_conditions.py",
+    "test_analysis.py",
+    "test_sweep.py",
+    "test_robustness.py",
+    "test_bench.py",
+    "test_plots_report.py",
+    "test_tool_calibration.py",
+    "test_identify.py",
+    "test_dask_loopback.py",
+    "test_sensitivity.py",
+    "test_excitation.py",
+    "test_mcap_log.py",
+    "test_sweep_tool.py",
+)
+
+
+def pytest_collection_modifyitems(config, items):
+    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: in-file order kept
+
+
 # MuJoCo coordinate (joint) -> thesis coordinate, per model.
 BENT_DOFS = {
     "finger_z": "z_f",
