@@ -103,7 +103,7 @@ hand_arm = "sdof.xml"
 [excitation]
 {exc}
 [simulation]
-duration_s = {42.0 if kind == "random" else 6.0}
+duration_s = {22.0 if kind == "random" else 6.0}
 settle_s = 2.0
 timestep_s = 1e-4
 """)

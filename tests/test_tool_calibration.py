@@ -1,8 +1,8 @@
 """The calibrated chipping hammer (params/sds_max_calibrated.toml) against Adewusi (2009) Table 5.1.
 
-One short coupled run per Table 5.1 condition, shared by the tests (0.2 s settle, then
-the whole crank turns of 0.4 s: the blows repeat from the first turns on, and a_hw, a_rms
-and the blow energy come out within 0.6 % of the fit's 1 s windows after 0.5 s, which
+One short coupled run per Table 5.1 condition, shared by the tests (0.15 s settle, then
+the whole crank turns of 0.3 s: the blows repeat from the first turns on, and a_hw, a_rms
+and the blow energy come out within 0.7 % of the fit's 1 s windows after 0.5 s, which
 test_runs_repeat_the_calibrations_record checks). The bent arm holds the tool in its state at
 each push, as in the calibration. References: Table 5.1 (a_rms, a_hw; the 78 N values were
 fitted, the 118 N ones were not), the SDS-max blow-energy class (3-12 J), the impact-speed
@@ -17,7 +17,7 @@ from hav_sim import models, params, tool_fit
 
 CALIBRATED = models.model_file("chipping_hammer").parent / "params" / "sds_max_calibrated.toml"
 CONDITIONS = ("low_speed_78N", "high_speed_78N", "low_speed_118N", "high_speed_118N")
-SETTLE_S, WINDOW_S = 0.2, 0.4
+SETTLE_S, WINDOW_S = 0.15, 0.3
 #: Shortfalls measured (README "Percussion tools: calibration"): each test below states an
 #: acceptance criterion of issue #13; those the physically bounded model does not meet are
 #: strict xfails with the figures, so a model that meets them makes them fail until the

@@ -359,7 +359,7 @@ def main(argv: list[str] | None = None) -> dict:
         "--json", default="logs/bench.json", metavar="PATH", help="write the figures here (default logs/bench.json)"
     )
     ap.add_argument(
-        "--duration", type=float, default=None, help="simulated seconds of the pipeline runs (default 60; quick 0.4)"
+        "--duration", type=float, default=None, help="simulated seconds of the pipeline runs (default 60; quick 0.25)"
     )
     ap.add_argument("--repeat", type=int, default=1, help="repetitions of the pipeline timings; the minimum is kept")
     ap.add_argument("--only", default="", help="comma-separated sections to run (default: all)")
@@ -367,7 +367,7 @@ def main(argv: list[str] | None = None) -> dict:
     only = set(filter(None, args.only.split(",")))
     want = lambda name: not only or name in only  # noqa: E731
     q = args.quick
-    duration = args.duration or (0.4 if q else 60.0)
+    duration = args.duration or (0.25 if q else 60.0)
     doc: dict = {"machine": machine(), "quick": q, "command": "tools/bench.py " + " ".join(argv or sys.argv[1:])}
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
