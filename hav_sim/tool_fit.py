@@ -53,7 +53,7 @@ BLOWS_PER_TURN_TOLERANCE = 0.01
 TOOL_MASS_RANGE_KG = (5.5, 7.1)
 TOOL_MASSES = ("m_housing", "m_handle", "m_piston", "m_striker", "m_chisel")
 #: The penalty windows of blow energy and impact speed are this fraction inside the ranges
-#: above, so that a fitted point stays inside them with runs of other lengths (0.6 % apart).
+#: above, so that a fitted point stays inside them with runs of other lengths (0.7 % apart).
 WINDOW_MARGIN = 0.01
 #: Weight of a physical-window violation (per unit log ratio outside the window).
 PENALTY_WEIGHT = 10.0
@@ -105,10 +105,14 @@ class FitSpec:
     max_evaluations: int
     diff_step: float
     source: dict = field(default_factory=dict)
-    #: Where the search starts: subset symbol -> value text (the start file's, or the
-    #: spec's ``[optimizer.start_values]``), and the same in SI.
-    start_texts: dict[str, str] = field(default_factory=dict)
-    start_values: dict[str, float] = field(default_factory=dict)
+    #: Where the search starts: subset symbol -> value (the start file's, or the spec's
+    #: ``[optimizer.start_values]``).
+    start_point: dict[str, params.Quantity] = field(default_factory=dict)
+
+    @property
+    def start_values(self) -> dict[str, float]:
+        """The start point in SI."""
+        return {n: q.value for n, q in self.start_point.items()}
 
 
 def spec_file(model: str = "chipping_hammer") -> Path:
@@ -219,10 +223,8 @@ def _start_point(
     for name, text in table.items():
         if name not in subset:
             raise HavSimError(f"{where}.{name}: not a fitted parameter (allowed: {', '.join(subset)})")
-        q = _quantity(f"{where}.{name}", text, resolved[name].quantity)
-        if not (math.isfinite(q.value) and q.value > 0):
-            raise validate.fail(f"{where}.{name}", text, "a positive finite value with its unit")
-        out[name] = q
+        # parse_quantity rejects non-finite values; the bounds check rejects any outside them
+        out[name] = _quantity(f"{where}.{name}", text, resolved[name].quantity)
     return out
 
 
@@ -322,8 +324,7 @@ def load_spec(
         ),
         diff_step=validate.positive(f"{where}: optimizer.diff_step", opt.get("diff_step", 0.03), maximum=0.5),
         source=_table(doc, "source", where),
-        start_texts={n: q.text for n, q in begin.items()},
-        start_values={n: q.value for n, q in begin.items()},
+        start_point=begin,
     )
 
 
@@ -851,7 +852,7 @@ def summary(result: ToolFitResult) -> dict:
         "hand_arm": spec.hand_arm,
         "subset": list(spec.subset),
         "bounds": {n: {"lower": b.text[0], "upper": b.text[1], "why": b.why} for n, b in spec.bounds.items()},
-        "start_values": dict(spec.start_texts),
+        "start_values": {n: q.text for n, q in spec.start_point.items()},
         "fitted_values": texts,
         "tool_mass_kg": {
             "start": tool_mass_kg(spec.start, spec.start_values),

@@ -95,6 +95,12 @@ def test_predicted_a_hw(runs, measured, c):
     assert abs(_error(runs, measured, c, "a_hw")) <= 0.20  # +61 % (low), +25 % (high)
 
 
+def test_push_lowers_a_hw_at_high_speed(runs):
+    """The feed force through the nose buffer and the hand-arm's state at the push (README)."""
+    drop = 1.0 - runs["high_speed_118N"].a_hw / runs["high_speed_78N"].a_hw
+    assert drop >= 0.045  # 5.2 % (Table 5.1: 26 %)
+
+
 @SHORTFALL
 @pytest.mark.parametrize("speed", ["low", "high"])
 def test_push_lowers_a_hw_by_ten_percent(runs, speed):

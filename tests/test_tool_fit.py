@@ -30,11 +30,11 @@ def test_spec_as_shipped():
     # the 118 N conditions are predictions only
     assert not set(spec.calibrate) & set(spec.predict)
     assert all(spec.conditions[c].push_n == 78.0 for c in spec.calibrate)
-    assert set(spec.start_values) == set(spec.subset) == set(spec.start_texts)
+    assert set(spec.start_point) == set(spec.subset)
     for name in spec.subset:
         b, start = spec.bounds[name], spec.start_values[name]
         assert 0 < b.lower <= start <= b.upper and b.why
-        assert params.parse_quantity(name, spec.start_texts[name]).value == pytest.approx(start, rel=1e-12)
+        assert params.parse_quantity(name, spec.start_point[name].text).value == pytest.approx(start, rel=1e-12)
     # a parameter the spec gives no start value starts from the start file
     given = tool_fit.files.read_toml(tool_fit.spec_file(), "spec")[0]["optimizer"]["start_values"]
     for name in set(spec.subset) - set(given):
@@ -104,6 +104,10 @@ def test_bad_spec_files(tmp_path):
         "start of the wrong kind": (
             _start_of(good, 'm_handle = "1.8 mm"'),
             "'1.8 mm' is a length; the parameter is a mass",
+        ),
+        "negative start": (
+            _start_of(good, 'm_handle = "-1 kg"'),
+            r"bounds.m_handle: the start value -1 kg lies outside",
         ),
         "start outside its bounds": (
             _start_of(good, 'm_handle = "3 kg"'),
@@ -209,7 +213,7 @@ def test_shipped_calibrated_file_and_its_provenance():
         value = ps.values[name].value
         assert spec.bounds[name].lower <= value <= spec.bounds[name].upper
         assert params.parse_quantity(name, cal["fitted_values"][name]).value == pytest.approx(value, rel=1e-7)
-        assert cal["start_values"][name] == spec.start_texts[name]
+        assert cal["start_values"][name] == spec.start_point[name].text
     # what was not fitted is the engineering estimate's
     for name in set(start.values) - set(spec.subset):
         assert ps.values[name].value == start.values[name].value, name
