@@ -2,7 +2,7 @@
 
 One short coupled run per Table 5.1 condition, shared by the tests (0.15 s settle, then
 the whole crank turns of 0.3 s: the blows repeat from the first turns on, and a_hw, a_rms
-and the blow energy come out within 0.7 % of the fit's 1 s windows after 0.5 s, which
+and the blow energy come out within 0.2 % of the fit's 1 s windows after 0.5 s, which
 test_runs_repeat_the_calibrations_record checks). The bent arm holds the tool in its state at
 each push, as in the calibration. References: Table 5.1 (a_rms, a_hw; the 78 N values were
 fitted, the 118 N ones were not), the SDS-max blow-energy class (3-12 J), the impact-speed
@@ -57,61 +57,61 @@ def test_one_blow_per_turn_in_the_blow_energy_class(runs):
         s = run.stats
         assert s["blows_per_revolution"] == pytest.approx(1.0, abs=0.01), c  # one blow per crank turn
         assert s["interval_s_cv"] < 0.05, c
-        assert 3.0 <= s["energy_j_mean"] <= 12.0, c  # 3.0-6.2 J
+        assert 3.0 <= s["energy_j_mean"] <= 12.0, c  # 3.3-6.2 J
         assert not any("idle port" in w or "retainer" in w for w in run.warnings), c
 
 
 def test_impact_speed(runs):
     for c, run in runs.items():
-        assert 6.0 <= run.stats["impact_velocity_m_s_mean"] <= 13.0, c  # 8.6-12.3 m/s
+        assert 6.0 <= run.stats["impact_velocity_m_s_mean"] <= 13.0, c  # 9.1-12.4 m/s
 
 
-def test_fitted_a_hw_at_high_speed(runs, measured):
-    assert abs(_error(runs, measured, "high_speed_78N", "a_hw")) <= 0.10  # -2.8 %
+@pytest.mark.parametrize(
+    "c",
+    [
+        "high_speed_78N",  # -4.9 %
+        pytest.param("low_speed_78N", marks=SHORTFALL),  # +12.7 %: 5.13 for 4.56 m/s^2, the recoil at the blow rate
+    ],
+)
+def test_fitted_a_hw(runs, measured, c):
+    assert abs(_error(runs, measured, c, "a_hw")) <= 0.10
 
 
-@SHORTFALL
-def test_fitted_a_hw_at_low_speed(runs, measured):
-    # +23 %: 5.61 for 4.56 m/s^2, the reciprocating piston's and striker's recoil at the blow rate
-    assert abs(_error(runs, measured, "low_speed_78N", "a_hw")) <= 0.10
-
-
-@SHORTFALL
-@pytest.mark.parametrize("c", ["low_speed_78N", "high_speed_78N"])
+@pytest.mark.parametrize(
+    "c",
+    [
+        "high_speed_78N",  # +2.3 %
+        # -21 %: with a_hw weighted twice, the fit trades the low speed's unweighted content
+        # (its 4th and 5th harmonics on the housing mode) against its a_hw
+        pytest.param("low_speed_78N", marks=SHORTFALL),
+    ],
+)
 def test_fitted_a_rms(runs, measured, c):
-    # -13 % (low), +11.5 % (high): with a_hw weighted twice, the fit splits the speed ratio's
-    # shortfall between the two speeds
     assert abs(_error(runs, measured, c, "a_rms")) <= 0.10
 
 
 @pytest.mark.parametrize("c", ["low_speed_118N", "high_speed_118N"])
 def test_predicted_a_rms(runs, measured, c):
-    assert abs(_error(runs, measured, c, "a_rms")) <= 0.20  # +19.1 % (low), +19.3 % (high)
+    assert abs(_error(runs, measured, c, "a_rms")) <= 0.20  # -16 % (low), -3.4 % (high)
 
 
-@SHORTFALL
-@pytest.mark.parametrize("c", ["low_speed_118N", "high_speed_118N"])
+@pytest.mark.parametrize(
+    "c",
+    [
+        "high_speed_118N",  # +10.3 %
+        pytest.param("low_speed_118N", marks=SHORTFALL),  # +21 %, the low speed's +12.7 % at 78 N carried on
+    ],
+)
 def test_predicted_a_hw(runs, measured, c):
-    assert abs(_error(runs, measured, c, "a_hw")) <= 0.20  # +61 % (low), +25 % (high)
+    assert abs(_error(runs, measured, c, "a_hw")) <= 0.20
 
 
-def test_push_lowers_a_hw_at_high_speed(runs):
-    """The feed force through the nose buffer and the hand-arm's state at the push (README)."""
-    drop = 1.0 - runs["high_speed_118N"].a_hw / runs["high_speed_78N"].a_hw
-    assert drop >= 0.045  # 5.2 % (Table 5.1: 26 %)
-
-
-@SHORTFALL
 @pytest.mark.parametrize("speed", ["low", "high"])
 def test_push_lowers_a_hw_by_ten_percent(runs, speed):
-    # high speed: 5.2 %; low speed: a_hw +9 % (the harder-pushed blows are 25 % stronger there)
+    """The nose buffer's damping grows with the push it carries (README, "What the push does")."""
+    # 10.1 % (low), 14.4 % (high); Table 5.1: 16 % and 26 %
     assert runs[f"{speed}_speed_118N"].a_hw <= 0.90 * runs[f"{speed}_speed_78N"].a_hw
 
 
-def test_speed_raises_a_hw(runs):
-    assert runs["high_speed_78N"].a_hw / runs["low_speed_78N"].a_hw >= 1.4  # 1.53 (Table 5.1: 1.94)
-
-
-@SHORTFALL
 def test_speed_raises_a_hw_as_measured(runs):
-    assert runs["high_speed_78N"].a_hw / runs["low_speed_78N"].a_hw >= 1.6
+    assert runs["high_speed_78N"].a_hw / runs["low_speed_78N"].a_hw >= 1.6  # 1.64 (Table 5.1: 1.94)
