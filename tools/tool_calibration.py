@@ -8,8 +8,8 @@ Usage: ``nice .venv/bin/python tools/tool_calibration.py {table,push,cycle,spect
   four Table 5.1 conditions, bent arm in its state at each push: a_rms (2.5-1000 Hz), a_hw, blow energy,
   impact speed, blows per crank turn, with the measured values (markdown).
 - ``push``: the calibrated set from 58 to 138 N push at both speeds: a_hw against the push, with the
-  mechanism's internal quantities (the nose buffer's mean compression, which sets where the striker meets
-  the chisel, and the blow energy); ``tool_push_effect.png``.
+  mechanism's internal quantities (the nose buffer's mean load, which its damping grows with, and the
+  blow energy); ``tool_push_effect.png``.
 - ``cycle``: two blow cycles at high speed and 78 N: piston, striker, cushion pressure, impact and buffer
   forces; ``tool_blow_cycle.png``.
 - ``spectrum``: the handle spectrum at the four conditions, narrowband and one-third-octave, model
@@ -133,12 +133,12 @@ def scan(args) -> str:
     return "\n".join(lines)
 
 
-def _buffer_compression_mm(log_path: Path, settle: float, k_buffer: float) -> float:
+def _buffer_load_n(log_path: Path, settle: float) -> float:
+    """The nose buffer's mean load (N): what its contact law's damping grows with (README)."""
     from hav_sim import mcap_log
 
     log = mcap_log.read_log(log_path, channels=lambda n: n == "buffer_force_n")
-    force = log.channels["buffer_force_n"][int(settle * log.sample_rate_hz) :]
-    return 1e3 * float(np.mean(force)) / k_buffer  # a linear spring: mean compression = mean force / k
+    return float(np.mean(log.channels["buffer_force_n"][int(settle * log.sample_rate_hz) :]))
 
 
 def _tool_warnings(run) -> list[str]:
@@ -160,7 +160,8 @@ def push(args) -> Path:
             for p in PUSHES
         ]
         runs = _runs(jobs, args.workers)
-        comp = [_buffer_compression_mm(log, args.settle, k_buffer) for _, log in runs]
+        load = np.array([_buffer_load_n(log, args.settle) for _, log in runs])
+    comp = 1e3 * load / k_buffer  # a linear spring: mean compression = mean force / k
     fig = Figure(figsize=(9, 3.6), layout="constrained")
     ax, ax2 = fig.subplots(1, 2)
     ax3 = ax2.twinx()
@@ -170,21 +171,25 @@ def push(args) -> Path:
         (line,) = ax.plot(PUSHES, a_hw, "o-", label=f"model, {label}")
         measured = [tool_fit.target(f"{'low' if s < 2000 else 'high'}_speed_{p}N").a_hw for p in (78, 118)]
         ax.plot([78, 118], measured, "s--", color=line.get_color(), mfc="none", label=f"Table 5.1, {label}")
-        ax2.plot(PUSHES, comp[sel], "o-", color=line.get_color(), label=f"buffer compression, {label}")
+        ax2.plot(PUSHES, load[sel], "o-", color=line.get_color(), label=f"load on the nose buffer, {label}")
         warned = [(p, r.a_hw) for p, (r, _) in zip(PUSHES, runs[sel]) if _tool_warnings(r)]
         if warned:
             ax.plot(*zip(*warned), "kx", ms=9, label="operating warning (e.g. the tool lifts off)" if i else None)
         ax3.plot(PUSHES, [r.stats.get("energy_j_mean", np.nan) for r, _ in runs[sel]], "^:", color=line.get_color())
-    for (r, _), c in zip(runs, comp):
+    for (r, _), c, f in zip(runs, comp, load):
         e, v = r.stats.get("energy_j_mean", np.nan), r.stats.get("impact_velocity_m_s_mean", np.nan)
         print(
             f"{r.condition.blows_per_min:g}/min {r.condition.push_n:g} N: a_hw {r.a_hw:.2f} m/s², a_rms {r.a_rms:.2f}, "
-            f"buffer {c:.2f} mm (open {r.buffer_open_fraction:.1%}), blow {e:.2f} J at {v:.2f} m/s; "
+            f"buffer {f:.1f} N, {c:.2f} mm (open {r.buffer_open_fraction:.1%}), blow {e:.2f} J at {v:.2f} m/s; "
             + ("; ".join(_tool_warnings(r)) or "no warning")
         )
     ax.set(xlabel="push force (N)", ylabel="handle a_hw (m/s²)", title="a_hw against push (bent arm at each push)")
     ax.legend(fontsize=7)
-    ax2.set(xlabel="push force (N)", ylabel="mean nose-buffer compression (mm), o", title="the mechanism")
+    ax2.set(
+        xlabel="push force (N)",
+        ylabel="mean load on the nose buffer (N), o",
+        title="the mechanism: the ring's damping grows with its load",
+    )
     ax3.set_ylabel("blow energy (J), triangles")
     ax2.legend(fontsize=7, loc="upper left")
     return _save(fig, args, "tool_push_effect.png")
