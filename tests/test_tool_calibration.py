@@ -115,3 +115,23 @@ def test_push_lowers_a_hw_by_ten_percent(runs, speed):
 
 def test_speed_raises_a_hw_as_measured(runs):
     assert runs["high_speed_78N"].a_hw / runs["low_speed_78N"].a_hw >= 1.6  # 1.64 (Table 5.1: 1.94)
+
+
+def test_the_push_effect_and_speed_ratio_are_the_rings_damping(runs):
+    """The calibrated set with the estimate's resilient ring (restitution 0.3) loses them.
+
+    The README names the mechanism: the ring's contact damping grows with its load. With a
+    resilient ring and nothing else changed, the low-speed push drop falls from 10.1 % to
+    4.3 % and the speed ratio from 1.64 to 1.41, while the low-speed a_hw rises 21 %.
+    """
+    spec = tool_fit.load_spec()
+    resilient = {
+        c: tool_fit.run_condition(
+            spec.conditions[c], CALIBRATED, {"e_buffer": "0.3 1"}, spec.hand_arm, SETTLE_S, WINDOW_S
+        )
+        for c in ("low_speed_78N", "low_speed_118N", "high_speed_78N")
+    }
+    drop = 1.0 - resilient["low_speed_118N"].a_hw / resilient["low_speed_78N"].a_hw
+    assert drop < 0.06  # 4.3 %
+    assert resilient["high_speed_78N"].a_hw / resilient["low_speed_78N"].a_hw < 1.5  # 1.41
+    assert resilient["low_speed_78N"].a_hw > 1.15 * runs["low_speed_78N"].a_hw  # 6.21 against 5.13 m/s^2
