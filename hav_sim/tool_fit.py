@@ -194,10 +194,13 @@ def parse_bound(name: str, lower, upper, start: params.Quantity, why: str = "", 
     return Bound(lo.value, hi.value, (str(lower), str(upper)), str(why))
 
 
+def _annotations(model: str) -> conventions.Annotations:
+    return conventions.parse(mujoco.MjSpec.from_file(str(models.model_file(model))))
+
+
 def tool_symbols(model: str = "chipping_hammer") -> tuple[str, ...]:
     """The parameter symbols a tool model declares (``hav:param``)."""
-    ann = conventions.parse(mujoco.MjSpec.from_file(str(models.model_file(model))))
-    return tuple(ann.params)
+    return tuple(_annotations(model).params)
 
 
 def _subset(names, symbols: tuple[str, ...], bounds_table: dict, where: str) -> tuple[str, ...]:
@@ -289,8 +292,9 @@ def load_spec(
         raise validate.fail(f"{where}: selection.model", model, ", ".join(models.TOOL_MODELS))
     start_path = Path(start) if start is not None else path.parent / str(sel.get("start", "params/sds_max.toml"))
     start_ps = params.load(start_path)
-    symbols = tool_symbols(model)
-    resolved = params.resolve(start_ps, conventions.parse(mujoco.MjSpec.from_file(str(models.model_file(model)))))
+    ann = _annotations(model)  # one parse of the model gives its symbols and the start's values
+    symbols = tuple(ann.params)
+    resolved = params.resolve(start_ps, ann)
     table = dict(_table(doc, "bounds", where))
     for name, (lo, hi) in (bounds or {}).items():
         table[name] = {**table.get(name, {}), "lower": lo, "upper": hi}
