@@ -592,18 +592,22 @@ def spectrum_mask(t: Target, band_hz: tuple[float, float]) -> np.ndarray:
     return (t.centres_hz >= band_hz[0]) & (t.centres_hz <= band_hz[1])
 
 
+def _band_ratios(run: ConditionRun, t: Target, band_hz: tuple[float, float]) -> np.ndarray:
+    """(model + e) / (target + e) of each band within ``band_hz``, e = :data:`SPECTRUM_FLOOR` x a_rms."""
+    mask, floor = spectrum_mask(t, band_hz), SPECTRUM_FLOOR * t.a_rms
+    return (run.band_rms[mask] + floor) / (t.band_rms[mask] + floor)
+
+
 def residuals(run: ConditionRun, t: Target, weights: dict[str, float], band_hz: tuple[float, float]) -> np.ndarray:
     """Weighted log-ratio residuals of one condition: a_rms, a_hw, band levels, then the penalties.
 
     The band levels share the weight ``spectrum`` (each band ``sqrt(spectrum / n)``), so the
     spectrum as a whole counts like one overall value however many bands it has.
     """
-    mask = spectrum_mask(t, band_hz)
-    n = int(mask.sum())
+    n = int(spectrum_mask(t, band_hz).sum())
     if run.failed:
         return np.full(2 + n + 3, FAILED_RESIDUAL)
-    floor = SPECTRUM_FLOOR * t.a_rms
-    bands = np.log((run.band_rms[mask] + floor) / (t.band_rms[mask] + floor))
+    bands = np.log(_band_ratios(run, t, band_hz))
     return np.concatenate(
         [
             [weights["a_rms"] * math.log(run.a_rms / t.a_rms), weights["a_hw"] * math.log(run.a_hw / t.a_hw)],
@@ -617,8 +621,7 @@ def errors(run: ConditionRun, t: Target, band_hz: tuple[float, float]) -> dict[s
     """Relative errors of a_rms and a_hw, and the rms band-level error (dB) within ``band_hz``."""
     if run.failed:
         return {"a_rms": math.nan, "a_hw": math.nan, "spectrum_db": math.nan}
-    mask, floor = spectrum_mask(t, band_hz), SPECTRUM_FLOOR * t.a_rms
-    db = 20.0 * np.log10((run.band_rms[mask] + floor) / (t.band_rms[mask] + floor))
+    db = 20.0 * np.log10(_band_ratios(run, t, band_hz))
     return {
         "a_rms": run.a_rms / t.a_rms - 1.0,
         "a_hw": run.a_hw / t.a_hw - 1.0,
