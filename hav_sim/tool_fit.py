@@ -708,11 +708,8 @@ class _Problem:
     def u_of(self, values: dict[str, float]) -> np.ndarray:
         return np.array([(math.log(values[n]) - lo) / s for n, lo, s in zip(self.spec.subset, self.lo, self.span)])
 
-    def runs(self, values: dict[str, float]) -> dict[str, ConditionRun]:
-        """Run ``values`` at the given conditions (in parallel when there is a pool)."""
-        return self.run_at(values, self.spec.calibrate)
-
     def run_at(self, values: dict[str, float], names) -> dict[str, ConditionRun]:
+        """Run ``values`` at the conditions ``names`` (in parallel when there is a pool)."""
         spec = self.spec
         texts = value_texts(spec.start, values)
         tasks = [
@@ -729,7 +726,7 @@ class _Problem:
         if len(self.trials) >= self.spec.max_evaluations:
             raise _Budget
         values = self.values(u)
-        runs = self.runs(values)
+        runs = self.run_at(values, self.spec.calibrate)
         spec = self.spec
         r = np.concatenate(
             [residuals(runs[c], self.targets[c], spec.weights, spec.spectrum_band_hz) for c in spec.calibrate]
