@@ -6,7 +6,7 @@ and caches the copy. Each callback reads its whole configuration from the progra
 :func:`hav_sim.tool.program` writes into ``mjData.userdata``, so one compiled copy
 serves every tool model.
 
-``passive(m, d)`` (``mjcb_passive``) adds the gas, crank and contact forces at every
+``passive(m, d)`` (``mjcb_passive``) adds the gas, crank, contact and friction forces at every
 RK4 stage and writes each element's power into the program's rate slots;
 ``act_dyn(m, d, id)`` (``mjcb_act_dyn``) returns those powers as the activation rates of
 the model's user-dynamics accumulator actuators, so that MuJoCo's RK4 integrates the
@@ -23,6 +23,7 @@ from numba.extending import intrinsic
 
 from hav_sim.tool import KERNEL_CONTACT as CONTACT
 from hav_sim.tool import KERNEL_CRANK as CRANK
+from hav_sim.tool import KERNEL_FRICTION as FRICTION
 from hav_sim.tool import KERNEL_GAS as GAS
 from hav_sim.tool import KERNEL_HEADER
 from hav_sim.tool import KERNEL_MAGIC as MAGIC
@@ -144,6 +145,15 @@ def _contact(ud, i, L, Ld, act, rates, first):
     return f
 
 
+@njit(cache=True)
+def _friction(ud, i, Ld, rates):
+    """Regularized dry friction: [FRICTION, len, tid, force, slip, loss_slot, nterms, terms...]."""
+    v = Ld[int(ud[i + 2])]
+    f = -ud[i + 3] * math.tanh(v / ud[i + 4])
+    ud[rates + int(ud[i + 5])] = -f * v
+    return f
+
+
 @cfunc(types.void(types.intp, types.intp), cache=True, nopython=True)
 def passive(m, d):
     if _word(d + OFF_USERDATA) == 0:
@@ -171,6 +181,9 @@ def passive(m, d):
         elif kind == CONTACT:
             f = _contact(ud, i, L, Ld, act, rates, first)
             _apply(ud, i + 9, qfrc, f)
+        elif kind == FRICTION:
+            f = _friction(ud, i, Ld, rates)
+            _apply(ud, i + 6, qfrc, f)
         else:
             c = ud[i + 3]
             v = Ld[int(ud[i + 2])]

@@ -125,7 +125,7 @@ def accumulator_names(model: mujoco.MjModel) -> list[str]:
     """Names of the ledger and discrete-state activations a tool model needs, in act order."""
     els = tool.elements(model)
     names = ["motor_work"]
-    names += [f"loss:{e.tendon}" for e in els if e.kind in ("crank", "restitution")]
+    names += [f"loss:{e.tendon}" for e in els if e.kind in ("crank", "restitution", "friction")]
     names += [
         f"loss:{mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_TENDON, i)}"
         for i in range(model.ntendon)
@@ -365,7 +365,7 @@ LOSS_DESCRIPTIONS = {
     "impact": "dissipated at the striker-chisel face, cumulative",
     "absorber": "dissipated in the absorber (tip contact + ball column), cumulative",
     "hand_arm": "dissipated in the hand-arm, cumulative",
-    "tool": "dissipated in the tool (mount, buffer, retainer, drive train), cumulative",
+    "tool": "dissipated in the tool (mount, buffer, retainer, drive train, seal and guide friction), cumulative",
 }
 
 

@@ -45,6 +45,7 @@ from hav_sim.files import parse_toml
 #: Accepted unit strings: unit -> (quantity, factor to SI).
 UNITS: dict[str, tuple[str, float]] = {
     "kg": ("mass", 1.0),
+    "N": ("force", 1.0),
     "g": ("mass", 1e-3),
     "N*s/m": ("damping", 1.0),
     "Ns/m": ("damping", 1.0),
@@ -66,6 +67,10 @@ UNITS: dict[str, tuple[str, float]] = {
     "mm^2": ("area", 1e-6),
     "1": ("dimensionless", 1.0),
 }
+
+#: Quantities that may be zero: a dry-friction force of 0 N is a contact without friction.
+#: Every other parameter (a mass, a stiffness, a damping, ...) must be positive.
+MAY_BE_ZERO = frozenset({"force"})
 
 BASES = ("dpmi", "transmissibility", "combined")
 #: The hand forces of the thesis's reference identifications (Tables 4.4 and 4.7), N.
@@ -377,9 +382,14 @@ def resolve(ps: ParameterSet, ann: Annotations) -> dict[str, Quantity]:
             f"{ps.path.name}: parameters.{missing[0]} is missing (model {ps.model!r} needs {', '.join(ann.params)})"
         )
     for symbol, q in values.items():
-        if q.value <= 0:
-            raise HavSimError(f"{ps.path.name}: parameters.{symbol} must be positive, got {q.text!r}")
+        if not _admissible(q):
+            sign = "non-negative" if q.quantity in MAY_BE_ZERO else "positive"
+            raise HavSimError(f"{ps.path.name}: parameters.{symbol} must be {sign}, got {q.text!r}")
     return values
+
+
+def _admissible(q: Quantity) -> bool:
+    return q.value > 0 or (q.value == 0 and q.quantity in MAY_BE_ZERO)
 
 
 def apply(spec: mujoco.MjSpec, ps: ParameterSet, ann: Annotations) -> dict[str, float]:
@@ -538,10 +548,11 @@ e.g. '500 N*s/m' (units: N*s/m, Ns/m))
             raise validate.fail(field_name, symbol, f"a parameter of {ps.model}: {', '.join(values)}")
         old = ps.values[symbol]
         units = ", ".join(u for u, (q, _) in UNITS.items() if q == old.quantity)
-        allowed = f"a positive {old.quantity} with its unit, e.g. {old.text!r} (units: {units})"
+        sign = "non-negative" if old.quantity in MAY_BE_ZERO else "positive"
+        allowed = f"a {sign} {old.quantity} with its unit, e.g. {old.text!r} (units: {units})"
         words = text.split() if isinstance(text, str) else []
         new = parse_quantity(field_name, text) if len(words) == 2 and words[1] in UNITS else None
-        if new is None or new.quantity != old.quantity or new.value <= 0:
+        if new is None or new.quantity != old.quantity or not _admissible(new):
             raise validate.fail(field_name, text, allowed)
         values[symbol] = new
     source = {**ps.source, "derivation": {"kind": "overridden", "base": ps.path.name, "values": dict(texts)}}

@@ -604,21 +604,29 @@ def tool_timestep(dm: DrivenModel, output_rate_hz: float) -> tuple[float, str]:
     pi sqrt(mu / k) (half a period of the contact spring with the reduced mass mu of the
     parts it joins). The step is the largest h = 1 / (n output_rate_hz), n whole, with at
     least :data:`CONTACT_STEPS` steps per contact time of the stiffest contact and at most
-    half the RK4 stability limit.
+    half the RK4 stability limit, of the free system and of the steepest dry friction
+    (below its slip speed a friction is a damper of slope F / v_slip, which the free
+    system's eigenvalues do not hold).
     """
     inv_mass = np.linalg.inv(dm.mass)
-    times = {}
+    times, slopes = {}, {}
     for e in dm.tool.elements:
+        row = np.zeros(dm.model.nv)
+        row[e.dofs] = e.coefs
         if e.kind == "restitution":
-            row = np.zeros(dm.model.nv)
-            row[e.dofs] = e.coefs
             times[e.tendon] = np.pi * np.sqrt(1.0 / float(row @ inv_mass @ row) / e.params[1])
+        elif e.kind == "friction" and e.params[0] > 0:
+            slopes[e.tendon] = e.params[0] / e.params[1] * float(row @ inv_mass @ row)
     stiffest = min(times, key=times.get)
     limits = {"contact": times[stiffest] / CONTACT_STEPS, "stability": 0.5 * stability_limit(dm)}
     detail = {
         "contact": f"{CONTACT_STEPS} steps per {times[stiffest] * 1e6:.4g} us contact of {stiffest}",
         "stability": f"half the RK4 stability limit {2 * limits['stability']:.3g} s",
     }
+    if slopes:
+        steepest = max(slopes, key=slopes.get)
+        limits["friction"] = 0.5 * _STABILITY[dm.integrator] / slopes[steepest]
+        detail["friction"] = f"half the RK4 stability limit of the friction of {steepest}"
     return _step_within(limits, detail, output_rate_hz)
 
 

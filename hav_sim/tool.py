@@ -25,6 +25,12 @@ A tool model (``models_mjcf/chipping_hammer``) declares them on fixed tendons:
     a hysteretic damping force k d chi d'/v_in (:func:`hysteresis_factor`), acting only
     while the contact is closed and never pulling, where v_in is the closing speed at
     the onset of that contact.
+``<numeric name="hav:friction:TENDON" data="F V_SLIP"/>``
+    Dry (Coulomb) friction of a sliding seal or guide, along the tendon: a force
+    -F tanh(v / V_SLIP) against its velocity v, F (N) the sliding force. The tanh
+    regularizes the stick: below V_SLIP (m/s) the force falls smoothly to zero, which an
+    explicit integrator needs (a true stick-slip switch is a discontinuity RK4 cannot
+    step across to its order). F = 0 is no friction.
 
 The compiled kernel (:mod:`hav_sim._tool_kernel`, run by :mod:`hav_sim.native`) adds
 these forces inside MuJoCo's passive-force callback, so that they are evaluated at every
@@ -52,6 +58,8 @@ MIN_VOLUME_RATIO = 0.05
 #: Closing speeds below this (m/s) are taken as this when scaling contact damping: a
 #: contact that settles (a resting chisel) would otherwise get an unbounded damper.
 MIN_CLOSING_SPEED = 0.5
+#: Largest friction slip speed (m/s): a wider regularization is viscous damping, not dry friction.
+MAX_SLIP_SPEED = 0.1
 
 
 def crank_offset(theta, r: float, l: float):
@@ -167,7 +175,7 @@ def hysteresis_factor(e: float) -> float:
 class Element:
     """One callback element bound to a tendon of the compiled model."""
 
-    kind: str  # gas, crank or contact
+    kind: str  # gas, crank, restitution, friction or vent
     tendon: str
     tid: int
     params: tuple
@@ -182,7 +190,7 @@ def _tendon_terms(model: mujoco.MjModel, tid: int) -> tuple[np.ndarray, np.ndarr
 
 
 def elements(model: mujoco.MjModel) -> list[Element]:
-    """The ``hav:gas``, ``hav:crank``, ``hav:restitution`` and ``hav:vent`` elements of a compiled model.
+    """The ``hav:gas``, ``hav:crank``, ``hav:restitution``, ``hav:friction`` and ``hav:vent`` elements of a model.
 
     Raises
     ------
@@ -190,7 +198,7 @@ def elements(model: mujoco.MjModel) -> list[Element]:
         On an element that names a missing tendon or has non-physical values.
     """
     out = []
-    for kind, count in (("gas", 5), ("crank", 4), ("restitution", 1)):
+    for kind, count in (("gas", 5), ("crank", 4), ("restitution", 1), ("friction", 2)):
         for tendon, vals in conventions.model_numerics(model, kind).items():
             name = f"hav:{kind}:{tendon}"
             tid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TENDON, tendon)
@@ -233,6 +241,14 @@ def _checked(model: mujoco.MjModel, kind: str, name: str, tid: int, vals: tuple)
                 f"model numeric {name!r}: need 0 < crank radius < rod length, drive stiffness > 0 and damping >= 0"
             )
         return vals
+    if kind == "friction":
+        force, slip = vals
+        if not (math.isfinite(force) and force >= 0.0 and 0.0 < slip <= MAX_SLIP_SPEED):
+            raise HavSimError(
+                f"model numeric {name!r}: need a sliding force >= 0 N and a slip speed in "
+                f"(0, {MAX_SLIP_SPEED:g}] m/s, got {force:g} N, {slip:g} m/s"
+            )
+        return vals
     k = float(np.ravel(model.tendon_stiffness[tid])[0])
     lo_band, hi_band = model.tendon_lengthspring[tid]
     if not hi_band > lo_band:
@@ -247,7 +263,7 @@ KERNEL_MAGIC = 4.74711e7  # marks a userdata block as a tool program
 KERNEL_HEADER = 9
 #: Header slots written by the kernel: the RK4 stage counter, the time the cushion collapsed (-1: never).
 KERNEL_STAGE, KERNEL_COLLAPSED = 1, 3
-KERNEL_GAS, KERNEL_CRANK, KERNEL_CONTACT, KERNEL_DAMPER = 1, 2, 3, 4
+KERNEL_GAS, KERNEL_CRANK, KERNEL_CONTACT, KERNEL_DAMPER, KERNEL_FRICTION = 1, 2, 3, 4, 5
 
 
 def _terms(e: Element) -> list[float]:
@@ -311,6 +327,8 @@ def program(
                 slot[f"loss:{e.tendon}"],
                 *_terms(e),
             ]
+        elif e.kind == "friction":
+            rec = [KERNEL_FRICTION, 0, e.tid, *e.params, slot[f"loss:{e.tendon}"], *_terms(e)]
         else:
             continue
         rec[1] = len(rec)

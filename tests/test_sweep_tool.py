@@ -112,6 +112,8 @@ def test_an_edited_tool_file_makes_new_cases(tmp_path):
         ("tool.k_mount", "[3e4]", "tool.k_mount: got 30000.0 (allowed: a positive stiffness with its unit"),
         ("tool.k_mount", '["3e4 N*s/m"]', "tool.k_mount: got '3e4 N*s/m' (allowed: a positive stiffness"),
         ("tool.c_mount", '["-60 N*s/m"]', "tool.c_mount: got '-60 N*s/m' (allowed: a positive damping"),
+        ("tool.F_guide", '["-5 N"]', "tool.F_guide: got '-5 N' (allowed: a non-negative force"),
+        ("tool.F_guide", '["5 N/m"]', "tool.F_guide: got '5 N/m' (allowed: a non-negative force"),
         ("tool.params", '["no_such.toml"]', "tool.params: file 'no_such.toml' does not exist"),
     ],
 )

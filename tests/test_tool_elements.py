@@ -108,6 +108,55 @@ def test_contact_restitution_in_the_stepped_model(e):
     assert d.act[acts["loss:gap"]] == pytest.approx(lost, rel=1e-4)
 
 
+def _sliding_block(force: float, slip: float, mass: float, v0: float, dt: float, nstep: int):
+    xml = f"""
+    <mujoco><option gravity="0 0 0" timestep="{dt}" integrator="RK4"/>
+      <worldbody><body name="b"><joint name="b_z" type="slide" axis="1 0 0"/>
+        <inertial pos="0 0 0" mass="{mass}" diaginertia="1e-5 1e-5 1e-5"/></body></worldbody>
+      <tendon><fixed name="seal"><joint joint="b_z" coef="1"/></fixed></tendon>
+      <custom><numeric name="hav:friction:seal" data="{force} {slip}"/></custom>
+    </mujoco>"""
+    spec = mujoco.MjSpec.from_string(xml)
+    simulate.add_accumulators(spec, spec.copy().compile())
+    m = spec.compile()
+    acts, first = coupled.accumulators(m)
+    d = mujoco.MjData(m)
+    d.userdata[:] = tool.program(m, tool.elements(m), 0.0, acts, first)
+    d.qvel[0] = v0
+    with native.installed():
+        mujoco.mj_step(m, d, nstep=nstep)
+    return d.qvel[0], d.act[acts["loss:seal"]]
+
+
+@pytest.mark.parametrize("t", [0.004, 0.012, 0.03])
+def test_dry_friction_slows_a_sliding_block_as_its_closed_form(t):
+    """m v' = -F tanh(v / v_s) integrates to sinh(v / v_s) = sinh(v0 / v_s) exp(-F t / (m v_s)).
+
+    So a block sliding on a seal decelerates at F / m while it slides (the Coulomb law) and
+    creeps to rest once below v_s; the seal's RK4-integrated loss is the kinetic energy lost.
+    """
+    force, slip, mass, v0, dt = 5.0, 0.02, 0.1, 1.0, 1e-5
+    v, lost = _sliding_block(force, slip, mass, v0, dt, round(t / dt))
+    exact = slip * np.arcsinh(np.sinh(v0 / slip) * np.exp(-force * t / (mass * slip)))
+    assert v == pytest.approx(exact, rel=1e-6, abs=1e-9)
+    if t < 0.015:  # still sliding: Coulomb's constant deceleration, to the tanh's e^-2v/v_s
+        assert v == pytest.approx(v0 - force / mass * t, rel=1e-6)
+    assert lost == pytest.approx(0.5 * mass * (v0**2 - v**2), rel=1e-9)
+
+
+@pytest.mark.parametrize(
+    "data, message",
+    [("-1 0.02", "sliding force >= 0 N"), ("5 0", r"slip speed in \(0, 0.1\]"), ("5 0.5", "slip speed")],
+)
+def test_ill_defined_friction_is_rejected(data, message):
+    xml = f"""<mujoco><worldbody><body><joint name="b_z" type="slide" axis="1 0 0"/>
+      <inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/></body></worldbody>
+      <tendon><fixed name="seal"><joint joint="b_z" coef="1"/></fixed></tendon>
+      <custom><numeric name="hav:friction:seal" data="{data}"/></custom></mujoco>"""
+    with pytest.raises(HavSimError, match=message):
+        tool.elements(mujoco.MjModel.from_xml_string(xml))
+
+
 @pytest.mark.parametrize("hand", ["bent_arm", "iso10068", "extended_arm"])
 def test_push_preload_presses_the_handle_with_push_n(hand):
     asm = assembly.tool_held("chipping_hammer", hand)

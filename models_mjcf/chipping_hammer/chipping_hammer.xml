@@ -10,6 +10,8 @@
     grip (handle) -(handle_mount)- housing -(crank_drive)- piston -(air_cushion)- striker
       -(striker_chisel, one-sided)- chisel -(chisel_anvil, one-sided)- anvil -(absorber)- earth
     housing -(nose_buffer, one-sided)- chisel collar;  housing -(chisel_retainer, one-sided)- chisel
+    housing -(striker_travel: the striker's seal, dry friction)- striker
+    housing -(chisel_guide: the shank in the tool holder, dry friction)- chisel
 
   `grip` is the driving point that a hand-arm model's contact tissues attach to
   (hav_sim.assembly.tool_held); the push force reaches it through the preloaded hand-arm.
@@ -19,6 +21,8 @@
   spring once the gap g0 is closed. Its tendon damping is zero (a tendon
   damper would also act while open); the contact's dissipation is set by a coefficient of
   restitution, hav:restitution:TENDON, applied only while closed (hav_sim.tool).
+  Dry friction of the striker's seal in the cylinder and of the chisel's shank in the tool
+  holder (hav:friction:TENDON: sliding force, slip speed) is added the same way.
   The air cushion (hav:gas:TENDON: piston area, cushion length at p0, p0, polytropic exponent)
   and the motor-driven slider-crank (hav:crank:TENDON: crank radius, rod length,
   drive-train stiffness and damping) are read by hav_sim.tool, which adds their forces at
@@ -116,7 +120,7 @@
       <joint joint="striker_z" coef="1"/>
       <joint joint="piston_z" coef="-1"/>
     </fixed>
-    <!-- Striker relative to the housing: uncovers the idle port (hav:vent). -->
+    <!-- Striker relative to the housing: uncovers the idle port (hav:vent); its seal's friction (hav:friction). -->
     <fixed name="striker_travel" class="tool_link">
       <joint joint="striker_z" coef="1"/>
       <joint joint="housing_z" coef="-1"/>
@@ -134,6 +138,11 @@
     <!-- Nose buffer: the elastomer ring through which the housing pushes the chisel collar (the
          feed-force path); soft, so that the push holds it closed through the blow's recoil. -->
     <fixed name="nose_buffer" class="tool_gap" stiffness="3e4" springlength="0 1e9">
+      <joint joint="chisel_z" coef="1"/>
+      <joint joint="housing_z" coef="-1"/>
+    </fixed>
+    <!-- Chisel shank relative to the housing: its sliding friction in the tool holder (hav:friction). -->
+    <fixed name="chisel_guide" class="tool_link">
       <joint joint="chisel_z" coef="1"/>
       <joint joint="housing_z" coef="-1"/>
     </fixed>
@@ -162,6 +171,9 @@
     <numeric name="hav:restitution:chisel_anvil" data="0.2"/>
     <numeric name="hav:restitution:nose_buffer" data="0.3"/>
     <numeric name="hav:restitution:chisel_retainer" data="0.3"/>
+    <!-- dry friction: sliding force (N), slip speed (m/s) below which it fades (regularized stick) -->
+    <numeric name="hav:friction:striker_travel" data="0 0.02"/>
+    <numeric name="hav:friction:chisel_guide" data="0 0.02"/>
     <!-- rated crank speed range, Hz (1300-2600 blows/min, BOSCH 11313 EVS) -->
     <numeric name="hav:speed_range" data="21.666666666666668 43.333333333333336"/>
     <!-- start: the striker at the rear of its travel, where the breather port closes (cushion at p0) -->
@@ -199,5 +211,7 @@
     <text name="hav:param:e_tip" data="numeric hav:restitution:chisel_anvil 0 dimensionless"/>
     <text name="hav:param:e_buffer" data="numeric hav:restitution:nose_buffer 0 dimensionless"/>
     <text name="hav:param:e_retainer" data="numeric hav:restitution:chisel_retainer 0 dimensionless"/>
+    <text name="hav:param:F_seal" data="numeric hav:friction:striker_travel 0 force"/>
+    <text name="hav:param:F_guide" data="numeric hav:friction:chisel_guide 0 force"/>
   </custom>
 </mujoco>
