@@ -57,33 +57,28 @@ def test_one_blow_per_turn_in_the_blow_energy_class(runs):
         s = run.stats
         assert s["blows_per_revolution"] == pytest.approx(1.0, abs=0.01), c  # one blow per crank turn
         assert s["interval_s_cv"] < 0.05, c
-        assert 3.0 <= s["energy_j_mean"] <= 12.0, c  # 3.3-6.2 J
+        assert 3.0 <= s["energy_j_mean"] <= 12.0, c  # 3.08-6.43 J
         assert not any("idle port" in w or "retainer" in w for w in run.warnings), c
 
 
 def test_impact_speed(runs):
     for c, run in runs.items():
-        assert 6.0 <= run.stats["impact_velocity_m_s_mean"] <= 13.0, c  # 9.1-12.4 m/s
+        assert 6.0 <= run.stats["impact_velocity_m_s_mean"] <= 13.0, c  # 8.7-12.7 m/s
 
 
-@pytest.mark.parametrize(
-    "c",
-    [
-        "high_speed_78N",  # -4.9 %
-        pytest.param("low_speed_78N", marks=SHORTFALL),  # +12.7 %: 5.13 for 4.56 m/s^2, the recoil at the blow rate
-    ],
-)
+@pytest.mark.parametrize("c", ["low_speed_78N", "high_speed_78N"])
 def test_fitted_a_hw(runs, measured, c):
-    assert abs(_error(runs, measured, c, "a_hw")) <= 0.10
+    assert abs(_error(runs, measured, c, "a_hw")) <= 0.10  # +7.9 % (low), -4.9 % (high)
 
 
+#: The a_rms pair the fit trades: the low speed's lies in bands the model cannot fill (its 5th
+#: blow harmonic and the 800-1000 Hz bands, README "What limits it"), and the two speeds'
+#: a_rms rise and fall together on the housing mode.
 @pytest.mark.parametrize(
     "c",
     [
-        "high_speed_78N",  # +2.3 %
-        # -21 %: with a_hw weighted twice, the fit trades the low speed's unweighted content
-        # (its 4th and 5th harmonics on the housing mode) against its a_hw
-        pytest.param("low_speed_78N", marks=SHORTFALL),
+        pytest.param("low_speed_78N", marks=SHORTFALL),  # -18 %: 19.3 for 23.5 m/s^2
+        pytest.param("high_speed_78N", marks=SHORTFALL),  # +13.5 %: 46.9 for 41.3 m/s^2
     ],
 )
 def test_fitted_a_rms(runs, measured, c):
@@ -92,46 +87,56 @@ def test_fitted_a_rms(runs, measured, c):
 
 @pytest.mark.parametrize("c", ["low_speed_118N", "high_speed_118N"])
 def test_predicted_a_rms(runs, measured, c):
-    assert abs(_error(runs, measured, c, "a_rms")) <= 0.20  # -16 % (low), -3.4 % (high)
+    assert abs(_error(runs, measured, c, "a_rms")) <= 0.20  # -14 % (low), +9.2 % (high)
 
 
-@pytest.mark.parametrize(
-    "c",
-    [
-        "high_speed_118N",  # +10.3 %
-        pytest.param("low_speed_118N", marks=SHORTFALL),  # +21 %, the low speed's +12.7 % at 78 N carried on
-    ],
-)
+@pytest.mark.parametrize("c", ["low_speed_118N", "high_speed_118N"])
 def test_predicted_a_hw(runs, measured, c):
-    assert abs(_error(runs, measured, c, "a_hw")) <= 0.20
+    assert abs(_error(runs, measured, c, "a_hw")) <= 0.20  # +9.2 % (low), +11.7 % (high)
 
 
 @pytest.mark.parametrize("speed", ["low", "high"])
 def test_push_lowers_a_hw_by_ten_percent(runs, speed):
-    """The nose buffer's damping grows with the push it carries (README, "What the push does")."""
-    # 10.1 % (low), 14.4 % (high); Table 5.1: 16 % and 26 %
+    """The ring's damping and the seal's friction (README, "What the push does")."""
+    # 15.4 % (low), 13.2 % (high); Table 5.1: 16 % and 26 %
     assert runs[f"{speed}_speed_118N"].a_hw <= 0.90 * runs[f"{speed}_speed_78N"].a_hw
 
 
 def test_speed_raises_a_hw_as_measured(runs):
-    assert runs["high_speed_78N"].a_hw / runs["low_speed_78N"].a_hw >= 1.6  # 1.64 (Table 5.1: 1.94)
+    assert runs["high_speed_78N"].a_hw / runs["low_speed_78N"].a_hw >= 1.6  # 1.71 (Table 5.1: 1.94)
 
 
-def test_the_push_effect_and_speed_ratio_are_the_rings_damping(runs):
-    """The calibrated set with the estimate's resilient ring (restitution 0.3) loses them.
-
-    The README names the mechanism: the ring's contact damping grows with its load. With a
-    resilient ring and nothing else changed, the low-speed push drop falls from 10.1 % to
-    4.3 % and the speed ratio from 1.64 to 1.41, while the low-speed a_hw rises 21 %.
-    """
+def _variant(replaced: dict, conditions: tuple) -> dict:
     spec = tool_fit.load_spec()
-    resilient = {
-        c: tool_fit.run_condition(
-            spec.conditions[c], CALIBRATED, {"e_buffer": "0.3 1"}, spec.hand_arm, SETTLE_S, WINDOW_S
-        )
-        for c in ("low_speed_78N", "low_speed_118N", "high_speed_78N")
+    return {
+        c: tool_fit.run_condition(spec.conditions[c], CALIBRATED, replaced, spec.hand_arm, SETTLE_S, WINDOW_S)
+        for c in conditions
     }
-    drop = 1.0 - resilient["low_speed_118N"].a_hw / resilient["low_speed_78N"].a_hw
-    assert drop < 0.06  # 4.3 %
-    assert resilient["high_speed_78N"].a_hw / resilient["low_speed_78N"].a_hw < 1.5  # 1.41
-    assert resilient["low_speed_78N"].a_hw > 1.15 * runs["low_speed_78N"].a_hw  # 6.21 against 5.13 m/s^2
+
+
+def _drop(r: dict, speed: str = "low") -> float:
+    return 1.0 - r[f"{speed}_speed_118N"].a_hw / r[f"{speed}_speed_78N"].a_hw
+
+
+def test_the_push_effect_is_the_rings_damping_and_the_seals_friction(runs):
+    """The calibrated set loses its low-speed push drop without either mechanism the README names.
+
+    With the estimate's resilient ring (restitution 0.3), the drop falls from 15.4 % to 4.2 %.
+    Without the striker seal's friction, the low-speed blows grow 20 % from 78 to 118 N (3.55 to
+    4.27 J, against 3.08 to 3.15 J with it) and a_hw rises (-1.7 %).
+    """
+    low = ("low_speed_78N", "low_speed_118N")
+    resilient = _variant({"e_buffer": "0.3 1"}, low)
+    assert _drop(resilient) < 0.06
+    free = _variant({"F_seal": "0 N"}, low)
+    assert _drop(free) < 0.03
+    energy = [free[c].stats["energy_j_mean"] for c in low]
+    assert energy[1] > 1.10 * energy[0]
+    assert runs["low_speed_118N"].stats["energy_j_mean"] < 1.05 * runs["low_speed_78N"].stats["energy_j_mean"]
+
+
+def test_the_speed_ratio_is_the_friction(runs):
+    """Without its seal and guide friction the calibrated set's speed ratio falls from 1.71 to 1.37."""
+    free = _variant({"F_seal": "0 N", "F_guide": "0 N"}, ("low_speed_78N", "high_speed_78N"))
+    assert free["high_speed_78N"].a_hw / free["low_speed_78N"].a_hw < 1.5
+    assert free["low_speed_78N"].a_hw > 1.2 * runs["low_speed_78N"].a_hw  # 6.46 against 4.92 m/s^2

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """The calibrated chipping hammer against Table 5.1: the README table and figures ("Percussion tools: calibration").
 
-Usage: ``nice .venv/bin/python tools/tool_calibration.py {table,push,cycle,spectrum,scan,all} [--settle 1]
+Usage: ``nice .venv/bin/python tools/tool_calibration.py {table,push,cycle,spectrum,reach,scan,all} [--settle 1]
 [--duration 3] [--workers 2] [--figures models_mjcf/chipping_hammer/figures] [--set ...] [--grid ...]``
 
 - ``table``: the uncalibrated (``sds_max.toml``) and calibrated (``sds_max_calibrated.toml``) sets at the
@@ -14,6 +14,9 @@ Usage: ``nice .venv/bin/python tools/tool_calibration.py {table,push,cycle,spect
   forces; ``tool_blow_cycle.png``.
 - ``spectrum``: the handle spectrum at the four conditions, narrowband and one-third-octave, model
   against the identified spectrum; ``tool_handle_spectra.png``.
+- ``reach``: where the a_rms of each condition lies, identified spectrum against the calibrated model: the
+  share of a_rms^2 in the bands from 160 Hz (the low speed's 5th blow harmonic and up) and from 250 Hz (the
+  800-1000 Hz bands), and the a_rms the identified spectrum would have without them (markdown).
 - ``scan``: the estimate (``sds_max.toml``) with the values of ``--set "SYM=VALUE;..."`` replaced, at the two
   78 N conditions, over every combination of ``--grid "SYM=V1|V2|..."`` (repeatable): a_hw, a_rms, blow
   energy and blows per turn at both speeds, the high/low a_hw ratio and how long the nose buffer stands open
@@ -79,6 +82,35 @@ def table(args) -> str:
                 f"{s['a_hw_m_s2']:.2f} ({s['a_hw_m_s2'] / t.a_hw - 1:+.0%}) | {s['blow_energy_j']:.2f} | "
                 f"{s['impact_velocity_m_s']:.2f} | {s['blows_per_revolution']:.3f} |"
             )
+    return "\n".join(lines)
+
+
+def reach(args) -> str:
+    from hav_sim import tool_fit
+
+    spec = _spec()
+    with tempfile.TemporaryDirectory() as folder:
+        jobs = [(spec.conditions[c], SETS["calibrated"], args.settle, args.duration, folder) for c in CONDITIONS]
+        runs = _runs(jobs, args.workers)
+    lines = [
+        "| condition | a_rms identified (m/s²) | from 160 Hz: identified | model | from 250 Hz: identified "
+        "| model | identified a_rms without 160 Hz and up | without 250 Hz and up |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for c, (run, _) in zip(CONDITIONS, runs):
+        t = tool_fit.target(c)
+        cells = []
+        for cut in (160.0, 250.0):
+            share = [float(np.sum(b[t.centres_hz >= cut] ** 2) / np.sum(b**2)) for b in (t.band_rms, run.band_rms)]
+            cells += [f"{share[0]:.0%}", f"{share[1]:.1%}"]
+        rest = [np.sqrt(np.sum(t.band_rms[t.centres_hz < cut] ** 2)) for cut in (160.0, 250.0)]
+        lines.append(
+            f"| {c} | {t.a_rms:.2f} | "
+            + " | ".join(cells)
+            + " | "
+            + " | ".join(f"{r:.2f} ({r / t.a_rms - 1:+.0%})" for r in rest)
+            + " |"
+        )
     return "\n".join(lines)
 
 
@@ -188,7 +220,7 @@ def push(args) -> Path:
     ax2.set(
         xlabel="push force (N)",
         ylabel="mean load on the nose buffer (N), o",
-        title="the mechanism: the ring's damping grows with its load",
+        title="mechanism: the ring's load (its damping grows with it), the blows",
     )
     ax3.set_ylabel("blow energy (J), triangles")
     ax2.legend(fontsize=7, loc="upper left")
@@ -270,7 +302,7 @@ def _save(fig, args, name: str) -> Path:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("what", choices=("table", "push", "cycle", "spectrum", "scan", "all"))
+    ap.add_argument("what", choices=("table", "push", "cycle", "spectrum", "reach", "scan", "all"))
     ap.add_argument("--set", default="", help='scan: values replaced in the estimate, "SYM=VALUE;..."')
     ap.add_argument("--grid", action="append", help='scan: "SYM=V1|V2|..." (repeatable); every combination')
     ap.add_argument("--settle", type=float, default=1.0)
@@ -279,7 +311,8 @@ def main() -> None:
     ap.add_argument("--figures", default=str(ROOT / "models_mjcf" / "chipping_hammer" / "figures"))
     args = ap.parse_args()
     for what in ("table", "push", "cycle", "spectrum") if args.what == "all" else (args.what,):
-        out = {"table": table, "push": push, "cycle": cycle, "spectrum": spectrum, "scan": scan}[what](args)
+        out = {"table": table, "push": push, "cycle": cycle, "spectrum": spectrum, "reach": reach, "scan": scan}
+        out = out[what](args)
         print(out, flush=True)
 
 
