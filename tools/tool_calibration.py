@@ -85,6 +85,10 @@ def table(args) -> str:
     return "\n".join(lines)
 
 
+#: Lower edges of the 160 Hz and 250 Hz one-third-octave bands (their exact centres 158.5 and 251 Hz).
+EDGES_HZ = (141.0, 224.0)
+
+
 def reach(args) -> str:
     from hav_sim import tool_fit
 
@@ -100,10 +104,13 @@ def reach(args) -> str:
     for c, (run, _) in zip(CONDITIONS, runs):
         t = tool_fit.target(c)
         cells = []
-        for cut in (160.0, 250.0):
-            share = [float(np.sum(b[t.centres_hz >= cut] ** 2) / np.sum(b**2)) for b in (t.band_rms, run.band_rms)]
+        for cut in EDGES_HZ:
+            share = [
+                float(np.sum(b[f >= cut] ** 2) / np.sum(b**2))
+                for f, b in ((t.centres_hz, t.band_rms), (run.centres_hz, run.band_rms))
+            ]
             cells += [f"{share[0]:.0%}", f"{share[1]:.1%}"]
-        rest = [np.sqrt(np.sum(t.band_rms[t.centres_hz < cut] ** 2)) for cut in (160.0, 250.0)]
+        rest = [np.sqrt(np.sum(t.band_rms[t.centres_hz < cut] ** 2)) for cut in EDGES_HZ]
         lines.append(
             f"| {c} | {t.a_rms:.2f} | "
             + " | ".join(cells)
