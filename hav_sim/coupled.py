@@ -125,7 +125,7 @@ def accumulator_names(model: mujoco.MjModel) -> list[str]:
     """Names of the ledger and discrete-state activations a tool model needs, in act order."""
     els = tool.elements(model)
     names = ["motor_work"]
-    names += [f"loss:{e.tendon}" for e in els if e.kind in ("crank", "restitution", "friction")]
+    names += [f"loss:{e.tendon}" for e in els if e.kind in ("crank", "restitution") or tool.friction_acts(e)]
     names += [
         f"loss:{mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_TENDON, i)}"
         for i in range(model.ntendon)

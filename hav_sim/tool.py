@@ -221,6 +221,11 @@ def elements(model: mujoco.MjModel) -> list[Element]:
     return out
 
 
+def friction_acts(e: Element) -> bool:
+    """Whether a friction element exerts a force: one of 0 N is left out of the kernel and the ledger."""
+    return e.kind == "friction" and e.params[0] > 0.0
+
+
 def _checked(model: mujoco.MjModel, kind: str, name: str, tid: int, vals: tuple) -> tuple:
     """An element's values, checked for what its compiled force needs; a contact's completed."""
     if kind == "gas":
@@ -327,7 +332,7 @@ def program(
                 slot[f"loss:{e.tendon}"],
                 *_terms(e),
             ]
-        elif e.kind == "friction":
+        elif friction_acts(e):
             rec = [KERNEL_FRICTION, 0, e.tid, *e.params, slot[f"loss:{e.tendon}"], *_terms(e)]
         else:
             continue
