@@ -45,8 +45,8 @@ from hav_sim.files import parse_toml
 #: Accepted unit strings: unit -> (quantity, factor to SI).
 UNITS: dict[str, tuple[str, float]] = {
     "kg": ("mass", 1.0),
-    "N": ("force", 1.0),
     "g": ("mass", 1e-3),
+    "N": ("force", 1.0),
     "N*s/m": ("damping", 1.0),
     "Ns/m": ("damping", 1.0),
     "N*m*s/rad": ("rotational damping", 1.0),
@@ -383,13 +383,17 @@ def resolve(ps: ParameterSet, ann: Annotations) -> dict[str, Quantity]:
         )
     for symbol, q in values.items():
         if not _admissible(q):
-            sign = "non-negative" if q.quantity in MAY_BE_ZERO else "positive"
-            raise HavSimError(f"{ps.path.name}: parameters.{symbol} must be {sign}, got {q.text!r}")
+            raise HavSimError(f"{ps.path.name}: parameters.{symbol} must be {_sign(q.quantity)}, got {q.text!r}")
     return values
 
 
 def _admissible(q: Quantity) -> bool:
     return q.value > 0 or (q.value == 0 and q.quantity in MAY_BE_ZERO)
+
+
+def _sign(quantity: str) -> str:
+    """What a value of ``quantity`` must be, in words (:data:`MAY_BE_ZERO`)."""
+    return "non-negative" if quantity in MAY_BE_ZERO else "positive"
 
 
 def apply(spec: mujoco.MjSpec, ps: ParameterSet, ann: Annotations) -> dict[str, float]:
@@ -548,8 +552,7 @@ e.g. '500 N*s/m' (units: N*s/m, Ns/m))
             raise validate.fail(field_name, symbol, f"a parameter of {ps.model}: {', '.join(values)}")
         old = ps.values[symbol]
         units = ", ".join(u for u, (q, _) in UNITS.items() if q == old.quantity)
-        sign = "non-negative" if old.quantity in MAY_BE_ZERO else "positive"
-        allowed = f"a {sign} {old.quantity} with its unit, e.g. {old.text!r} (units: {units})"
+        allowed = f"a {_sign(old.quantity)} {old.quantity} with its unit, e.g. {old.text!r} (units: {units})"
         words = text.split() if isinstance(text, str) else []
         new = parse_quantity(field_name, text) if len(words) == 2 and words[1] in UNITS else None
         if new is None or new.quantity != old.quantity or not _admissible(new):

@@ -615,7 +615,7 @@ def tool_timestep(dm: DrivenModel, output_rate_hz: float) -> tuple[float, str]:
         row[e.dofs] = e.coefs
         if e.kind == "restitution":
             times[e.tendon] = np.pi * np.sqrt(1.0 / float(row @ inv_mass @ row) / e.params[1])
-        elif e.kind == "friction" and e.params[0] > 0:
+        elif tool.friction_acts(e):
             slopes[e.tendon] = e.params[0] / e.params[1] * float(row @ inv_mass @ row)
     stiffest = min(times, key=times.get)
     limits = {"contact": times[stiffest] / CONTACT_STEPS, "stability": 0.5 * stability_limit(dm)}

@@ -317,10 +317,9 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--figures", default=str(ROOT / "models_mjcf" / "chipping_hammer" / "figures"))
     args = ap.parse_args()
+    commands = {"table": table, "push": push, "cycle": cycle, "spectrum": spectrum, "reach": reach, "scan": scan}
     for what in ("table", "push", "cycle", "spectrum") if args.what == "all" else (args.what,):
-        out = {"table": table, "push": push, "cycle": cycle, "spectrum": spectrum, "reach": reach, "scan": scan}
-        out = out[what](args)
-        print(out, flush=True)
+        print(commands[what](args), flush=True)
 
 
 if __name__ == "__main__":
