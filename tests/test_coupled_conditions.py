@@ -19,8 +19,9 @@ def test_same_physics_as_the_recorded_engine(tmp_path_factory, condition):
 
 
 def test_too_small_push_is_reported(tmp_path_factory):
+    # 1.5 s in all: the idle port, the retainer and the irregular blows show from the first turns
     run = _run(
-        tmp_path_factory, "chipping_hammer_coupled_high_speed_78N", duration_s=2.0, settle_s=1.0, tool={"push_n": 10.0}
+        tmp_path_factory, "chipping_hammer_coupled_high_speed_78N", duration_s=1.0, settle_s=0.5, tool={"push_n": 10.0}
     )
     assert any(
         "push force 10 N is too small" in w or "jumps off the workpiece" in w or "irregular" in w

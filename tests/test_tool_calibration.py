@@ -18,6 +18,9 @@ from hav_sim import models, params, tool_fit
 CALIBRATED = models.model_file("chipping_hammer").parent / "params" / "sds_max_calibrated.toml"
 CONDITIONS = ("low_speed_78N", "high_speed_78N", "low_speed_118N", "high_speed_118N")
 SETTLE_S, WINDOW_S = 0.15, 0.3
+#: The mechanism checks run the set with one thing changed over 0.2 s: their figures agree with
+#: the 0.3 s ones to the printed digits, and their thresholds sit far from them.
+VARIANT_WINDOW_S = 0.2
 #: Shortfalls measured (README "Percussion tools: calibration"): each test below states an
 #: acceptance criterion of issue #13; those the physically bounded model does not meet are
 #: strict xfails with the figures, so a model that meets them makes them fail until the
@@ -109,7 +112,7 @@ def test_speed_raises_a_hw_as_measured(runs):
 def _variant(replaced: dict, conditions: tuple) -> dict:
     spec = tool_fit.load_spec()
     return {
-        c: tool_fit.run_condition(spec.conditions[c], CALIBRATED, replaced, spec.hand_arm, SETTLE_S, WINDOW_S)
+        c: tool_fit.run_condition(spec.conditions[c], CALIBRATED, replaced, spec.hand_arm, SETTLE_S, VARIANT_WINDOW_S)
         for c in conditions
     }
 
