@@ -12,7 +12,7 @@ ones, and no two modules import each other (``tests/test_hygiene.py`` checks thi
 2. scenario: scenario
 3. assembled model: assembly, biodynamics, vpa, fixture, sensitivity, identify, spectrum_id, iso_reference
 4. excitation: phasors, percussion, excitation, triaxial
-5. simulation: tool, _tool_kernel, native, coupled, simulate
+5. simulation: tool, coupled, _mjlayout, _kernel_cache, _tool_kernel, native, simulate
 6. log: mcap_log, pipeline
 7. analysis: analysis, tool_fit
 8. report: report, plots, spectrum_plots

@@ -51,7 +51,10 @@ from hav_sim.errors import HavSimError
 def _mujoco_warning(message: str) -> None:
     # MuJoCo's default handler prints to stdout and appends to MUJOCO_LOG.TXT in the
     # working folder; a library must do neither. Python's warnings carry it instead,
-    # and the CLI prints those as one line.
+    # and the CLI prints those as one line. A bad acceleration is not passed on: the
+    # simulation stops on it with its own error, naming the joint and the time.
+    if str(message).startswith("Nan, Inf or huge value in QACC"):
+        return
     warnings.warn(f"MuJoCo: {' '.join(str(message).split())}", RuntimeWarning, stacklevel=2)
 
 

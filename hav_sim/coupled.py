@@ -136,13 +136,50 @@ def accumulator_names(model: mujoco.MjModel) -> list[str]:
         if e.kind == "gas":
             names.append(f"charge:{e.tendon}")
             if e.tid in vents:
-                names.append(f"loss:{e.tendon}_vent")
+                names += [f"loss:{e.tendon}_vent", f"port:{e.tendon}"]
     names += [f"v_in:{e.tendon}" for e in els if e.kind == "restitution"]
     return names
 
 
+def joint_actuator(spec: mujoco.MjSpec, name: str, joint: str, dyntype, gain: float) -> None:
+    """Add an unlimited actuator on ``joint`` with the given dynamics type and fixed gain."""
+    act = spec.add_actuator(
+        name=name,
+        target=joint,
+        trntype=mujoco.mjtTrn.mjTRN_JOINT,
+        dyntype=dyntype,
+        gaintype=mujoco.mjtGain.mjGAIN_FIXED,
+        biastype=mujoco.mjtBias.mjBIAS_NONE,
+    )
+    act.gainprm[0] = gain
+    act.ctrllimited = act.actlimited = mujoco.mjtLimited.mjLIMITED_FALSE
+
+
+def add_accumulators(spec: mujoco.MjSpec, model: mujoco.MjModel) -> None:
+    """Give a tool's stepped specification its ledger activations and the kernel's program space.
+
+    Each accumulator is a user-dynamics actuator without force (gain 0) whose activation
+    rate the kernel sets; they come last, in one contiguous run. The program goes into a
+    custom numeric (:func:`hav_sim.tool.write_program`), the kernel's scratch into
+    ``mjData.userdata``, both of the program's size.
+
+    Parameters
+    ----------
+    spec : mujoco.MjSpec
+        The specification to extend.
+    model : mujoco.MjModel
+        ``spec`` compiled as it stands (its tool elements name its tendons).
+    """
+    joint = spec.joints[0].name
+    for name in accumulator_names(model):
+        joint_actuator(spec, f"hav_acc:{name}", joint, mujoco.mjtDyn.mjDYN_USER, 0.0)
+    size = program_size(model)
+    spec.nuserdata = size
+    spec.add_numeric(name=tool.KERNEL_NUMERIC, data=[0.0] * size)
+
+
 def program_size(model: mujoco.MjModel) -> int:
-    """Length of the kernel's program (``mjData.userdata``) for a tool model."""
+    """Length of the kernel's program (and of its scratch, ``mjData.userdata``) for a tool model."""
     names = accumulator_names(model)
     return tool.program(model, tool.elements(model), 0.0, dict.fromkeys(names, 0), 0).size
 
@@ -155,7 +192,7 @@ def accumulators(model: mujoco.MjModel) -> tuple[dict[str, int], int]:
         if (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, i) or "").startswith("hav_acc:")
     ]
     if not ids or ids != list(range(ids[0], ids[0] + len(ids))):
-        raise HavSimError("model: the tool's accumulator actuators must be contiguous (simulate.add_accumulators)")
+        raise HavSimError("model: the tool's accumulator actuators must be contiguous (coupled.add_accumulators)")
     names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, i).split(":", 1)[1] for i in ids]
     return {n: int(model.actuator_actadr[i]) for n, i in zip(names, ids)}, ids[0]
 
@@ -173,7 +210,7 @@ class ToolSetup:
     act : dict
         Accumulator name -> index in ``mjData.act``.
     program : ndarray
-        The kernel's program (``mjData.userdata`` at the start of a run).
+        The kernel's program, which :func:`setup` has written into the model.
     """
 
     blows_per_min: float
@@ -232,6 +269,7 @@ def setup(model: mujoco.MjModel, hand_tendons: list[str], blows_per_min: float, 
         tip=tip[0] if tip else "",
     )
     ts.program = tool.program(model, els, ts.omega, acts, first)
+    tool.write_program(model, ts.program)
     ts.loss_group = {name: _loss_group(ts, name) for name in acts if name.startswith("loss:")}
     return ts
 

@@ -213,7 +213,7 @@ def prepare(
         _add_force_actuators(spec)
     if tool_point is not None:
         coupled.check_operating_point(full, tool_point.blows_per_min, tool_point.push_n)
-        add_accumulators(spec, full)
+        coupled.add_accumulators(spec, full)
     spec.option.integrator = INTEGRATORS[integrator]
     if timestep is not None:
         spec.option.timestep = timestep
@@ -258,36 +258,11 @@ def _remove_driven(spec: mujoco.MjSpec, full: mujoco.MjModel, lin: linear.Linear
         spec.delete(spec.joint(joint))
 
 
-def _joint_actuator(spec: mujoco.MjSpec, name: str, joint: str, dyntype, gain: float) -> None:
-    act = spec.add_actuator(
-        name=name,
-        target=joint,
-        trntype=mujoco.mjtTrn.mjTRN_JOINT,
-        dyntype=dyntype,
-        gaintype=mujoco.mjtGain.mjGAIN_FIXED,
-        biastype=mujoco.mjtBias.mjBIAS_NONE,
-    )
-    act.gainprm[0] = gain
-    act.ctrllimited = act.actlimited = mujoco.mjtLimited.mjLIMITED_FALSE
-
-
 def _add_force_actuators(spec: mujoco.MjSpec) -> None:
     """One integrator-dynamics actuator per coordinate (activation = base-motion force,
     control = its slope; see the module notes)."""
     for joint in list(spec.joints):
-        _joint_actuator(spec, f"hav_force:{joint.name}", joint.name, mujoco.mjtDyn.mjDYN_INTEGRATOR, 1.0)
-
-
-def add_accumulators(spec: mujoco.MjSpec, model: mujoco.MjModel) -> None:
-    """Give a tool's stepped specification its ledger activations and the kernel's program space.
-
-    Each accumulator is a user-dynamics actuator without force (gain 0) whose activation
-    rate the kernel sets (:mod:`hav_sim.coupled`); they come last, in one contiguous run.
-    """
-    joint = spec.joints[0].name
-    for name in coupled.accumulator_names(model):
-        _joint_actuator(spec, f"hav_acc:{name}", joint, mujoco.mjtDyn.mjDYN_USER, 0.0)
-    spec.nuserdata = coupled.program_size(model)
+        coupled.joint_actuator(spec, f"hav_force:{joint.name}", joint.name, mujoco.mjtDyn.mjDYN_INTEGRATOR, 1.0)
 
 
 def _add_sensors(spec: mujoco.MjSpec, site_names: list[str], tendon_names: list[str]) -> None:
@@ -949,7 +924,8 @@ class Stepper:
             for joint, value in coupled.initial_positions(m).items():
                 self.state[1 + m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, joint)]] = value
             self.state[act0 : act0 + m.na] += coupled.initial_act(dm.tool, m.na)
-            self.data.userdata[:] = dm.tool.program
+        #: Time (s) the tool's air cushion first collapsed, if it has (see the kernel).
+        self.collapsed_at: float | None = None
 
     def advance(self, s0: int, s1: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Take steps s0 .. s1 - 1.
@@ -979,9 +955,10 @@ class Stepper:
             # Restarting the activations at each block's first knot keeps rounding from accumulating.
             self.state[self._force_act] = force[0]
             ctrl[:, self._force_ids] = np.diff(force, axis=0) / dm.timestep
+        # The kernel's scratch starts at zero in every rollout, as MuJoCo 4.2's rollout leaves
+        # it, so that every version steps alike (the kernel reloads its state from act).
+        self.data.userdata[:] = 0.0
         with native.installed() if self._tool else contextlib.nullcontext():
-            if self._tool:
-                self.data.userdata[tool.KERNEL_STAGE] = 0.0  # each rollout starts with a step's first stage
             states, sens = rollout.rollout(
                 m,
                 self.data,
@@ -991,13 +968,41 @@ class Stepper:
                 nstep=s1 - s0,
             )
         states = states[0]
-        if not np.all(np.isfinite(states[-1])) or self.data.warning[_BADQACC].number > 0:
+        if self._tool and self.data.userdata[tool.KERNEL_LOADED] != 1.0:
             raise HavSimError(
-                f"simulation diverged near t = {s1 * dm.timestep:.6g} s (non-finite state or bad qacc); "
-                "reduce simulation.timestep_s"
+                f"the tool kernel did not accept this model's program (configuration check on MuJoCo "
+                f"{mujoco.__version__}): it needs numeric {tool.KERNEL_NUMERIC!r}, the accumulator actuators "
+                "last and userdata for its scratch (coupled.setup builds them)"
             )
+        if self._tool and self.collapsed_at is None and self.data.userdata[tool.KERNEL_COLLAPSED_COUNT] > 0:
+            self.collapsed_at = float(self.data.userdata[tool.KERNEL_COLLAPSED_TIME])
+        if not np.all(np.isfinite(states[-1])) or self.data.warning[_BADQACC].number > 0:
+            raise HavSimError(self._diverged(states))
         self.state = states[-1].copy()
         return states, sens[0], knots
+
+    def _diverged(self, states: np.ndarray) -> str:
+        """The one line that says where a run stopped and what grew."""
+        m, bad = self.model, self.data.warning[_BADQACC]
+        # MuJoCo resets the state when it meets a bad acceleration: the first step whose time
+        # is not the previous one's plus a step (or is not finite) is where it happened.
+        t = states[:, 0]
+        broken = ~np.isfinite(states).all(axis=1)
+        broken[1:] |= np.abs(np.diff(t) - m.opt.timestep) > 0.5 * m.opt.timestep
+        first = int(np.argmax(broken)) if broken.any() else len(t)
+        at = float(t[max(first - 1, 0)])
+        if bad.number > 0 and 0 <= bad.lastinfo < m.nv:
+            joint = _name(m, mujoco.mjtObj.mjOBJ_JOINT, m.dof_jntid[bad.lastinfo])
+            what = f"t = {at:.6g} s: the acceleration of joint {joint} became non-finite or huge"
+        else:
+            what = f"t = {at:.6g} s: the state became non-finite"
+        note = (
+            f" (the tool kernel passed its self-test on MuJoCo {mujoco.__version__}, so its configuration "
+            "is not the cause)"
+            if self._tool
+            else ""
+        )
+        return f"simulation diverged at {what}{note}; reduce simulation.timestep_s"
 
 
 def _deadband(length: np.ndarray, lo: float, hi: float) -> np.ndarray:
@@ -1106,6 +1111,9 @@ class _ToolRun:
         self.stored0: float | None = None
         self.counts = {"total": 0, "retainer": 0, "buffer_open": 0, "vent": 0}
         self.names = [t["name"] for t in dm.tendons]
+        m = dm.model
+        self._joint_names = [_name(m, mujoco.mjtObj.mjOBJ_JOINT, m.dof_jntid[i]) for i in range(m.nv)]
+        self._parts: dict[str, np.ndarray] = {}
 
     def block(self, block: dict, smp: _Sampled, before, states, decim: int, t_now: float) -> None:
         m = self.dm.model
@@ -1155,13 +1163,18 @@ class _ToolRun:
         c = np.array([t["c"] for t in self.dm.tendons])
         lo, hi = m.tendon_lengthspring[:, 0], m.tendon_lengthspring[:, 1]
         stretch = np.minimum(s.length - lo, 0.0) + np.maximum(s.length - hi, 0.0)
-        kinetic = 0.5 * np.einsum("ij,jk,ik->i", s.v, self.dm.mass, s.v)
-        stored = (
-            kinetic
-            + 0.5 * (k * stretch * stretch).sum(axis=1)
-            + 0.5 * kd * (sd - s.length[:, crank.tid]) ** 2
-            + np.where(vented, 0.0, tool.gas_energy(s.length[:, gas.tid], area, length0, p0, n, charge))
+        # The stored energy by where it sits, so that a divergence can name what grew.
+        parts = {
+            f"the kinetic energy of joint {self._joint_names[i]}": 0.5 * s.v[:, i] * (s.v @ self.dm.mass[i])
+            for i in range(s.v.shape[1])
+        }
+        parts |= {f"the spring of tendon {name}": 0.5 * k[i] * stretch[:, i] ** 2 for i, name in enumerate(self.names)}
+        parts["the crank's drive spring"] = 0.5 * kd * (sd - s.length[:, crank.tid]) ** 2
+        parts[f"the air cushion {gas.tendon}"] = np.where(
+            vented, 0.0, tool.gas_energy(s.length[:, gas.tid], area, length0, p0, n, charge)
         )
+        self._parts = parts
+        stored = sum(parts.values())
         # Dissipation power from the logged velocities (display); the cumulative columns are
         # the RK4-integrated losses.
         diss_w = (c * s.rate * s.rate).sum(axis=1) + cd * (ds - s.rate[:, crank.tid]) ** 2
@@ -1185,12 +1198,16 @@ class _ToolRun:
 
     def _check(self, energy: np.ndarray, t_now: float) -> None:
         if np.abs(energy[:, 2]).max() > 100.0 * (abs(energy[:, 3]).max() + abs(self.stored0) + 1.0):
+            row = int(np.abs(energy[:, 2]).argmax())
+            what, value = max(((n, float(v[row])) for n, v in self._parts.items()), key=lambda p: abs(p[1]))
             raise HavSimError(
-                f"simulation diverged near t = {t_now:.6g} s (stored energy grew beyond the motor "
-                "work); reduce simulation.timestep_s"
+                f"simulation diverged near t = {t_now:.6g} s: {what} grew to {value:.3g} J against "
+                f"{energy[row, 3]:.3g} J of motor work (the kernel passed its self-test on MuJoCo "
+                f"{mujoco.__version__}, so its configuration is not the cause); reduce "
+                "simulation.timestep_s or check the tool parameters"
             )
-        collapsed = float(self.stepper.data.userdata[tool.KERNEL_COLLAPSED])
-        if collapsed >= 0.0:
+        collapsed = self.stepper.collapsed_at
+        if collapsed is not None:
             raise HavSimError(
                 f"the air cushion collapsed (volume below {tool.MIN_VOLUME_RATIO:g} of its length at "
                 f"p0) at t = {collapsed:.6g} s; the tool parameters are outside the model's validity"

@@ -264,10 +264,14 @@ def _checked(model: mujoco.MjModel, kind: str, name: str, tid: int, vals: tuple)
 
 
 #: Layout constants shared with the compiled kernel (:mod:`hav_sim._tool_kernel`).
-KERNEL_MAGIC = 4.74711e7  # marks a userdata block as a tool program
-KERNEL_HEADER = 9
-#: Header slots written by the kernel: the RK4 stage counter, the time the cushion collapsed (-1: never).
-KERNEL_STAGE, KERNEL_COLLAPSED = 1, 3
+KERNEL_MAGIC = 4.74711e7  # marks a numeric block as a tool program
+#: The model's custom numeric that holds the program (not ``hav:``: no element annotation).
+KERNEL_NUMERIC = "hav_sim:tool_program"
+KERNEL_HEADER = 12
+#: Scratch slots of the header (``mjData.userdata``, zero at the start of every rollout): the
+#: RK4 stage counter, 1 once the kernel has accepted the program and loaded its state, and
+#: how often and first when (s) the cushion collapsed in that rollout.
+KERNEL_STAGE, KERNEL_LOADED, KERNEL_COLLAPSED_COUNT, KERNEL_COLLAPSED_TIME = 8, 9, 10, 11
 KERNEL_GAS, KERNEL_CRANK, KERNEL_CONTACT, KERNEL_DAMPER, KERNEL_FRICTION = 1, 2, 3, 4, 5
 
 
@@ -299,7 +303,8 @@ def program(
     Returns
     -------
     ndarray
-        ``mjData.userdata`` for the start of a run (see the kernel's record layouts).
+        The program (:func:`write_program` puts it into the model; see the kernel's record
+        layouts). Its scratch slots are zero: the kernel keeps them in ``mjData.userdata``.
     """
     slot = {name: i for i, name in enumerate(act)}
     vents = {e.params[1]: e for e in els if e.kind == "vent"}
@@ -316,6 +321,7 @@ def program(
                 v.params[0] if v else 0.0,
                 act[f"charge:{e.tendon}"],
                 act.get(f"loss:{e.tendon}_vent", 0),
+                act.get(f"port:{e.tendon}", -1),
                 0.0,
                 *_terms(e),
             ]
@@ -345,5 +351,34 @@ def program(
             records.append([KERNEL_DAMPER, 5, i, c, slot[f"loss:{name}"]])
     body = [x for rec in records for x in rec]
     rates = KERNEL_HEADER + len(body)
-    header = [KERNEL_MAGIC, 0.0, omega, -1.0, len(records), rates, first_actuator, MIN_VOLUME_RATIO, MIN_CLOSING_SPEED]
+    size = rates + len(act)
+    header = [KERNEL_MAGIC, size, omega, len(records), rates, first_actuator, MIN_VOLUME_RATIO, MIN_CLOSING_SPEED]
+    header += [0.0] * (KERNEL_HEADER - len(header))
     return np.array(header + body + [0.0] * len(act), dtype=float)
+
+
+def write_program(model: mujoco.MjModel, program: np.ndarray) -> None:
+    """Put the kernel's program into the model's numeric :data:`KERNEL_NUMERIC`.
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        A stepped tool model, with the program's space (``coupled.add_accumulators``).
+    program : ndarray
+        From :func:`program`.
+
+    Raises
+    ------
+    HavSimError
+        If the model has no space of the program's size, or too little ``mjData.userdata``
+        for the kernel's scratch.
+    """
+    i = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, KERNEL_NUMERIC)
+    size = int(model.numeric_size[i]) if i >= 0 else 0
+    if size != program.size or model.nuserdata < program.size:
+        raise HavSimError(
+            f"model: the tool kernel needs numeric {KERNEL_NUMERIC!r} and nuserdata of {program.size} "
+            f"(coupled.add_accumulators), got {size} and {model.nuserdata}"
+        )
+    adr = int(model.numeric_adr[i])
+    model.numeric_data[adr : adr + size] = program

@@ -83,8 +83,14 @@ def test_no_private_names_imported_across_modules():
     for path in PACKAGE.glob("*.py"):
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("hav_sim"):
+                # a private module (scipy's `_modules` under public functions) may be imported
+                # by its public neighbours; a private name inside a module may not
                 offenders += [
-                    f"{path.name}: {a.name}" for a in node.names if a.name.startswith("_") and a.name != "__version__"
+                    f"{path.name}: {a.name}"
+                    for a in node.names
+                    if a.name.startswith("_")
+                    and a.name != "__version__"
+                    and not (node.module == "hav_sim" and (PACKAGE / f"{a.name}.py").exists())
                 ]
     assert offenders == []
 

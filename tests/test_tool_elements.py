@@ -93,11 +93,11 @@ def test_contact_restitution_in_the_stepped_model(e):
       <custom><numeric name="hav:restitution:gap" data="E"/></custom>
     </mujoco>"""
     spec = mujoco.MjSpec.from_string(xml.replace('data="E"', f'data="{e}"'))
-    simulate.add_accumulators(spec, spec.copy().compile())
+    coupled.add_accumulators(spec, spec.copy().compile())
     m = spec.compile()
     acts, first = coupled.accumulators(m)
+    tool.write_program(m, tool.program(m, tool.elements(m), 0.0, acts, first))
     d = mujoco.MjData(m)
-    d.userdata[:] = tool.program(m, tool.elements(m), 0.0, acts, first)
     d.qvel[0] = 5.0
     with native.installed():
         mujoco.mj_step(m, d, nstep=2000)
@@ -117,11 +117,11 @@ def _sliding_block(force: float, slip: float, mass: float, v0: float, dt: float,
       <custom><numeric name="hav:friction:seal" data="{force} {slip}"/></custom>
     </mujoco>"""
     spec = mujoco.MjSpec.from_string(xml)
-    simulate.add_accumulators(spec, spec.copy().compile())
+    coupled.add_accumulators(spec, spec.copy().compile())
     m = spec.compile()
     acts, first = coupled.accumulators(m)
+    tool.write_program(m, tool.program(m, tool.elements(m), 0.0, acts, first))
     d = mujoco.MjData(m)
-    d.userdata[:] = tool.program(m, tool.elements(m), 0.0, acts, first)
     d.qvel[0] = v0
     with native.installed():
         mujoco.mj_step(m, d, nstep=nstep)
