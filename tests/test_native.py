@@ -193,8 +193,9 @@ def test_a_damaged_cache_heals_to_the_same_result(cache, tmp_path, damage):
     assert after == before
 
 
-@pytest.mark.parametrize("where", ["a file", "/proc"])
-def test_an_unusable_cache_folder_falls_back_to_a_private_one(tmp_path, monkeypatch, where):
+@pytest.mark.parametrize("where", ["a file", "/proc"])  # /proc: a read-only file system, even to root
+def test_an_unusable_cache_folder_falls_back_to_a_private_one(cache, tmp_path, monkeypatch, where):
+    before = _a_hw(tmp_path)
     blocker = tmp_path / "not-a-folder"
     blocker.write_text("")
     root = blocker if where == "a file" else "/proc/hav-sim-test"
@@ -207,7 +208,7 @@ def test_an_unusable_cache_folder_falls_back_to_a_private_one(tmp_path, monkeypa
         assert len(caught) == 1 and "\n" not in str(caught[0].message)
         assert folder == tmp_path / f"hav-sim-kernels-{os.getuid()}"
         assert stat.S_IMODE(folder.stat().st_mode) == 0o700
-        assert _a_hw(tmp_path) > 1.0
+        assert _a_hw(tmp_path) == before
     finally:
         _kernel_cache.folder_in_use.cache_clear()
         native.kernel.cache_clear()
