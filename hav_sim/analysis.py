@@ -28,6 +28,7 @@ frequency domains can be compared line by line.
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -169,6 +170,13 @@ def _finite_samples(log, path) -> None:
 
 def _substructures(run: dict) -> dict[str, list[str]]:
     subs = _meta_json(run, "substructures", "{}")
+    lists = isinstance(subs, dict) and all(isinstance(v, list) for v in subs.values())
+    if not lists or not all(isinstance(t, str) for v in subs.values() for t in v):
+        raise validate.fail(
+            "log metadata: substructures",
+            run.get("substructures"),
+            "a JSON object of tendon-name lists, as hav-sim run wrote it; the log was edited or damaged",
+        )
     ordered = {k: subs[k] for k in SUBSTRUCTURE_ORDER if k in subs}
     ordered.update({k: v for k, v in subs.items() if k not in ordered})
     return ordered
@@ -239,12 +247,59 @@ def _h1(ref: np.ndarray, outs: np.ndarray, fs: float, resolution_hz: float, peri
         return f, H, coh, how
     f, gxx, gxy, gyy = metrics.cross_spectra(ref, outs, fs, resolution_hz)
     H, coh = metrics.h1(gxx, gxy, gyy)
+    segments = metrics.welch_segments(ref.shape[0], fs, resolution_hz)
     how = {
         "method": "welch",
         "description": f"H1 with coherence, Welch: Hann segments of {1 / resolution_hz:g} s, 50 % overlap",
         "resolution_hz": resolution_hz,
+        "segments": segments,
     }
-    return f, H, coh, how
+    # One segment's coherence is identically 1: it estimates nothing, so none is stated.
+    return f, H, coh if segments > 1 else None, how
+
+
+def _few_segments(how: dict, n: int, fs: float, warnings: list[str], where: str = "") -> None:
+    """Warn when the coherence rests on fewer than ``validate.MIN_SEGMENTS`` Welch segments or periods."""
+    k = how.get("segments", how.get("periods", 0))
+    if k >= validate.MIN_SEGMENTS or (how["method"] == "periodic" and k < 2):
+        return  # one period states no coherence: nothing rests on it
+    if how["method"] == "welch":
+        coarser = 4.5 * fs / n  # 8 half-overlapping segments span 4.5 segment lengths (n >= 64: never < 8 samples)
+        while metrics.welch_segments(n, fs, coarser) < validate.MIN_SEGMENTS:
+            coarser *= 1.01
+        what = f"{k} Welch segment{'s' if k > 1 else ''}"
+        advice = (
+            f"--resolution {metrics.round3(coarser, up=True):g} Hz or coarser gives {validate.MIN_SEGMENTS} "
+            "segments, a longer window more"
+        )
+    else:
+        what, advice = f"{k} excitation periods", "a longer run (more periods after the settle time) gives more"
+    state = (
+        "it is not estimated (one segment's is identically 1) and the FRFs' scatter is unknown"
+        if k < 2
+        else "it is biased towards 1 and says little about the FRFs' scatter"
+    )
+    few = f"fewer than {validate.MIN_SEGMENTS}"
+    warnings.append(f"{where}the FRFs' coherence rests on {what} ({few}): {state}; {advice}")
+
+
+def _check_cancellation(run: dict, fixture: bool, cancel_mass_kg, bare_path) -> None:
+    """Refuse handle-inertia cancellation where there is no handle mass to cancel, or two ways at once.
+
+    Eq. 2.9 removes the mass of the handle between a fixture's force sensor and the hand.
+    A handle-driven (or free-running tool) log has its force measured at the hand itself:
+    subtracting a mass there would silently change the hand's own DPMI.
+    """
+    if cancel_mass_kg is not None and bare_path is not None:
+        raise HavSimError("--cancel-mass, --bare: conflicting options (allowed: one of them)")
+    given = "--cancel-mass" if cancel_mass_kg is not None else "--bare" if bare_path is not None else None
+    if given and not fixture:
+        drive = run.get("drive", "")
+        kind = "a free-running tool's log" if drive == "tool" else "handle-driven"
+        raise HavSimError(
+            f"{given}: this log is {kind} (drive = {validate.show(drive)}): its force is measured at the hand, "
+            "with no handle mass to cancel (allowed: only with a fixture-driven log)"
+        )
 
 
 def _cancelled(am, f, cancel_mass_kg, bare, band, resolution_hz, location, period) -> np.ndarray:
@@ -254,7 +309,7 @@ def _cancelled(am, f, cancel_mass_kg, bare, band, resolution_hz, location, perio
     if bare is None:
         return am
     run = bare.metadata["hav_sim.run"]
-    bsel = _window(bare, float(run.get("settle_s", "0")))
+    bsel = _window(bare, _meta_float(run, "settle_s", "0"))
     bare_period = None if period is None else excitation_period(run, int(bsel.sum()), bare.sample_rate_hz)
     bare_frf = frf_estimates(bare, bsel, band, resolution_hz, location, period=bare_period)
     if len(bare_frf["frequency_hz"]) != f.size or not np.allclose(bare_frf["frequency_hz"], f):
@@ -334,13 +389,20 @@ def analyze(
 
     ``estimator`` picks the FRF estimator: ``auto`` (periodic when the log records an
     excitation that repeats over the analysis window, else Welch), ``periodic`` or ``welch``;
-    ``result["frf"]["estimator"]`` says which was used.
+    ``result["frf"]["estimator"]`` says which was used, and for Welch how many
+    ``segments`` it averaged: with one there is no coherence (one segment's is identically
+    1), and with fewer than ``validate.MIN_SEGMENTS`` a warning says so.
+    ``vpa_time_uncertainty_mw`` holds None (JSON null) where the uncertainty cannot be
+    estimated (a deterministic excitation), never 0.
 
     Raises
     ------
     HavSimError
-        On a file that is not a hav-sim log, a log without the channels a metric needs,
-        or a band outside the logged range.
+        On a file that is not a hav-sim log or contradicts itself (see
+        :func:`hav_sim.mcap_log.read_log`), a log without the channels a metric needs,
+        metadata that is not what hav-sim run wrote (a NaN damping coefficient), a band
+        outside the logged range, a resolution outside the range the window allows, or
+        handle-inertia cancellation on a log that is not fixture-driven.
     """
     f_lo, f_hi = _check_options(band_hz, resolution_hz, exposure_hours, cancel_mass_kg)
     if estimator not in ESTIMATORS:
@@ -364,6 +426,7 @@ def analyze(
         raise HavSimError("--location: must be 'b' (fixture) or 'h' (handle)")
     if location == "b" and not fixture:
         raise HavSimError("--location b needs a fixture-driven log; this log drives the handle directly")
+    _check_cancellation(run, fixture, cancel_mass_kg, bare_path)
     location = location or "h"
     warnings = list(log.warnings)
     if not log.complete:
@@ -378,6 +441,7 @@ def analyze(
     period = _choose_estimator(estimator, excitation_period(run, int(sel.sum()), fs))
     frf = frf_estimates(log, sel, (f_lo, f_hi), resolution_hz, location, cancel_mass_kg, bare, period)
     frf.pop("_apparent_mass")
+    _few_segments(frf["estimator"], int(sel.sum()), fs, warnings)
 
     # Levels of the handle acceleration actually applied (the gripped surface).
     grip = log.channels["grip_acc_z"][sel]
@@ -470,13 +534,68 @@ def _check_domains(total_pct: float, warnings: list[str]) -> None:
         )
 
 
-def _vpa(result, log, run, sel, fl, A, band, centers, resolution_hz, model, warnings) -> None:
+def _dampers(run: dict, tendons: list[str]) -> dict[str, float]:
+    """The damping coefficient of every tendon a VPA sums: finite and >= 0 (an edited log may hold NaN)."""
     dampers = _meta_json(run, "dampers", "{}")
+    out = {}
+    for t in tendons:
+        c = dampers.get(t) if isinstance(dampers, dict) else None
+        if not validate.is_real(c) or not math.isfinite(c) or c < 0:
+            raise validate.fail(
+                f"log metadata: dampers: {t}",
+                c,
+                "a finite damping coefficient >= 0 for every tendon of the substructures, as hav-sim run wrote it; "
+                "the log was edited or damaged",
+            )
+        out[t] = float(c)
+    return out
+
+
+def _dampers_vs_model(xml: bytes | None, dampers: dict[str, float], warnings: list[str]) -> None:
+    """Warn when the dampers metadata is not the attached model.xml's tendon damping.
+
+    The time-domain VPA weighs the logged velocities by the metadata's coefficients; the
+    model that made the data holds its own. An edited value would move the VPA unnamed.
+    """
+    import mujoco
+
+    try:
+        attached = mujoco.MjModel.from_xml_string(xml.decode()) if xml is not None else None
+    except (ValueError, UnicodeDecodeError):
+        return  # _model says that the attached model does not compile
+    for t, c in dampers.items() if attached is not None else ():
+        i = mujoco.mj_name2id(attached, mujoco.mjtObj.mjOBJ_TENDON, t)
+        own = float(attached.tendon_damping[i]) if i >= 0 else c
+        if not abs(own - c) <= 1e-4 * abs(own):  # model.xml is written with 6 significant digits
+            warnings.append(
+                f"the log's dampers metadata gives {t} c = {c:g}, its attached model.xml {own:g}: the time-domain "
+                "VPA uses the metadata's (the log was edited or damaged)"
+            )
+            return
+
+
+def _uncertainty(per_sub: dict[str, np.ndarray], in_band: np.ndarray, random: bool) -> dict:
+    """The 1-sigma of each band sum (mW); None (JSON null) where it cannot be estimated.
+
+    Each line of a Gaussian random signal carries an exponentially distributed power
+    (std = mean), so the ensemble standard deviation of a band sum is sqrt(sum p_k^2). A
+    deterministic excitation (sine, multisine, a tool) has no ensemble to scatter over:
+    its uncertainty is not estimated by this, and 0 would claim an exactness nobody checked.
+    """
+    if not random:
+        return dict.fromkeys(per_sub)
+    return _mw({k: np.sqrt((v[in_band] ** 2).sum()) for k, v in per_sub.items()})
+
+
+def _vpa(result, log, run, sel, fl, A, band, centers, resolution_hz, model, warnings) -> None:
     subs = _substructures(run)
-    if not subs or not dampers:
+    if not subs or not _meta_json(run, "dampers", "{}"):
         warnings.append("the log declares no substructures or dampers; VPA is left out")
         return
     names = [t for tendons in subs.values() for t in tendons]
+    dampers = _dampers(run, names)
+    if model:  # MuJoCo is loaded for the model results anyway
+        _dampers_vs_model(log.attachments.get("model.xml"), dampers, warnings)
     _need(log, [f"{t}_rel_vel" for t in names], "the VPA")
     fs = log.sample_rate_hz
     in_band = (fl >= band[0]) & (fl <= band[1])
@@ -488,11 +607,7 @@ def _vpa(result, log, run, sel, fl, A, band, centers, resolution_hz, model, warn
     per_sub = _by_substructure(line_power, subs)
     result["vpa_time_mw"] = _mw({k: v[in_band].sum() for k, v in per_sub.items()})
     random = _meta_json(run, "excitation", "{}").get("kind") in RANDOM_KINDS
-    # Each line of a Gaussian random signal carries an exponentially distributed power
-    # (std = mean), so the ensemble standard deviation of a band sum is sqrt(sum p_k^2).
-    result["vpa_time_uncertainty_mw"] = _mw(
-        {k: np.sqrt((v[in_band] ** 2).sum()) if random else 0.0 for k, v in per_sub.items()}
-    )
+    result["vpa_time_uncertainty_mw"] = _uncertainty(per_sub, in_band, random)
     result["vpa_time_broadband_mw"] = _mw(
         _by_substructure({t: np.mean(dampers[t] * log.channels[f"{t}_rel_vel"][sel] ** 2) for t in names}, subs)
     )
@@ -626,7 +741,10 @@ def _triaxial_totals(result: dict, per_axis: dict) -> None:
             result[key] = {a: r[key]["total"] for a, r in per_axis.items()}
             values = list(result[key].values())
             independent = key == "vpa_time_uncertainty_mw"
-            result[key]["total"] = float(np.sqrt(sum(v * v for v in values))) if independent else sum(values)
+            if None in values:  # an axis whose uncertainty is not estimated leaves the total's unknown
+                result[key]["total"] = None
+            else:
+                result[key]["total"] = float(np.sqrt(sum(v * v for v in values))) if independent else sum(values)
     if "vpa_frequency_mw" in result:
         result["difference_pct"] = {
             k: 100.0 * (result["vpa_time_mw"][k] / v - 1.0) if v else 0.0 for k, v in result["vpa_frequency_mw"].items()
@@ -656,20 +774,20 @@ def _triaxial_axis(log, run, sel, a, info, band, resolution_hz, asm, estimator, 
         "dpmi_lines": {"frequency_hz": fl[lines].tolist(), **_mag_phase(dpmi_k)},
         "vpa_dpmi_mw": 1e3 * float(np.sum(np.real(dpmi_k) * np.abs(V[lines]) ** 2 / 2.0)),
     }
+    _few_segments(out["frf"]["estimator"], int(sel.sum()), fs, warnings, f"axis {a}: ")
     subs = {k: v for k, v in _substructures(run).items() if k in info.get("substructures", [])}
-    dampers = _meta_json(run, "dampers", "{}")
     if not subs:
         warnings.append(f"axis {a}: the log declares no substructures; its VPA is left out")
         return out
     tendons = [t for ts in subs.values() for t in ts]
+    dampers = _dampers(run, tendons)
     _need(log, [f"{t}_rel_vel" for t in tendons], f"the {a} axis VPA")
     _, rel = metrics.line_spectrum(np.vstack([log.channels[f"{t}_rel_vel"][sel] for t in tendons]), fs)
     per_sub = _by_substructure({t: dampers[t] * np.abs(rel[i]) ** 2 / 2.0 for i, t in enumerate(tendons)}, subs)
     random = _meta_json(run, "excitation", "{}").get("axes", {}).get(a, {}).get("kind") in RANDOM_KINDS
     out["vpa_time_mw"] = _mw({_unprefixed(k, prefix): v[in_band].sum() for k, v in per_sub.items()})
-    out["vpa_time_uncertainty_mw"] = _mw(
-        {_unprefixed(k, prefix): np.sqrt((v[in_band] ** 2).sum()) if random else 0.0 for k, v in per_sub.items()}
-    )
+    sigma = _uncertainty(per_sub, in_band, random)
+    out["vpa_time_uncertainty_mw"] = {_unprefixed(k, prefix): v for k, v in sigma.items()}
     if asm is not None:
         model_lines = vpa.power_density(asm, fl[in_band], 1.0, drive=info["driven"])
         ms = np.abs(A[in_band]) ** 2 / 2.0

@@ -35,13 +35,16 @@ from collections.abc import Callable
 
 import numpy as np
 
-from hav_sim import assembly, biodynamics, linear, modal, models, params, vpa
+from hav_sim import assembly, biodynamics, linear, modal, models, params, validate, vpa
 from hav_sim.errors import HavSimError
 
 __all__ = ["Matrices", "Model", "analyze", "load_model", "read_log", "run"]
 
 #: Keyword overrides :func:`run` accepts: the ``[simulation]`` keys the CLI overrides.
 RUN_OVERRIDES = ("duration_s", "settle_s", "seed", "integrator", "timestep_s")
+#: Highest PSD level :meth:`Model.vpa` takes, (m/s^2)^2/Hz: over 1 Hz it is the
+#: acceleration bound ``validate.MAX_A_HV_M_S2`` (1e4 m/s^2), far beyond any tool.
+MAX_PSD = validate.MAX_A_HV_M_S2**2
 
 
 @dataclass(frozen=True)
@@ -253,7 +256,7 @@ def load_model(
     hav_sim.errors.HavSimError: model: 'shaker_fixture' is not a hand-arm model; choose one of iso10068, \
 bent_arm, extended_arm, iso10068_2012_x, iso10068_2012_y, iso10068_2012_z or the path of your own MJCF file
     """
-    text = os.fspath(name)
+    text = str(validate.path_argument("name", name))
     if text in models.HOLDER_MODELS + models.TOOL_MODELS:
         raise HavSimError(
             f"model: {text!r} is not a hand-arm model; choose one of "
@@ -263,7 +266,7 @@ bent_arm, extended_arm, iso10068_2012_x, iso10068_2012_y, iso10068_2012_z or the
     if parameters is not None:
         if any(v is not None for v in choice):
             raise HavSimError("parameters: give either a parameter file or fit/grip_n/push_n/stage, not both")
-        ps = params.load(parameters)
+        ps = params.load(validate.path_argument("parameters", parameters))
     else:
         ps = params.at_force(text, grip_n, push_n, basis=fit, stage=stage)
     return Model(assembly.handle_driven(text, ps))
@@ -327,8 +330,11 @@ integrator, timestep_s)
     for key in overrides:
         if key not in RUN_OVERRIDES:
             raise HavSimError(f"run: unknown override {key!r} (allowed: {', '.join(RUN_OVERRIDES)})")
-    scn = scenario_mod.load(scenario).with_overrides(**overrides)
-    out = Path(output) if output is not None else pipeline.default_output(scn)
+    if progress is not None and not callable(progress):
+        raise validate.fail("progress", progress, "None or a function of the simulated time, s")
+    force = validate.flag("force", force)
+    scn = scenario_mod.load(validate.path_argument("scenario", scenario)).with_overrides(**overrides)
+    out = validate.path_argument("output", output) if output is not None else pipeline.default_output(scn)
     if out.exists() and not force:
         raise HavSimError(f"output: {out} exists; use force=True to overwrite")
     return Path(pipeline.run_scenario(scn, out, force=force, progress=progress).path)
@@ -360,7 +366,7 @@ def read_log(path: str | os.PathLike, channels: Any = None):
     """
     from hav_sim import mcap_log
 
-    return mcap_log.read_log(path, channels=channels)
+    return mcap_log.read_log(validate.path_argument("path", path), channels=channels)
 
 
 def analyze(
@@ -409,7 +415,7 @@ def analyze(
     """
     from hav_sim import analysis
 
-    return _arrays(analysis.analyze(log, band_hz, resolution_hz, **options))
+    return _arrays(analysis.analyze(validate.path_argument("log", log), _band(band_hz), resolution_hz, **options))
 
 
 def _arrays(value: Any) -> Any:
@@ -430,42 +436,65 @@ def _numeric(value: Any) -> bool:
 
 
 def _frequencies(values: Any) -> np.ndarray:
-    try:
-        f = np.atleast_1d(np.asarray(values, dtype=float))
-    except (TypeError, ValueError):
-        raise HavSimError(f"frequency_hz: got {values!r} (allowed: numbers > 0, Hz)") from None
-    if f.ndim != 1 or f.size == 0 or not np.all(np.isfinite(f) & (f > 0)):
-        raise HavSimError("frequency_hz: need a non-empty 1-D array of finite frequencies > 0 Hz")
+    """``frequency_hz`` as a 1-D float array: numbers (not strings or booleans), MIN_ to MAX_FREQUENCY_HZ."""
+    allowed = (
+        f"a non-empty 1-D array of at most {validate.MAX_FRF_POINTS} finite numbers, "
+        f"{validate.MIN_FREQUENCY_HZ:g} <= f <= {validate.MAX_FREQUENCY_HZ:g} Hz"
+    )
+    f = _numbers(values)
+    if (
+        f is None
+        or f.ndim != 1
+        or not 0 < f.size <= validate.MAX_FRF_POINTS
+        or not np.all(np.isfinite(f) & (f >= validate.MIN_FREQUENCY_HZ) & (f <= validate.MAX_FREQUENCY_HZ))
+    ):
+        raise validate.fail("frequency_hz", values, allowed)
     return f
 
 
-def _band(band_hz: Any) -> tuple[float, float]:
+def _numbers(values: Any) -> np.ndarray | None:
+    """``values`` as an at-least-1-D float array, or None unless they are all real numbers."""
     try:
-        lo, hi = (float(b) for b in band_hz)
-    except (TypeError, ValueError):
-        raise HavSimError(f"band_hz: got {band_hz!r} (allowed: [f1, f2] in Hz with 0 < f1 < f2)") from None
-    if not 0 < lo < hi:
-        raise HavSimError(f"band_hz: got {band_hz!r} (allowed: [f1, f2] in Hz with 0 < f1 < f2)")
-    return lo, hi
+        a = np.atleast_1d(np.asarray(values))
+    except (TypeError, ValueError):  # ragged
+        return None
+    if a.dtype.kind not in "iuf" or a.dtype == bool:
+        return None
+    return a.astype(float)
+
+
+def _band(band_hz: Any) -> tuple[float, float]:
+    allowed = f"[f1, f2] in Hz with {validate.MIN_FREQUENCY_HZ:g} <= f1 < f2 <= {validate.MAX_FREQUENCY_HZ:g}"
+    mixed = isinstance(band_hz, (list, tuple)) and any(isinstance(x, (bool, np.bool_)) for x in band_hz)
+    b = None if isinstance(band_hz, (str, bytes)) or mixed else _numbers(band_hz)
+    if b is None or b.shape != (2,) or not (validate.MIN_FREQUENCY_HZ <= b[0] < b[1] <= validate.MAX_FREQUENCY_HZ):
+        raise validate.fail("band_hz", band_hz, allowed)
+    return float(b[0]), float(b[1])
 
 
 def _psd_function(psd: Any, lo: float, hi: float) -> Callable[[np.ndarray], np.ndarray]:
     """``psd`` as a function of frequency: a flat level, a callable, or a log-log interpolated table."""
     if callable(psd):
-        return psd
-    if isinstance(psd, (int, float)) and not isinstance(psd, bool):
-        if not (np.isfinite(psd) and psd >= 0):
-            raise HavSimError(f"psd: got {psd!r} (allowed: a level >= 0 in (m/s^2)^2/Hz)")
-        return vpa.flat_psd(float(psd), lo, hi)
-    table = np.asarray(psd, dtype=float)
+        return validate.checked_psd(psd)
+    if validate.is_real(psd):
+        return vpa.flat_psd(validate.nonnegative("psd", psd, "(m/s^2)^2/Hz", MAX_PSD), lo, hi)
+    table = None if isinstance(psd, (str, bytes)) else _numbers(psd)
     if (
-        table.ndim != 2
+        table is None
+        or table.ndim != 2
         or table.shape[1] != 2
         or len(table) < 2
+        or not np.all(np.isfinite(table))
         or not np.all(np.diff(table[:, 0]) > 0)
         or not np.all(table > 0)
+        or not np.all(table <= [validate.MAX_FREQUENCY_HZ, MAX_PSD])
     ):
-        raise HavSimError("psd: a table needs at least 2 [f_hz, G] rows, f increasing, f and G > 0")
+        raise validate.fail(
+            "psd",
+            psd,
+            "a level >= 0, a function of f, or a table of at least 2 [f_hz, G] rows, f increasing, "
+            f"0 < f <= {validate.MAX_FREQUENCY_HZ:g} Hz, 0 < G <= {MAX_PSD:g}",
+        )
     lf, lg = np.log(table[:, 0]), np.log(table[:, 1])
 
     def interpolated(f: np.ndarray) -> np.ndarray:

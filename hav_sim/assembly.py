@@ -32,7 +32,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from hav_sim import conventions, models, params, validate
+from hav_sim import conventions, linear, modal, models, params, validate
 from hav_sim.errors import HavSimError
 
 _ORIENTATION_ATTRS = ("quat", "euler", "axisangle", "xyaxes", "zaxis")
@@ -72,6 +72,8 @@ class Assembly:
     values: dict = field(default_factory=dict)
     #: Tendons that came from the hand-arm model, in its file order (a tool's push preloads them).
     hand_tendons: tuple[str, ...] = ()
+    #: Role -> symbol -> the elements it set (``hav:param``), so a check can name the parameter behind one.
+    targets: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         _check_values(self)
@@ -281,6 +283,12 @@ def _annotations(root: ET.Element, where: str) -> conventions.Annotations:
 
 def _default_params(path: Path, model_name: str, chosen: params.ParameterSet | None):
     if chosen is not None:
+        # A set names the model it was identified for; another model's symbols may even match.
+        if chosen.model not in (model_name, path.stem):
+            raise HavSimError(
+                f"{chosen.path.name}: selection.model is {chosen.model!r}: the file is for model {chosen.model}, "
+                f"not {model_name} (allowed: a parameter file whose selection.model is {model_name!r})"
+            )
         return chosen
     return params.select(models.params_dir(path), model_name)
 
@@ -297,11 +305,12 @@ def _mujoco_message(exc: ValueError) -> str:
     return " ".join(str(exc).split())
 
 
-def _apply(spec, ps, ann, role, sets, values):
+def _apply(spec, ps, ann, role, sets, values, targets):
     if ps is None:
         return
     sets[role] = ps
     values[role] = params.apply(spec, ps, ann)
+    targets[role] = dict(ann.params)
 
 
 def handle_driven(hand_arm: str | Path, parameters: params.ParameterSet | None = None) -> Assembly:
@@ -315,19 +324,27 @@ def handle_driven(hand_arm: str | Path, parameters: params.ParameterSet | None =
         Defaults to the model's default parameter file (the reference condition).
     """
     path = models.model_file(hand_arm)
-    root = _read_xml(path)
+    asm, ps = _handle_driven(path, _read_xml(path), parameters)
+    _check_stable(asm, ps)
+    return asm
+
+
+def _handle_driven(
+    path: Path, root: ET.Element, parameters: params.ParameterSet | None
+) -> tuple[Assembly, params.ParameterSet | None]:
     ann_src = _annotations(root, path.name)
     _find_grip(root, path.name, ann_src.grip_joint)
     name = root.get("model", path.stem)
     ps = _default_params(path, name, parameters)
     _strip_params(root)
     spec = _spec_from_tree(root, path.name)
-    sets, values = {}, {}
-    _apply(spec, ps, ann_src, "hand_arm", sets, values)
+    sets, values, targets = {}, {}, {}
+    _apply(spec, ps, ann_src, "hand_arm", sets, values, targets)
     model = _compile(spec, path.name)
-    return _with_axis(
-        Assembly(name, model, spec, conventions.parse(spec), ann_src.grip_joint, sets, values, _tendon_names(root))
+    asm = Assembly(
+        name, model, spec, conventions.parse(spec), ann_src.grip_joint, sets, values, _tendon_names(root), targets
     )
+    return _with_axis(asm), ps
 
 
 def fixture_driven(
@@ -390,17 +407,20 @@ def _held(holder: str | Path, role: str, holder_parameters, hand_arm, parameters
                 f"along {ann_holder.drive}_h (allowed: a hand-arm model that drives {ann_holder.drive}_h)"
             )
         hps = _default_params(hpath, hand.get("model", hpath.stem), parameters)
+        check_stable(hpath, hps, hand)
         root = couple_xml(holder_root, hand, fpath.name, hpath.name)
     name = root.get("model", fpath.stem)
     root = copy.deepcopy(root)
     _strip_params(root)
     spec = _spec_from_tree(root, name)
-    _apply(spec, fps, ann_holder, role, sets, values)
+    targets = {}
+    _apply(spec, fps, ann_holder, role, sets, values, targets)
     if ann_hand is not None:
-        _apply(spec, hps, ann_hand, "hand_arm", sets, values)
+        _apply(spec, hps, ann_hand, "hand_arm", sets, values, targets)
     model = _compile(spec, name)
     hand_tendons = () if hand_arm is None else _tendon_names(hand)
-    return _with_axis(Assembly(name, model, spec, conventions.parse(spec), driven, sets, values, hand_tendons))
+    asm = Assembly(name, model, spec, conventions.parse(spec), driven, sets, values, hand_tendons, targets)
+    return _with_axis(asm)
 
 
 def _tendon_names(root: ET.Element) -> tuple[str, ...]:
@@ -473,16 +493,17 @@ def triaxial_driven(axes: dict, parameters: dict | None = None) -> Assembly:
         if handle is None:  # the handle sits where the first axis model holds its grip
             handle = _handle_body(world, _find_grip(hand, path.name, ann.grip_joint)[2], custom)
         sources[a] = (path, ann, _default_params(path, hand.get("model", path.stem), parameters.get(a)))
+        check_stable(path, sources[a][2], hand)
         _place_axis(a, hand, path.name, ann, handle, world, default, tendon, custom)
     name = "triaxial(" + ", ".join(f"{a}={sources[a][0].stem}" for a in TRIAXIAL_AXES) + ")"
     root.set("model", name)
     spec = _spec_from_tree(root, name)
-    sets, values = {}, {}
+    sets, values, targets = {}, {}, {}
     for a, (_, ann, ps) in sources.items():
-        _apply(spec, ps, _prefixed_params(ann, f"{a}_"), f"hand_arm_{a}", sets, values)
+        _apply(spec, ps, _prefixed_params(ann, f"{a}_"), f"hand_arm_{a}", sets, values, targets)
     model = _compile(spec, name)
     driven = tuple(conventions.GRIP_JOINTS[a] for a in TRIAXIAL_AXES)
-    return Assembly(name, model, spec, conventions.parse(spec), driven, sets, values, _tendon_names(root))
+    return Assembly(name, model, spec, conventions.parse(spec), driven, sets, values, _tendon_names(root), targets)
 
 
 def _handle_body(world: ET.Element, pos: np.ndarray, custom: ET.Element) -> ET.Element:
@@ -618,3 +639,55 @@ def _prefixed_params(ann: conventions.Annotations, prefix: str) -> conventions.A
     """The parameter map of an axis model, pointed at its renamed copy."""
     targets = {s: tuple(replace(t, name=prefix + t.name) for t in ts) for s, ts in ann.params.items()}
     return conventions.Annotations(params=targets)
+
+
+def check_stable(hand_arm: str | Path, ps: params.ParameterSet | None, root: ET.Element | None = None) -> None:
+    """Refuse an extrapolated set whose model is not stable (one line naming the force).
+
+    Every assembly that applies a hand-arm set calls it, so a set derived by
+    :func:`params.at_force` beyond the tables is checked whichever path uses it.
+
+    Extrapolation continues each parameter's slope: far beyond the tables a stiffness can
+    shrink to nothing or grow by factors of 1e10, and the model then has a root at zero
+    or, after rounding, in the right half-plane (NaN damping ratios, an FRF of nothing).
+
+    Parameters
+    ----------
+    hand_arm : str or Path
+        The hand-arm model the set is for.
+    ps : params.ParameterSet or None
+        A set; only an extrapolated one (``source["derivation"]["kind"]``) is checked.
+    root : xml.etree.ElementTree.Element, optional
+        The model's XML, when the caller has read it already (it is not changed).
+
+    Raises
+    ------
+    HavSimError
+        If the handle-driven model with ``ps`` has a root outside the left half-plane or a
+        damping ratio that is not finite and positive.
+    """
+    if _extrapolated(ps):
+        path = models.model_file(hand_arm)
+        tree = _read_xml(path) if root is None else copy.deepcopy(root)
+        _check_stable(_handle_driven(path, tree, ps)[0], ps)
+
+
+def _extrapolated(ps: params.ParameterSet | None) -> bool:
+    return ps is not None and ps.source.get("derivation", {}).get("kind") == "extrapolated"
+
+
+def _check_stable(asm: Assembly, ps: params.ParameterSet | None) -> None:
+    if not _extrapolated(ps):
+        return
+    why = modal.instability(linear.linearize(asm.model, asm.driven))
+    if why is None:
+        return
+    how = ps.source["derivation"]
+    axes = [a for a in ("grip_n", "push_n") if how[a]["extrapolated"]]
+    spans = ", ".join(f"{a.removesuffix('_n')} {how[a]['span_n'][0]:g}-{how[a]['span_n'][1]:g} N" for a in axes)
+    forces = ", ".join(f"{how[a]['force_n']:g} N" for a in axes)
+    raise HavSimError(
+        f"{', '.join(axes)}: {forces} gives an extrapolated "
+        f"{ps.model} ({ps.basis}) parameter set that is not stable: {why} "
+        f"(allowed: forces whose extrapolated set is stable; tabulated: {spans})"
+    )

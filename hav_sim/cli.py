@@ -28,11 +28,27 @@ from hav_sim.fixture import handle_design, handle_document
 from hav_sim.report import vpa_text as _vpa_table
 
 
+def _finite_float(text: str) -> float:
+    """``type=float`` of every option: a finite number (``float()`` also takes nan, inf and 1e400)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"got {text!r} (allowed: a number)") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"got {text!r} (allowed: a finite number)")
+    return value
+
+
 class _Parser(argparse.ArgumentParser):
-    """argparse, but usage errors are one line like every other error."""
+    """argparse, but usage errors are one line like every other error, and ``type=float`` is finite."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.register("type", float, _finite_float)  # argparse looks type= up in this registry first
 
     def error(self, message: str):  # noqa: D102
-        raise HavSimError(f"{message} (see '{self.prog} --help')")
+        # "argument --push: got ..." -> "--push: got ...", the wording of every other error
+        raise HavSimError(f"{message.removeprefix('argument ')} (see '{self.prog} --help')")
 
 
 def _model_options(p: argparse.ArgumentParser, nargs: str | None = None, default: str | None = None) -> None:
@@ -78,6 +94,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument("--plot", metavar="FILE", help="write the magnitude and phase against the range (.png, .svg, .pdf)")
     p.add_argument("--force", action="store_true", help="overwrite an existing --plot file")
+    p.add_argument(
+        "--strict",
+        action="store_true",
+        help=f"exit {validate.EXIT_OUTSIDE_RANGE} when any band's |Z| lies outside the ISO range (default: exit 0)",
+    )
 
     p = sub.add_parser("run", help="virtual shaker test: simulate a scenario and log it to MCAP")
     p.add_argument("scenario", help="scenario file (TOML), e.g. scenarios/shaker_bent_arm.toml")
@@ -181,10 +202,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fixed", metavar="SYM,...", help="parameters held at their start values, e.g. m_tf,c_3,C_e")
     p.add_argument("--characteristic", metavar="HZ,...", help="optional measured characteristic (damped) frequencies")
     p.add_argument(
-        "--eta", type=float, default=0.2, help="anthropometric mass limit about Table 4.1 (Eq. 4.24; default 0.2)"
+        "--eta",
+        type=float,
+        default=0.6,
+        help="anthropometric mass limit about Table 4.1 (Eq. 4.24; default 0.6, which admits every shipped set)",
     )
-    p.add_argument("--starts", type=int, default=3, help="number of starts (default 3)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the extra starts")
+    p.add_argument(
+        "--starts", type=int, default=3, help=f"number of starts (default 3, at most {validate.MAX_FIT_STARTS})"
+    )
+    p.add_argument("--seed", type=int, default=0, help="seed of the extra starts (an integer >= 0)")
     p.add_argument("-o", "--output", metavar="PARAMS.toml", help="write the fitted parameter file")
     p.add_argument("--report", metavar="DIR", help="write a report (targets vs fit, modes)")
     p.add_argument("--force", action="store_true", help="overwrite an existing output file")
@@ -198,7 +224,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--bound", action="append", metavar="SYM=LOWER,UPPER", help='bounds with units, e.g. "L_charge=24 mm,34 mm"'
     )
     p.add_argument("--max-evaluations", type=int, metavar="N", help="trial budget (default: the spec's)")
-    p.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=2,
+        help="worker processes (default 2; at most min(64, 4 per core, memory / 512 MiB))",
+    )
     p.add_argument("--no-predict", action="store_true", help="skip the prediction conditions after the fit")
     p.add_argument("-o", "--output", metavar="PARAMS.toml", help="write the calibrated parameter file")
     p.add_argument("--default", action="store_true", help="mark the written file as the tool's default set")
@@ -212,7 +243,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--workers",
         type=int,
         default=1,
-        help="worker processes: the local pool's, or the Dask LocalCluster's (default 1)",
+        help="worker processes: the local pool's, or the Dask LocalCluster's (default 1; at most "
+        "min(64, 4 per core, available memory / 512 MiB), never more than the cases)",
     )
     p.add_argument(
         "--executor",
@@ -232,7 +264,7 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         default=10.0,
         metavar="S",
-        help="how long to try to reach --scheduler, s (default 10)",
+        help="how long to try to reach --scheduler, s (default 10, at most 3600)",
     )
     p.add_argument(
         "--force",
@@ -309,9 +341,9 @@ def _parameter_set(args) -> params.ParameterSet | None:
         if any(v is not None for v in (args.fit, args.grip, args.push, args.stage)):
             raise HavSimError("--params: give either a parameter file or --fit/--grip/--push/--stage, not both")
         return params.load(args.params)
-    for flag, value in (("--grip", args.grip), ("--push", args.push)):
+    for flag, value, which in (("--grip", args.grip, "grip_n"), ("--push", args.push, "push_n")):
         if value is not None:
-            validate.nonnegative(flag, value, "N")
+            validate.hand_force(flag, value, which)
     return params.at_force(args.model, args.grip, args.push, basis=args.fit, stage=args.stage)
 
 
@@ -345,8 +377,7 @@ def cmd_modes(args) -> int:
 
 
 def cmd_frf(args) -> int:
-    if not 0 < args.fmin < args.fmax:
-        raise HavSimError(f"--fmin/--fmax: need 0 < fmin < fmax, got {args.fmin:g} and {args.fmax:g}")
+    validate.band("--fmin/--fmax", args.fmin, args.fmax)
     validate.count("--points", args.points, 2, validate.MAX_FRF_POINTS)
     asm = assembly.handle_driven(args.model, _parameter_set(args))
     doc = frf_document(asm, np.geomspace(args.fmin, args.fmax, args.points))
@@ -468,6 +499,7 @@ def cmd_run(args) -> int:
 def _summary(result: dict) -> dict:
     keys = ("a_rms", "a_hw", "a_hv", "band_hz", "vpa_time_mw", "vpa_frequency_mw", "vpa_dpmi_mw", "frf", "tool", "axes")
     keys += ("exposure",) if "axes" in result else ()
+    keys += ("vpa_time_uncertainty_mw",)  # null where not estimable (deterministic excitation), never 0
     return {k: result[k] for k in keys if k in result} | {
         "complete": result["complete"],
         "warnings": result["warnings"],
@@ -497,17 +529,7 @@ def _publish_report(folder: Path, write) -> None:
     Each file replaces its old version by one rename, so a failure part-way leaves the
     previous report's files whole, and a second writer of the same folder is refused.
     """
-    import shutil
-    import tempfile
-
-    with outputs.OutputLock(folder / "report", "--report"):
-        tmp = Path(tempfile.mkdtemp(prefix=".report-", dir=folder))
-        try:
-            write(tmp)
-            for f in sorted(tmp.iterdir()):
-                os.replace(f, folder / f.name)
-        finally:
-            shutil.rmtree(tmp, ignore_errors=True)
+    outputs.publish(folder, write, "--report")
 
 
 def cmd_analyze(args) -> int:
@@ -643,7 +665,7 @@ def cmd_sensitivity(args) -> int:
     if ps is None:
         raise HavSimError(f"model {args.model!r}: sensitivity needs a parameter file (--params)")
     name = args.model if args.model in models.HAND_ARM_MODELS else models.model_file(args.model).stem
-    freqs = np.geomspace(args.fmin, args.fmax, 200)
+    freqs = np.geomspace(*validate.band("--fmin/--fmax", args.fmin, args.fmax), 200)
     sens = sensitivity.log_sensitivity(args.model, ps, freqs, args.step)
     doc = sensitivity.summary(sens, freqs, args.threshold)
     doc["eigen_sensitivity"] = sensitivity.eigen_sensitivity(args.model, ps, args.step)
@@ -664,16 +686,7 @@ def cmd_sensitivity(args) -> int:
 
 
 def _pairs(text: str | None, what: str) -> dict[str, float]:
-    out = {}
-    for item in (text or "").split(","):
-        if not item:
-            continue
-        key, _, value = item.partition("=")
-        try:
-            out[key.strip()] = float(value)
-        except ValueError:
-            raise HavSimError(f"{what}: {item!r} is not KEY=NUMBER") from None
-    return out
+    return validate.pairs(text, what)  # one parser: a repeated key is an error, not "last wins"
 
 
 def _fit_verdict(result) -> str:
@@ -716,19 +729,17 @@ def cmd_fit(args) -> int:
     if args.output is not None:
         outputs.check_target(args.output, args.force, "--output")
     folder = _report_folder(args.report, args.force) if args.report is not None else None
+    # the options first: cheap to check, and a bad one should not wait for a large target file
+    identify.check_options(args.starts, args.seed)
+    characteristic = identify.characteristic_option(args.characteristic)
+    weights = _pairs(args.weights, "--weights")
     targets = _fit_targets(args)
     path = models.model_file(args.model)
     name = args.model if args.model in models.HAND_ARM_MODELS else path.stem
     start = params.load(args.start) if args.start else params.select(models.params_dir(path), name)
     if start is None:
         raise HavSimError(f"--start: model {args.model!r} has no default parameter file; give one")
-    if args.starts < 1:
-        raise HavSimError("--starts: need at least 1")
     fixed = tuple(s.strip() for s in (args.fixed or "").split(",") if s.strip())
-    try:
-        characteristic = tuple(float(x) for x in (args.characteristic or "").split(",") if x.strip())
-    except ValueError:
-        raise HavSimError(f"--characteristic: {args.characteristic!r} is not a list of frequencies in Hz") from None
     variants = identify.VARIANTS if args.variant == "all" else (args.variant,)
     results = {
         v: identify.fit(
@@ -739,7 +750,7 @@ def cmd_fit(args) -> int:
             args.eta,
             args.starts,
             args.seed,
-            _pairs(args.weights, "--weights"),
+            weights,
             fixed,
             characteristic_hz=characteristic,
         )
@@ -761,6 +772,8 @@ def cmd_fit(args) -> int:
         "penalty": result.penalty,
         "rms_error": result.rms_error,
         "parameters": result.values,
+        "at_bound": result.at_bound,
+        "start_outside_bounds": result.start_outside,
         "variants": {v: {"cost": r.cost, "rms_error": r.rms_error} for v, r in results.items()},
         "modes": [
             {
@@ -829,7 +842,11 @@ def cmd_validate(args) -> int:
     else:
         for c in comparisons:
             print(c.text())
-    return 0
+    outside = [line for line in (c.outside_text() for c in comparisons) if line]
+    for line in outside:  # on stderr: stdout stays the table or the JSON
+        how = f"exit {validate.EXIT_OUTSIDE_RANGE}" if args.strict else f"--strict exits {validate.EXIT_OUTSIDE_RANGE}"
+        print(f"hav-sim: {line}; {how}", file=sys.stderr)
+    return validate.EXIT_OUTSIDE_RANGE if args.strict and outside else 0
 
 
 def _fit_report(rep: Path, args, name, start, targets, result, results, ev_modes) -> None:
@@ -854,6 +871,9 @@ def _fit_report(rep: Path, args, name, start, targets, result, results, ev_modes
         f"{args.starts} starts, eta {args.eta:g}, cost {result.cost:.6g}",
         "",
         f"optimizer: {_fit_verdict(result)}",
+        "",
+        "ended at a bound: "
+        + (", ".join(f"{r['parameter']} ({r['bound']}, {r['limit']:.4g} SI)" for r in result.at_bound) or "none"),
         "",
         "| response | rms relative error |",
         "|---|---|",
@@ -1069,6 +1089,10 @@ def _main(argv: list[str] | None) -> int:
         return 130
     except BrokenPipeError:
         return 0
+    except OSError as exc:  # the file system refused (full, read-only, gone): not a bug; its words, one line
+        where = exc.filename if exc.filename is not None else "the file system"
+        print(f"hav-sim: error: {where}: {outputs.reason(exc)}", file=sys.stderr)
+        return 2
     except Exception as exc:  # a bug, not bad input: still one line unless asked
         if os.environ.get("HAV_SIM_DEBUG"):
             traceback.print_exc()

@@ -65,11 +65,11 @@ SWEEP_KEEP_FRACTION = KEEP_FRACTION  # sweep components kept up to this fraction
 
 
 def _band(value: Any, name: str = "band_hz") -> tuple[float, float]:
-    allowed = "[f1, f2] in Hz with 0 < f1 < f2"
+    allowed = f"[f1, f2] in Hz with {validate.MIN_FREQUENCY_HZ:g} <= f1 < f2"
     if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != 2:
         raise HavSimError(f"{name}: got {_show(value)} (allowed: {allowed})")
     f1, f2 = (_finite(name, f, allowed) for f in value)
-    if not 0 < f1 < f2:
+    if not validate.MIN_FREQUENCY_HZ <= f1 < f2:
         raise HavSimError(f"{name}: got {_show(list(value))} (allowed: {allowed})")
     return f1, f2
 
@@ -134,6 +134,12 @@ def _grid_lines(duration: float, band: tuple[float, float]) -> np.ndarray:
     # tolerance: a band edge that is meant to sit on a line must not lose it to rounding
     k1 = max(1, math.ceil(band[0] * duration * (1 - 1e-12)))
     k2 = math.floor(band[1] * duration * (1 + 1e-12))
+    if k2 < k1 and duration * band[1] < 1:  # shorter than one period of the band's top: the duration's fault
+        raise HavSimError(
+            f"duration_s: {duration:g} s is shorter than one period of the band's upper edge {band[1]:g} Hz, "
+            f"so no frequency line k/duration_s lies in {band[0]:g}-{band[1]:g} Hz "
+            f"(allowed: at least {1 / band[1]:g} s)"
+        )
     if k2 < k1:
         raise HavSimError(
             f"band_hz: no frequency line k/{duration:g} s in {band[0]:g}-{band[1]:g} Hz "

@@ -39,6 +39,11 @@ def handle_document(fn_hz: float | None = None, preset: str | None = None) -> di
     }
 
 
+#: The --fmax and --error spans of :func:`handle_design` (reasons at the check).
+DESIGN_FMAX_HZ = (20.0, 5000.0)
+DESIGN_ERROR = (0.01, 0.2)
+
+
 def handle_design(f_max: float, error: float = 0.05, preset: str | None = None) -> dict:
     """Handle natural frequency whose limiting frequency f_L (APMS error ``error``) is ``f_max``.
 
@@ -46,13 +51,25 @@ def handle_design(f_max: float, error: float = 0.05, preset: str | None = None) 
     cap accelerometer) measurement: f_L grows in proportion to f_n, so a root search on
     f_n brackets it quickly. Table 2.4's measured guideline (f_n = 5.4 f_max and
     2.6 f_max at 5 %) is reported beside it.
+
+    Raises
+    ------
+    HavSimError
+        If ``f_max`` lies outside :data:`DESIGN_FMAX_HZ`, ``error`` outside
+        :data:`DESIGN_ERROR`, or no handle frequency in 1.05-20 ``f_max`` meets them.
     """
     from scipy.optimize import brentq
 
-    if not f_max > 0:
-        raise HavSimError(f"--fmax: must be a positive frequency in Hz, got {f_max:g}")
-    if not 0 < error < 1:
-        raise HavSimError(f"--error: must lie between 0 and 1, got {error:g}")
+    # The band where the search is defined: below ~15 Hz the hand-arm's own resonances, not
+    # the handle's, set the APMS error; above 5 kHz the handle would need f_n beyond
+    # validate.MAX_HANDLE_FN_HZ. The error span keeps the root inside 1.05-20 f_max.
+    span_f, span_e = "a frequency of {:g} to {:g} Hz".format(*DESIGN_FMAX_HZ), "{:g} to {:g}".format(*DESIGN_ERROR)
+    f_max = validate.finite("--fmax", f_max, span_f)
+    if not DESIGN_FMAX_HZ[0] <= f_max <= DESIGN_FMAX_HZ[1]:
+        raise validate.fail("--fmax", f_max, span_f)
+    error = validate.finite("--error", error, span_e)
+    if not DESIGN_ERROR[0] <= error <= DESIGN_ERROR[1]:
+        raise validate.fail("--error", error, span_e)
     folder = models.params_dir(models.model_file("shaker_fixture"))
     base_ps = params.select(folder, "shaker_fixture") if preset is None else params.load(folder / f"{preset}.toml")
 
@@ -64,7 +81,16 @@ def handle_design(f_max: float, error: float = 0.05, preset: str | None = None) 
 
     out = {"fmax_hz": f_max, "error": error, "preset": base_ps.path.stem}
     for ref, key in (("b", "base"), ("h", "handle")):
-        fn = brentq(lambda x, ref=ref: f_l(x, ref) - f_max, 1.05 * f_max, 20.0 * f_max, xtol=1e-3)
+        lo, hi = 1.05 * f_max, 20.0 * f_max
+        g_lo, g_hi = f_l(lo, ref) - f_max, f_l(hi, ref) - f_max
+        if not g_lo * g_hi < 0:
+            # f_L grows with f_n: both above means any handle stiffer than 1.05 f_max will do
+            hint = "a smaller --error" if g_lo > 0 else "a larger --error"
+            raise HavSimError(
+                f"--fmax/--error: no handle natural frequency between {lo:.4g} and {hi:.4g} Hz gives f_L = "
+                f"{f_max:g} Hz at APMS error {error:g} ({key} measurement); try {hint}"
+            )
+        fn = brentq(lambda x, ref=ref: f_l(x, ref) - f_max, lo, hi, xtol=1e-3)
         out[f"fn_{key}_hz"] = fn
         out[f"ratio_{key}"] = fn / f_max
     out["table_2_4_measured_ratio"] = {"base": 5.4, "handle": 2.6}

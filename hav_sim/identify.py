@@ -26,6 +26,7 @@ import csv
 import dataclasses
 import io
 import math
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -34,7 +35,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from hav_sim import assembly, biodynamics, conventions, linear, modal, models, outputs, params, validate
-from hav_sim.errors import HavSimError
+from hav_sim.errors import HavSimError, HavSimWarning
 
 VARIANTS = ("combined", "dpmi", "transmissibility")
 
@@ -51,6 +52,8 @@ class Targets:
 
 def _check(t: Targets, where: str) -> Targets:
     f = t.frequency_hz
+    if f.size > validate.MAX_TARGET_ROWS:
+        raise validate.fail(f"{where}: frequencies", f"{f.size} rows", f"at most {validate.MAX_TARGET_ROWS}")
     if f.size < 3 or not np.all(np.isfinite(f)) or np.any(np.diff(f) <= 0) or f[0] <= 0:
         raise HavSimError(f"{where}: frequencies must be positive, finite and strictly increasing")
     for kind, table in (("magnitude", t.magnitude), ("phase", t.phase_deg)):
@@ -67,6 +70,19 @@ def _check(t: Targets, where: str) -> Targets:
 
 
 MAX_TARGET_BYTES = 64 * 2**20
+
+
+def _check_columns(header: list[str], where: str) -> None:
+    """Each column once, and every phase column with its magnitude (neither is dropped silently)."""
+    twice = sorted({h for h in header if header.count(h) > 1})
+    if twice:
+        raise HavSimError(f"{where}: column {twice[0]!r} appears {header.count(twice[0])} times (allowed: once)")
+    for h in header:
+        if h.endswith("_phase_deg") and h[: -len("_phase_deg")] + "_magnitude" not in header:
+            raise HavSimError(
+                f"{where}: column {h!r} has no {h[: -len('_phase_deg')]}_magnitude column "
+                "(allowed: a phase only with its magnitude)"
+            )
 
 
 def _check_weights(weights: dict[str, float], keys: list[str]) -> dict[str, float]:
@@ -97,10 +113,16 @@ def read_targets(path: str | Path) -> Targets:
     if not path.is_file():
         raise HavSimError(f"targets: {path} does not exist")
     if path.suffix.lower() == ".csv":
-        rows = list(csv.reader(io.StringIO(validate.read_text(path, "targets", MAX_TARGET_BYTES), newline="")))
+        text = validate.read_text(path, "targets", MAX_TARGET_BYTES)
+        # count before parsing: 64 MiB of short rows would be millions of Python floats
+        lines = text.count("\n")
+        if lines > validate.MAX_TARGET_ROWS + 1:
+            raise validate.fail(f"targets {path.name}", f"{lines} lines", f"at most {validate.MAX_TARGET_ROWS} rows")
+        rows = list(csv.reader(io.StringIO(text, newline="")))
         if len(rows) < 2 or "frequency_hz" not in rows[0]:
             raise HavSimError(f"targets {path.name}: missing column frequency_hz (and <response>_magnitude columns)")
         header = rows[0]
+        _check_columns(header, f"targets {path.name}")
         try:
             data = np.array([[float(x) for x in r] for r in rows[1:] if r], dtype=float)
         except ValueError:
@@ -283,6 +305,12 @@ class FitResult:
         a good fit is usable even where the optimizer stopped at its cap.
     penalty : float
         The anthropometric-mass part of ``cost`` (0 for a model without those masses).
+    at_bound : list of dict
+        Parameters that ended within :data:`AT_BOUND_RTOL` of a bound: ``parameter``,
+        ``bound`` ("lower" or "upper"), ``value`` and ``limit`` (SI). The optimum may lie
+        beyond it: widen ``eta`` (segment masses) or check the targets.
+    start_outside : list of dict
+        Start values outside the bounds (the fit starts at the bound instead), same keys.
     """
 
     values: dict[str, float]
@@ -296,10 +324,20 @@ class FitResult:
     evaluations: int = 0
     usable: bool = False
     penalty: float = 0.0
+    at_bound: list[dict] = field(default_factory=list)
+    start_outside: list[dict] = field(default_factory=list)
 
 
 #: A fit is usable when each fitted response is within this rms relative error.
 USABLE_RMS = 0.10
+#: Default eta of Eq. 4.24. The shipped identified sets (Tables 4.4, 4.7, 4.10-4.13) lie
+#: up to 52 % below (m_ua, Table 4.4 transmissibility) and 34 % above (the hand sum,
+#: Table 4.4 combined after) Table 4.1's anthropometric values; 0.2 excluded most of them,
+#: so a fit of a model's own FRF from its own default set stopped at a bound with 4.8 %
+#: error (0.3: 1 %; 0.6: 0.00 %). 0.6 is the smallest round value admitting every one.
+DEFAULT_ETA = 0.6
+#: A parameter within this relative distance of a bound is reported as ending at it.
+AT_BOUND_RTOL = 1e-3
 #: Table 4.1 segment masses the anthropometric limits (Eq. 4.24) bound, and the mass sums
 #: they limit; a model without any of these symbols has no such limits.
 _SEGMENT_MASSES = ("m_fa", "m_ua", "m_b")
@@ -322,6 +360,65 @@ def _bounds(symbols: list[str], base: dict[str, float], limits: dict, eta: float
     return np.array(lo), np.array(hi)
 
 
+def default_bounds(model: str, start: params.ParameterSet | None = None, eta: float = DEFAULT_ETA) -> dict:
+    """The bounds :func:`fit` uses, SI: symbol -> (lower, upper).
+
+    Segment masses: Eq. 4.24, (1 -+ eta) x Table 4.1; every other parameter: three
+    decades either side of the start (default: the model's default parameter set).
+    """
+    path = models.model_file(model)
+    ann = conventions.parse(mujoco.MjSpec.from_file(str(path)))
+    start = start or params.select(models.params_dir(path), path.stem)
+    base = {k: q.value for k, q in params.resolve(start, ann).items()}
+    anthropometric = any(s in ann.params for s in _SEGMENT_MASSES + _HAND_MASSES)
+    lo, hi = _bounds(list(ann.params), base, _mass_limits(eta) if anthropometric else {}, eta)
+    return {s: (math.exp(a), math.exp(b)) for s, a, b in zip(ann.params, lo, hi)}
+
+
+def _bound_report(symbols: list[str], x: np.ndarray, lo: np.ndarray, hi: np.ndarray, inside: bool) -> list[dict]:
+    """Parameters at (``inside``) or beyond (not ``inside``) a log bound, as documented in FitResult."""
+    tol = math.log1p(AT_BOUND_RTOL) if inside else 0.0
+    out = []
+    for s, xi, a, b in zip(symbols, x, lo, hi):
+        for side, limit, gap in (("lower", a, xi - a), ("upper", b, b - xi)):
+            if (gap <= tol) if inside else (gap < -1e-12):
+                out.append({"parameter": s, "bound": side, "value": math.exp(xi), "limit": math.exp(limit)})
+    return out
+
+
+def _warn_bounds(at_bound: list[dict], start_outside: list[dict], eta: float) -> None:
+    for r in start_outside:
+        warnings.warn(
+            f"fit: the start's {r['parameter']} = {r['value']:.4g} lies beyond its {r['bound']} bound "
+            f"{r['limit']:.4g} (SI; eta {eta:g}); the fit starts at the bound",
+            HavSimWarning,
+            stacklevel=3,
+        )
+    for r in at_bound:
+        warnings.warn(
+            f"fit: {r['parameter']} ended at its {r['bound']} bound {r['limit']:.4g} (SI; eta {eta:g} for the "
+            "segment masses, three decades of the start otherwise); the optimum may lie beyond it",
+            HavSimWarning,
+            stacklevel=3,
+        )
+
+
+def check_options(starts: int, seed: int) -> None:
+    """``starts`` in 1..:data:`validate.MAX_FIT_STARTS` and ``seed`` >= 0, before anything runs."""
+    validate.count("--starts", starts, 1, validate.MAX_FIT_STARTS)
+    validate.count("--seed", seed, 0)
+
+
+def characteristic_option(text: str | None) -> tuple[float, ...]:
+    """``--characteristic HZ,...``: distinct positive frequencies (see :func:`validate.frequencies`)."""
+    items = [x.strip() for x in (text or "").split(",") if x.strip()]
+    try:
+        values = [float(x) for x in items]
+    except ValueError:
+        raise HavSimError(f"--characteristic: {text!r} is not a list of frequencies in Hz") from None
+    return validate.frequencies("--characteristic", values, validate.MAX_CHARACTERISTIC_HZ, validate.MAX_CHARACTERISTIC)
+
+
 def _penalty(v: dict[str, float], limits: dict, eta: float) -> np.ndarray:
     """Eq. 4.24 for the hand and hand-arm mass sums, as residuals (none without limits)."""
     if not limits:
@@ -338,7 +435,7 @@ def fit(
     targets: Targets,
     start: params.ParameterSet,
     variant: str = "combined",
-    eta: float = 0.2,
+    eta: float = DEFAULT_ETA,
     starts: int = 3,
     seed: int = 0,
     weights: dict[str, float] | None = None,
@@ -350,6 +447,11 @@ def fit(
 
     Parameters
     ----------
+    eta : float
+        Eq. 4.24's relative mass limit about Table 4.1 (default :data:`DEFAULT_ETA`).
+    starts, seed : int
+        Starts (1 to :data:`hav_sim.validate.MAX_FIT_STARTS`) and the seed (>= 0) of the
+        perturbed ones.
     weights : dict, optional
         ``beta`` (magnitudes, default 1) and ``gamma`` (phases, default 0.3) per response
         name, e.g. ``{"dpmi": 1.0, "dpmi:phase": 0.3}``.
@@ -363,8 +465,12 @@ def fit(
     """
     if variant not in VARIANTS:
         raise HavSimError(f"--variant: {variant!r} is not allowed; choose one of {', '.join(VARIANTS)}")
-    if not 0 < eta < 1:
-        raise HavSimError(f"--eta: must lie between 0 and 1, got {eta:g}")
+    if not validate.is_real(eta) or not 0 < eta < 1:
+        raise validate.fail("--eta", eta, "a number between 0 and 1, exclusive")
+    check_options(starts, seed)
+    characteristic_hz = validate.frequencies(
+        "--characteristic", characteristic_hz, validate.MAX_CHARACTERISTIC_HZ, validate.MAX_CHARACTERISTIC
+    )
     asm = assembly.handle_driven(model, start)
     ann = conventions.parse(mujoco.MjSpec.from_file(str(models.model_file(model))))
     base = {k: q.value for k, q in params.resolve(start, ann).items()}
@@ -374,6 +480,7 @@ def fit(
             f"--fixed: {unknown[0]!r} is not a parameter of model {model!r} (allowed: {', '.join(ann.params)})"
         )
     symbols = [s for s in ann.params if s not in fixed]
+    validate.fit_memory(targets.frequency_hz.size, len(symbols), asm.model.nv)
     ev = _Evaluator(asm, ann, targets)
     keys = [k for k in targets.magnitude if k in ev.responses(base)]
     use = {k for k in keys if (k == "dpmi" and variant != "transmissibility") or (k != "dpmi" and variant != "dpmi")}
@@ -387,7 +494,11 @@ def fit(
     problem = _Residual(
         ev, targets, [k for k in keys if k in use], weights, characteristic_hz, limits, eta, base, symbols
     )
-    best = _best_start(problem, np.log([base[s] for s in symbols]), lo, hi, starts, seed, max_nfev)
+    x_start = np.log([base[s] for s in symbols])
+    start_outside = _bound_report(symbols, x_start, lo, hi, inside=False)
+    best = _best_start(problem, x_start, lo, hi, starts, seed, max_nfev)
+    at_bound = _bound_report(symbols, best.x, lo, hi, inside=True)
+    _warn_bounds(at_bound, start_outside, eta)
     values = problem.unpack(best.x)
     ev.keys = set(keys)
     resp = ev.responses(values)
@@ -406,6 +517,8 @@ def fit(
         int(best.nfev),
         usable,
         penalty,
+        at_bound,
+        start_outside,
     )
 
 

@@ -189,6 +189,16 @@ class Comparison:
         """Model phase minus mean phase per band, degrees, wrapped to (-180, 180]."""
         return _wrapped_deg(self.phase_deg - self.reference.phase_mean_deg)
 
+    def outside_text(self) -> str | None:
+        """One line counting the bands whose |Z| lies outside the range, naming them; None if none."""
+        out = self.reference.frequency_hz[~self.inside]
+        if not out.size:
+            return None
+        return (
+            f"{self.model} {self.axis}_h: {out.size} of {self.inside.size} bands lie outside the ISO 10068:2012 "
+            f"range (at {', '.join(f'{f:g}' for f in out)} Hz)"
+        )
+
     def text(self) -> str:
         """The ``hav-sim validate`` text: a summary line and one row per band."""
         ref = self.reference

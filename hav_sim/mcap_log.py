@@ -23,6 +23,7 @@ up to its last complete chunk, with a warning.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import functools
 import io
@@ -47,7 +48,7 @@ from mcap.records import Attachment, Channel as McapChannel, Chunk, Message, Mes
 from mcap.stream_reader import StreamReader, get_chunk_data_stream
 from mcap.writer import CompressionType, IndexType, Writer
 
-from hav_sim import __version__, outputs
+from hav_sim import __version__, outputs, validate
 from hav_sim.channels import Channel
 from hav_sim.errors import HavSimError
 
@@ -510,13 +511,15 @@ def interrupt(exc: BaseException) -> None:
 
 
 def _whole_records(method):
-    """Run a LogWriter method with interrupts deferred to its end."""
+    """Run a LogWriter method with interrupts deferred to its end, and write failures as one line."""
 
     @functools.wraps(method)
     def wrapper(self, *args, **kwargs):
         _Deferral.depth += 1
         try:
             return method(self, *args, **kwargs)
+        except OSError as exc:  # a full disk, an I/O error: every writing method passes here
+            raise self._fail(exc) from None
         finally:
             _Deferral.depth -= 1
             if _Deferral.depth == 0 and _Deferral.pending is not None:
@@ -557,6 +560,10 @@ class LogWriter:
     -----
     Use as a context manager: on an exception (KeyboardInterrupt included) the file is
     still finalized, with status ``complete = "false"`` and the exception as reason.
+    An incomplete log that would replace an existing file goes to the first free name
+    of ``<stem>.incomplete<suffix>``, ``<stem>.incomplete-2<suffix>``, ... (see
+    :func:`partial_path`), never over a file. A write the file system refuses (a full
+    disk) removes the file and raises :class:`hav_sim.outputs.OutputError`, one line.
     """
 
     def __init__(
@@ -600,10 +607,12 @@ class LogWriter:
         try:
             self._writer = self._start(run, files)
             self._channel_ids = self._register_channels()
+        except OSError as exc:  # the attachments may already fill the disk
+            raise self._fail(exc) from None
         except BaseException:
             self._file.close()  # nothing useful was written; do not keep the handle
             os.unlink(self._tmp)
-            self._lock.release()
+            self._lock.release(failed=True)
             raise
         self._closed = False
         self._sequence = dict.fromkeys(self._channel_ids.values(), 0)
@@ -636,24 +645,39 @@ class LogWriter:
         try:
             return open(self._tmp, "xb")
         except OSError as exc:
-            self._lock.release()
-            raise HavSimError(f"output: cannot write {self.path}: {exc.strerror}") from None
+            self._lock.release(failed=True)
+            raise outputs.cannot_write("output", self.path, exc) from None
+
+    def _fail(self, exc: OSError) -> outputs.OutputError:
+        """After a failed write: remove the file, unlock, and return the one-line error.
+
+        A log the disk could not hold lacks its footer and maybe a block: keeping it would
+        leave a partial file behind under a name the user sees, so it goes, with its
+        temporary name, its lock and the folders this writer created.
+        """
+        self._closed = True
+        with contextlib.suppress(OSError):
+            self._file.close()  # a buffered flush may fail again; the descriptor is closed anyway
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(self._tmp)  # our own: the temporary name, or a new log written in place
+        self._lock.release(failed=True)
+        return outputs.cannot_write("output", self._requested, exc)
 
     def _place(self, complete: bool) -> None:
         """Move the closed temporary file to its final name, and unlock.
 
         An incomplete log (interrupted, or a diverged run) does not replace an existing
-        file: it goes to ``partial_path(path)`` so the previous good log survives.
+        file: it goes to the first free name of ``path``, ``partial_path(path, 1)``,
+        ``partial_path(path, 2)``, ..., so the previous good log survives and no file this
+        run did not create (a user's ``<stem>.incomplete.mcap``) is overwritten.
         """
         try:
             if self._tmp == self.path:
                 pass  # written in place
-            elif complete or not self.path.exists():
-                outputs.commit(self._tmp, self.path, self._force or not complete)
+            elif complete:
+                outputs.commit(self._tmp, self.path, self._force)
             else:
-                target = partial_path(self.path)
-                os.replace(self._tmp, target)
-                self.path = target
+                self.path = outputs.claim(self._tmp, _incomplete_names(self.path))
             _FINAL[self._requested] = self.path
         finally:
             self._lock.release()
@@ -958,9 +982,14 @@ class LogWriter:
         try:
             self._writer.add_metadata(STATUS_METADATA, status)
             self._writer.finish()
-        finally:
+            self._file.close()  # the last flush: a full disk may show only here
+        except OSError:
+            raise  # not placed: _whole_records removes the file
+        except BaseException:
             self._file.close()
             self._place(complete)
+            raise
+        self._place(complete)
 
     def __enter__(self) -> LogWriter:
         """Return the writer itself."""
@@ -978,10 +1007,22 @@ class LogWriter:
 _FINAL: dict[Path, Path] = {}  # requested output -> where its last writer left the file
 
 
-def partial_path(path: str | Path) -> Path:
-    """Where an incomplete log goes when ``path`` already holds a log: ``<stem>.incomplete<suffix>``."""
+#: How many incomplete names of one output are tried (``.incomplete``, ``.incomplete-2``, ...).
+MAX_INCOMPLETE_NAMES = 1000
+
+
+def partial_path(path: str | Path, number: int = 1) -> Path:
+    """An incomplete log's name when ``path`` is taken: ``<stem>.incomplete<suffix>``, then ``.incomplete-2``, ..."""
     path = Path(path)
-    return path.with_name(f"{path.stem}.incomplete{path.suffix}")
+    tail = "" if number == 1 else f"-{number}"
+    return path.with_name(f"{path.stem}.incomplete{tail}{path.suffix}")
+
+
+def _incomplete_names(path: Path) -> Iterable[Path]:
+    """Where an incomplete log may go, in order: ``path`` itself if free, then its partial names."""
+    yield path
+    for number in range(1, MAX_INCOMPLETE_NAMES + 1):
+        yield partial_path(path, number)
 
 
 def final_path(path: str | Path) -> Path:
@@ -1036,10 +1077,14 @@ class _BlockTopic:
 
     def __init__(self, channel: McapChannel, schema: Schema):
         self.topic = channel.topic
-        self.sample_rate_hz = float(channel.metadata["sample_rate_hz"])
-        self.units: dict[str, str] = json.loads(channel.metadata.get("units", "{}"))
+        # An edited rate or unit table is named by _check_topic, not taken for damage here.
+        self.rate_text = channel.metadata.get("sample_rate_hz", "")
+        self.sample_rate_hz = _lenient_float(self.rate_text)
+        units = json.loads(channel.metadata.get("units", "{}"))
+        self.units: dict[str, str] = units if isinstance(units, dict) else {}
         self.fields = self._fields(schema)  # field number -> (channel name, dtype)
         self.t0: list[float] = []
+        self.dt: list[float] = []  # each block's own sample interval (field 2)
         self.parts: list[list[np.ndarray]] = []
 
     def _fields(self, schema: Schema) -> dict[int, tuple[str, np.dtype]]:
@@ -1059,7 +1104,7 @@ class _BlockTopic:
     def add(self, data: bytes) -> None:
         """Decode one block message: packed fields straight into numpy views."""
         wire = _wire_fields(data)
-        t0 = struct.unpack_from("<d", data, wire[1][-1][1])[0] if 1 in wire else 0.0
+        t0, dt = (struct.unpack_from("<d", data, wire[k][-1][1])[0] if k in wire else 0.0 for k in (1, 2))
         arrays = []
         for number, (_, dtype) in self.fields.items():
             spans = [data[start:end] for w, start, end in wire.get(number, ()) if w == _WIRE_LEN]
@@ -1068,7 +1113,12 @@ class _BlockTopic:
         if len({a.size for a in arrays}) > 1:
             raise ValueError(f"a message on {self.topic} has channels of unequal length")
         self.t0.append(t0)
+        self.dt.append(dt)
         self.parts.append(arrays)
+
+    def sizes(self) -> np.ndarray:
+        """Samples per block, in the order the blocks were read."""
+        return np.array([p[0].size if p else 0 for p in self.parts], dtype=np.int64)
 
     def assemble(self, keep=None) -> tuple[dict[str, np.ndarray], np.ndarray]:
         """Channels in time order (float64) and their sample times (``keep``: name filter)."""
@@ -1234,14 +1284,140 @@ def _read_stream(f: BinaryIO, path: Path) -> _Contents:
     return contents
 
 
+_EDITED = "the log was edited or damaged"
+
+
+def _lenient_float(text: Any) -> float:
+    """``float(text)``, or NaN for what is not a number (the checks then name it)."""
+    try:
+        return float(text)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def _channel_filter(channels: Any):
+    """``read_log``'s ``channels``: None, a predicate, or channel names (a str is one name).
+
+    Returns the predicate to assemble with and the set of names asked for (None for a predicate).
+    """
+    if channels is None or callable(channels):
+        return channels, None
+    try:
+        names = (channels,) if isinstance(channels, str) else tuple(channels)
+    except TypeError:
+        names = None
+    if names is None or not all(isinstance(n, str) for n in names):
+        raise validate.fail("channels", channels, "channel names, e.g. ['grip_acc_z'], or a predicate name -> bool")
+    wanted = frozenset(names)
+    return wanted.__contains__, wanted
+
+
+def _check_blocks(path: Path, topic: _BlockTopic) -> None:
+    """Refuse blocks that do not tile the topic's time axis at its sample rate.
+
+    Sample times are t0 + i / fs: a NaN start, another dt_s, or a block that leaves a gap
+    or overlaps the one before (dropped, doubled, shifted) would put samples at wrong times
+    and move every spectrum; the comparisons are written so that NaN fails them.
+    """
+    where, fs = f"input: {path}: {topic.topic}", topic.sample_rate_hz
+    if not (math.isfinite(fs) and fs > 0):
+        raise HavSimError(f"{where}: sample_rate_hz is {topic.rate_text!r} (allowed: a finite rate > 0 Hz; {_EDITED})")
+    t0, dt, n = np.asarray(topic.t0, dtype=float), np.asarray(topic.dt, dtype=float), topic.sizes()
+    bad = ~(np.isfinite(t0) & (t0 >= 0))
+    if bad.any():
+        j = int(np.argmax(bad))
+        raise HavSimError(f"{where}: block {j + 1} starts at t = {t0[j]} s (allowed: a finite time >= 0; {_EDITED})")
+    bad = ~(np.abs(dt * fs - 1.0) <= validate.SAMPLE_RATE_RTOL)
+    if bad.any():
+        j = int(np.argmax(bad))
+        rate = f" ({1 / dt[j]:.6g} Hz)" if dt[j] > 0 else ""
+        raise HavSimError(
+            f"{where}: sample_rate_hz says {fs:.6g} Hz, but the block at t = {t0[j]:.6g} s has samples "
+            f"{dt[j]:.6g} s apart{rate} ({_EDITED})"
+        )
+    order = np.argsort(t0, kind="stable")
+    start, end = t0[order], t0[order] + n[order] / fs
+    step = (start[1:] - end[:-1]) * fs  # sample periods between a block's end and the next start
+    bad = ~(np.abs(step) <= validate.BLOCK_TIME_TOLERANCE)
+    if bad.any():
+        j = int(np.argmax(bad))
+        s, d = start[j + 1], step[j] / fs
+        what = (
+            f"a gap of {d:.6g} s before the block at t = {s:.6g} s (a dropped or shifted block)"
+            if d > 0
+            else f"the block at t = {s:.6g} s overlaps the block before it by {-d:.6g} s (a doubled or shifted block)"
+        )
+        raise HavSimError(f"{where}: {what}; {_EDITED}")
+
+
+def _check_units(path: Path, topic: _BlockTopic) -> None:
+    """Refuse a channel whose unit is not the SI unit hav-sim logs its quantity in."""
+    for name, _ in topic.fields.values():
+        unit, allowed = topic.units.get(name, ""), validate.log_units(name)
+        if allowed and unit not in allowed:
+            raise HavSimError(
+                f"input: {path}: channel {name} has unit {validate.show(unit)} (allowed: {' or '.join(allowed)}, "
+                f"the SI unit hav-sim logs it in; {_EDITED})"
+            )
+
+
+def _check_status(path: Path, topics: list[_BlockTopic], status: dict[str, str] | None) -> None:
+    """The closing record's sample count and end time against what the blocks hold."""
+    if not status or not status.get("samples"):
+        return
+    samples, end = _lenient_float(status["samples"]), _lenient_float(status.get("end_time_s") or "nan")
+    for topic in topics:
+        n = topic.sizes()
+        last = max((t + (k - 1) / topic.sample_rate_hz for t, k in zip(topic.t0, n) if k), default=math.nan)
+        if int(n.sum()) != samples:
+            raise HavSimError(
+                f"input: {path}: {STATUS_METADATA} records {status['samples']} samples per channel, but "
+                f"{topic.topic} holds {int(n.sum())} (a block was added or removed; {_EDITED})"
+            )
+        if math.isfinite(end) and not abs(end - last) * topic.sample_rate_hz <= validate.BLOCK_TIME_TOLERANCE:
+            raise HavSimError(
+                f"input: {path}: {STATUS_METADATA} records the last sample at t = {end:.6g} s, but "
+                f"{topic.topic} ends at t = {last:.6g} s ({_EDITED})"
+            )
+
+
+def _check_contents(path: Path, contents: _Contents) -> None:
+    """Refuse a log that contradicts itself: rates, block times, units, status counts, the run's rate."""
+    topics = sorted(contents.blocks.values(), key=lambda b: b.topic)
+    run = contents.metadata.get(RUN_METADATA)
+    for topic in topics:
+        _check_blocks(path, topic)
+        if run is not None:  # the unit table describes hav-sim's run logs, not any LogWriter's
+            _check_units(path, topic)
+    # Every write_block call writes one block per topic at one t0: all topics start together.
+    first = min((min(b.t0) for b in topics if b.t0), default=0.0)
+    for b in topics:
+        if b.t0 and not abs(min(b.t0) - first) * b.sample_rate_hz <= validate.BLOCK_TIME_TOLERANCE:
+            raise HavSimError(
+                f"input: {path}: {b.topic} starts at t = {min(b.t0):.6g} s, another topic at {first:.6g} s ({_EDITED})"
+            )
+    if contents.damage is None:  # a cut file's status may count blocks the cut lost
+        _check_status(path, topics, contents.metadata.get(STATUS_METADATA))
+    if run is None or "output_rate_hz" not in run:
+        return
+    rate = _lenient_float(run["output_rate_hz"])
+    for topic in topics:
+        if not abs(rate / topic.sample_rate_hz - 1.0) <= validate.SAMPLE_RATE_RTOL:
+            raise HavSimError(
+                f"input: {path}: {RUN_METADATA} output_rate_hz is {validate.show(run['output_rate_hz'])} Hz, but "
+                f"{topic.topic} is sampled at {topic.sample_rate_hz:.6g} Hz ({_EDITED})"
+            )
+
+
 def read_log(path, channels=None) -> Log:
-    """Read a sensor log written by :class:`LogWriter`.
+    """Read a sensor log written by :class:`LogWriter`, and check it against itself.
 
     Parameters
     ----------
     path : str or Path
-    channels : callable, optional
-        ``channels(name) -> bool``: only these channels are assembled (faster).
+    channels : iterable of str or callable, optional
+        Channel names to assemble (a str is one name), or a predicate ``channels(name)
+        -> bool`` (default: all). Fewer channels read faster.
 
     Returns
     -------
@@ -1252,8 +1428,15 @@ def read_log(path, channels=None) -> Log:
     Raises
     ------
     HavSimError
-        If the file is missing, is not MCAP, or has no hav-sim block topics.
+        If the file is missing, is not MCAP, or has no hav-sim block topics; if a named
+        channel is not in it; or if the log contradicts itself (an edited or damaged
+        log): a sample rate that is not its blocks' (``dt_s``, the run's
+        ``output_rate_hz``), a block start that is not finite, a gap or an overlap
+        between blocks (a dropped, doubled or shifted block), a unit that is not the
+        channel's SI unit, or a ``hav_sim.status`` sample count or end time that the
+        blocks do not hold.
     """
+    keep, wanted = _channel_filter(channels)
     path = Path(path)
     if not path.is_file():
         raise HavSimError(f"input: {path} does not exist or is not a file")
@@ -1263,14 +1446,21 @@ def read_log(path, channels=None) -> Log:
         contents = _read_indexed(f) if _ends_with_magic(f) else None
         if contents is None:
             contents = _read_stream(f, path)
-    return _assemble(path, contents, channels)
+    return _assemble(path, contents, keep, wanted)
 
 
-def _assemble(path: Path, contents: _Contents, keep=None) -> Log:
-    """Turn the collected messages into a :class:`Log`."""
+def _assemble(path: Path, contents: _Contents, keep=None, wanted: frozenset | None = None) -> Log:
+    """Turn the collected messages into a :class:`Log` (``wanted``: names that must exist)."""
     if not contents.blocks:
         why = f" (it is {contents.damage})" if contents.damage else ""
         raise HavSimError(f"input: {path} has no hav-sim block topics{why}")
+    _check_contents(path, contents)
+    present = {name for b in contents.blocks.values() for name, _ in b.fields.values()}
+    if wanted and not wanted <= present:
+        raise HavSimError(
+            f"channels: {path} has no channel {', '.join(sorted(wanted - present))} "
+            f"(it has: {', '.join(sorted(present))})"
+        )
     log = Log(
         channels={},
         units={},
@@ -1308,7 +1498,7 @@ def _assemble(path: Path, contents: _Contents, keep=None) -> Log:
 def _common_extent(log: Log) -> None:
     """Cut every channel to the samples all topics hold (a cut file ends topics at different chunks)."""
     starts = {float(t[0]) if t.size else 0.0 for t in log.time_s.values()}
-    n = min(v.size for v in log.channels.values())
+    n = min((v.size for v in log.channels.values()), default=0)  # a predicate may keep no channel
     if len(starts) == 1 and any(v.size != n for v in log.channels.values()):
         for name in log.channels:
             log.channels[name], log.time_s[name] = log.channels[name][:n], log.time_s[name][:n]
@@ -1316,7 +1506,7 @@ def _common_extent(log: Log) -> None:
 
 def _extent(log: Log) -> str:
     """How much was read: samples per channel and the last sample time."""
-    times = next(iter(log.time_s.values()))
+    times = next(iter(log.time_s.values()), np.empty(0))
     if times.size == 0:
         return "no samples"
     return f"{times.size} samples per channel, to t = {times[-1]:.6g} s"

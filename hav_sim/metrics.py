@@ -14,6 +14,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
@@ -30,11 +32,42 @@ def segment_length(fs: float, resolution_hz: float, n: int) -> int:
     """
     nperseg = int(round(fs / resolution_hz))
     if nperseg < 8 or nperseg > n:
+        # The range stated is itself allowed: its ends are rounded inwards.
+        allowed = f"{round3(fs / n, up=True):g} to {round3(fs / 8, up=False):g} Hz for this log" if n >= 8 else "none"
         raise HavSimError(
-            f"--resolution: {resolution_hz:g} Hz needs {nperseg} samples per segment, "
-            f"but the analysed window holds {n}; use a resolution of at least {fs / n:.3g} Hz"
+            f"--resolution: {resolution_hz:g} Hz needs {nperseg} samples per segment, but a segment holds 8 to "
+            f"{n} samples (the analysed window) at {fs:g} Hz (allowed: {allowed})"
         )
     return nperseg
+
+
+def round3(x: float, up: bool) -> float:
+    """``x`` (> 0) to 3 significant digits, rounded up or down: a bound that is itself inside.
+
+    Examples
+    --------
+    >>> round3(0.666667, up=True), round3(1250.0, up=False)
+    (0.667, 1250.0)
+    """
+    q = 10.0 ** (math.floor(math.log10(x)) - 2)
+    return (math.ceil(x / q - 1e-9) if up else math.floor(x / q + 1e-9)) * q
+
+
+def welch_segments(n: int, fs: float, resolution_hz: float, overlap: float = 0.5) -> int:
+    """How many segments :func:`cross_spectra` averages over an ``n``-sample window.
+
+    Examples
+    --------
+    >>> welch_segments(10000, 10000.0, 1.0), welch_segments(10000, 10000.0, 5.0)
+    (1, 9)
+    """
+    nperseg = segment_length(fs, resolution_hz, n)
+    return (n - nperseg) // _step(nperseg, overlap) + 1
+
+
+def _step(nperseg: int, overlap: float) -> int:
+    """Samples between the starts of successive Welch segments."""
+    return max(1, int(round(nperseg * (1.0 - overlap))))
 
 
 def cross_spectra(
@@ -60,7 +93,7 @@ def cross_spectra(
         Densities per Hz, scaled like ``scipy.signal.csd(x, y)`` (conj(X) Y).
     """
     nperseg = segment_length(fs, resolution_hz, reference.shape[0])
-    step = max(1, int(round(nperseg * (1.0 - overlap))))
+    step = _step(nperseg, overlap)
     from scipy.signal import get_window  # scipy.signal costs a run's start-up ~0.5 s; only analyses need it
 
     win = get_window("hann", nperseg)

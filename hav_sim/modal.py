@@ -103,6 +103,38 @@ def modes(lin: LinearModel) -> list[Mode]:
     return sorted(out, key=lambda md: -md.natural_hz)
 
 
+#: A root of the first-order system within this fraction of the largest root's size of
+#: the imaginary axis is taken as on it: the eigenvalues are accurate only to about that
+#: (rounding times the spread of the roots), so such a root cannot be told from an unstable one.
+STABILITY_RTOL = 1e-12
+
+
+def instability(lin: LinearModel) -> str | None:
+    """Why the clamped model is not asymptotically stable, in words, or None if it is.
+
+    Stable means finite matrices, every root of M q'' + C q' + K q = 0 in the left
+    half-plane (by more than :data:`STABILITY_RTOL` of the largest root) and every mode's
+    damping ratio finite and positive.
+    """
+    M, C, K = free_matrices(lin)
+    if not all(np.all(np.isfinite(x)) for x in (M, C, K)):
+        return "its mass, damping or stiffness matrix is not finite"
+    n = M.shape[0]
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
+    lam = np.linalg.eigvals(A)
+    if not np.all(np.isfinite(lam)):
+        return "its eigenvalues are not finite"
+    worst = int(np.argmax(lam.real))
+    if lam.real[worst] >= -STABILITY_RTOL * float(np.abs(lam).max()):
+        root = lam[worst].real if lam[worst].imag == 0 else lam[worst]
+        return f"a root at {root:.3g} /s is not inside the left half-plane to rounding (a free or growing motion)"
+    bad = [m for m in modes(lin) if not (np.isfinite(m.damping_ratio) and m.damping_ratio > 0)]
+    if bad:
+        m = bad[0]
+        return f"the mode at {m.natural_hz:.4g} Hz ({m.dominant_dof}) has damping ratio {m.damping_ratio}"
+    return None
+
+
 def _assign(cost):
     """Optimal one-to-one assignment (scipy.optimize, imported here: it is slow to import)."""
     from scipy.optimize import linear_sum_assignment

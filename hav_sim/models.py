@@ -12,6 +12,7 @@ as the package data ``hav_sim/models_mjcf``.
 from __future__ import annotations
 
 import os
+import xml.etree.ElementTree as ET
 from importlib import resources
 from pathlib import Path
 
@@ -53,11 +54,36 @@ def model_file(name_or_path: str | os.PathLike) -> Path:
         return models_dir() / text / f"{text}.xml"
     path = Path(text)
     if path.suffix.lower() == ".xml" and path.is_file():
+        _check_mjcf(path)
         return path.resolve()
     raise HavSimError(
         f"model: unknown model {text!r}; choose one of {', '.join(shipped)} "
         "or give the path of an existing MJCF .xml file"
     )
+
+
+def _check_mjcf(path: Path) -> None:
+    """A user model file must be MJCF (root element ``<mujoco>``), checked from its first element only.
+
+    Said here, before anything looks for the model's ``params/`` folder or compiles it, so
+    that a text file given as a model is named as what it is.
+    """
+    try:
+        with open(path, "rb") as f:
+            if not f.read(4096).lstrip(b"\xef\xbb\xbf \t\r\n").startswith(b"<"):
+                raise HavSimError(f"model {path.name}: not an MJCF file (not XML; allowed: an MJCF model, <mujoco>)")
+            f.seek(0)
+            _, root = next(ET.iterparse(f, events=("start",)))
+    except ET.ParseError as exc:
+        raise HavSimError(f"model {path.name}: invalid XML: {exc}") from None
+    except StopIteration:
+        raise HavSimError(f"model {path.name}: not an MJCF file (no element; allowed: <mujoco>)") from None
+    except OSError as exc:
+        raise HavSimError(f"model {path.name}: cannot read it: {exc.strerror}") from None
+    if root.tag != "mujoco":
+        raise HavSimError(
+            f"model {path.name}: not an MJCF file (its root element is <{root.tag}>; allowed: an MJCF model, <mujoco>)"
+        )
 
 
 def params_dir(model_xml: Path) -> Path:

@@ -205,7 +205,7 @@ def load(path: str | Path, _chain: tuple[Path, ...] = ()) -> ParameterSet:
         raise HavSimError(f"{path.name}: selection.basis must be one of {', '.join(BASES)}")
     for key in ("grip_n", "push_n"):
         if key in sel:
-            validate.nonnegative(f"{path.name}: selection.{key}", sel[key], "N")
+            validate.hand_force(f"{path.name}: selection.{key}", sel[key], key)
     _check_selection_words(path, sel, doc)
     raw = doc.get("parameters", {})
     if not isinstance(raw, dict):
@@ -219,6 +219,7 @@ def load(path: str | Path, _chain: tuple[Path, ...] = ()) -> ParameterSet:
         values.update(base.values)
     for symbol, text in raw.items():
         values[symbol] = parse_quantity(f"{path.name}: parameters.{symbol}", text)
+        _in_range(f"{path.name}: parameters.{symbol}", symbol, values[symbol])
 
     return ParameterSet(
         path=path,
@@ -384,11 +385,21 @@ def resolve(ps: ParameterSet, ann: Annotations) -> dict[str, Quantity]:
     for symbol, q in values.items():
         if not _admissible(q):
             raise HavSimError(f"{ps.path.name}: parameters.{symbol} must be {_sign(q.quantity)}, got {q.text!r}")
+        _in_range(f"{ps.path.name}: parameters.{symbol}", symbol, q)
     return values
 
 
 def _admissible(q: Quantity) -> bool:
     return q.value > 0 or (q.value == 0 and q.quantity in MAY_BE_ZERO)
+
+
+def _in_range(field_name: str, symbol: str, q: Quantity) -> None:
+    """A tool parameter inside its physical range (:data:`hav_sim.validate.TOOL_RANGES`).
+
+    Checked where a value enters (a file read, a replacement, a set applied), so that a
+    sweep refuses it before any case runs and no auto timestep is sized from it.
+    """
+    validate.tool_parameter(field_name, symbol, q.value, "" if q.quantity == "dimensionless" else si_unit(q.quantity))
 
 
 def _sign(quantity: str) -> str:
@@ -557,6 +568,7 @@ e.g. '500 N*s/m' (units: N*s/m, Ns/m))
         new = parse_quantity(field_name, text) if len(words) == 2 and words[1] in UNITS else None
         if new is None or new.quantity != old.quantity or not _admissible(new):
             raise validate.fail(field_name, text, allowed)
+        _in_range(field_name, symbol, new)
         values[symbol] = new
     source = {**ps.source, "derivation": {"kind": "overridden", "base": ps.path.name, "values": dict(texts)}}
     name = f"{ps.path.stem}+{'+'.join(texts)}.toml"
@@ -650,6 +662,10 @@ def _axis(table: ForceTable, axis: str, x: float) -> dict:
     }
 
 
+#: |ln p| beyond which exp(ln p) leaves float's normal range (1e-300 to 1e300).
+_MAX_LN = 690.0
+
+
 def _log_values(ps: ParameterSet, symbols) -> list[float]:
     out = []
     for k in symbols:
@@ -689,7 +705,13 @@ def interpolate(table: ForceTable, grip_n: float, push_n: float) -> ParameterSet
             total[j] += _line_offset(forces, [lv[j] - base[j] for lv in logs], x)
     values = {}
     for k, ln_p in zip(symbols, total):
-        value = math.exp(ln_p)
+        value = math.exp(ln_p) if abs(ln_p) < _MAX_LN else math.inf
+        if not 0.0 < value < math.inf:  # beyond float's range: the slope has run away
+            raise HavSimError(
+                f"grip_n, push_n: {grip_n:g} N, {push_n:g} N give {table.model} ({ref.basis}) parameters.{k} "
+                f"= exp({ln_p:.4g}) {si_unit(ref.values[k].quantity)}, not a finite positive value "
+                "(allowed: forces nearer the tabulated ones)"
+            )
         values[k] = Quantity(value, ref.values[k].quantity, f"{value!r} {si_unit(ref.values[k].quantity)}")
     used = [p for _, p in table.grip + table.push]
     tables = sorted({str(p.source["table"]) for p in used if p.source.get("table")})
@@ -791,7 +813,7 @@ def at_force(
     """
     for key, value in (("grip_n", grip_n), ("push_n", push_n)):
         if value is not None:
-            validate.nonnegative(key, value, "N")
+            validate.hand_force(key, value, key)
     folder, name = _model_folder(model)
     table = force_table(model, basis, stage)
     if table is None:

@@ -24,6 +24,7 @@ import scipy
 from hav_sim import __version__, assembly, biodynamics, coupled, excitation, metrics, models, params, simulate, triaxial
 from hav_sim.errors import HavSimError
 from hav_sim.mcap_log import Group, LogWriter
+from hav_sim.outputs import OutputError
 from hav_sim.scenario import Scenario
 
 
@@ -162,6 +163,7 @@ def build(scn: Scenario) -> Prepared:
         else:
             dm = simulate.prepare(asm, sim.integrator, sim.timestep_s, point)
             reason = "given as simulation.timestep_s"
+        simulate.check_run_size(dm, None, sim.duration_s, sim.output_rate_hz, scn.log.block_s, reason)
         return Prepared(scn, asm, dm, None, reason)
     exc = _excitation(scn)
     if mc.equalize:
@@ -173,6 +175,7 @@ def build(scn: Scenario) -> Prepared:
     else:
         dm = simulate.prepare(asm, sim.integrator, sim.timestep_s)
         reason = "given as simulation.timestep_s"
+    simulate.check_run_size(dm, exc, sim.duration_s, sim.output_rate_hz, scn.log.block_s, reason)
     return Prepared(scn, asm, dm, exc, reason)
 
 
@@ -433,6 +436,8 @@ def run_scenario(scn: Scenario, out: Path, force: bool = False, progress=None) -
                 energy = block.data["/hav/energy"][-1]
                 if tool_log:
                     tool_log.block(block)
+        except OutputError:
+            raise  # the log could not be written: it is removed, there is none to point to
         except HavSimError as exc:
             writer.close(complete=False, reason=str(exc))
             raise HavSimError(f"{exc}; the log up to there is in {writer.path}, marked incomplete") from None

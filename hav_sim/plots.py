@@ -721,8 +721,11 @@ def _phase_panel(ax, frequency_hz, key: str, target, fitted) -> None:
     ax.set_ylabel("phase (deg)")
 
 
-# Adewusi (2009) Sec. 5.4, Fig. 5.17: total VPA (mW) against a_hw (m/s^2).
-THESIS_VPA_LAWS = {"chipping hammer (thesis)": (0.0144, 2.12), "across tools (thesis)": (0.057, 1.50)}
+# Adewusi (2009) Sec. 5.4, Fig. 5.17: total VPA against a_hw (m/s^2). The thesis gives the
+# laws in WATTS (0.0144 a_hw^2.12 W is 0.359 W at a_hw 4.56, against Table 5.6's 341.6 mW);
+# the coefficients here are in mW, the unit of every VPA in hav-sim and of the axis.
+THESIS_VPA_LAWS_W = {"chipping hammer (thesis)": (0.0144, 2.12), "across tools (thesis)": (0.057, 1.50)}
+THESIS_VPA_LAWS = {name: (1e3 * a, b) for name, (a, b) in THESIS_VPA_LAWS_W.items()}  # mW
 
 
 def vpa_vs_ahw_figure(a_hw, vpa_mw, fit: tuple[float, float, float] | None, title: str = "") -> Figure:
@@ -749,7 +752,7 @@ def vpa_vs_ahw_figure(a_hw, vpa_mw, fit: tuple[float, float, float] | None, titl
             grid, a * grid**b, "-", color="C0", label=f"fit: VPA = {a:.4g} $a_{{hw}}^{{{b:.3g}}}$, $R^2$ = {r2:.3f}"
         )
     for (name, (a, b)), colour in zip(THESIS_VPA_LAWS.items(), ("C1", "C2")):
-        ax.loglog(grid, a * grid**b, "--", color=colour, label=f"{name}: {a:g} $a_{{hw}}^{{{b:g}}}$")
+        ax.loglog(grid, a * grid**b, "--", color=colour, label=f"{name}: {a:g} $a_{{hw}}^{{{b:g}}}$ mW")
     _label(ax, "$a_{hw}$ (m/s²)", "total VPA (mW)")
     ax.set_title(title or "VPA vs frequency-weighted acceleration")
     _legend(ax)

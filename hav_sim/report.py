@@ -54,6 +54,8 @@ FIGURE_CAPTIONS = {
 _LOCATIONS = {"handle": "handle (gripped surface)", "b": "b (fixture base)", "h": "h (handle cap)"}
 
 _DASH = "—"
+#: An uncertainty the result states as null: not estimable (a deterministic excitation), not zero.
+_NA = "n/a"
 
 
 # --------------------------------------------------------------------------- helpers
@@ -159,7 +161,9 @@ def _table(rows: list[tuple[str, str]]) -> list[str]:
 def _vpa_row(label: str, time_v: Any, sigma: Any, freq_v: Any) -> str:
     t = _fmt(time_v)
     s = _finite(sigma)
-    if t != _DASH and s is not None:
+    if t != _DASH and sigma == _NA:
+        t = f"{t} ± {_NA}"
+    elif t != _DASH and s is not None:
         decimals = len(t.partition(".")[2])  # the uncertainty to the value's last digit
         t = f"{t} ± {s:.{decimals}f}"
     return f"| {_cell(label)} | {t} | {_fmt(freq_v)} | {_fmt_pct(percent_difference(time_v, freq_v))} |"
@@ -202,7 +206,13 @@ def _vpa_values(result: dict[str, Any]) -> list[tuple[str, tuple[Any, Any, Any]]
     sigma = result.get("vpa_time_uncertainty_mw") or {}
     freq = result.get("vpa_frequency_mw") or {}
     names = substructure_order(time, freq) + (["total"] if "total" in time or "total" in freq else [])
-    return [(n, (time.get(n), sigma.get(n), freq.get(n))) for n in names]
+    # A stated uncertainty table whose entry is null: not estimable, shown as n/a (0 would claim exactness).
+    stated = isinstance(result.get("vpa_time_uncertainty_mw"), dict)
+
+    def sigma_of(n: str) -> Any:
+        return _NA if stated and n in time and sigma.get(n) is None else sigma.get(n)
+
+    return [(n, (time.get(n), sigma_of(n), freq.get(n))) for n in names]
 
 
 def vpa_text(result: dict[str, Any]) -> str:
@@ -224,6 +234,8 @@ def vpa_text(result: dict[str, Any]) -> str:
 
 
 def _fixed(value: Any, width: int) -> str:
+    if value == _NA:
+        return _NA.rjust(width)
     v = _finite(value)
     return (_DASH if v is None else f"{v:.3f}").rjust(width)
 
@@ -339,7 +351,8 @@ def _vpa_lines(result: dict[str, Any]) -> list[str]:
         vpa_table(result),
         "",
         "Time domain: dissipated power of the logged damper velocities (± the 1σ statistical "
-        "uncertainty of the estimate). Frequency domain: the model under the logged PSD "
+        "uncertainty of the estimate; n/a where it cannot be estimated, e.g. a deterministic "
+        "excitation). Frequency domain: the model under the logged PSD "
         "(Eq. 5.1). Difference = (time − frequency) / frequency.",
         "",
     ]

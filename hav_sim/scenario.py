@@ -98,7 +98,7 @@ class Scenario:
 
     def with_overrides(self, **changes: Any) -> Scenario:
         """Apply command-line overrides (duration_s, settle_s, seed, integrator, timestep_s)."""
-        given = {k: v for k, v in changes.items() if v is not None}
+        given = {k: validate.plain(v) for k, v in changes.items() if v is not None}
         if not given:
             return self
         fixed = self.excitation.get("seed")
@@ -127,11 +127,11 @@ def _get(
 ):
     if key not in table:
         return default
-    value = table[key]
+    value = validate.plain(table[key])  # numpy scalars from the API as Python numbers
     if isinstance(value, bool) and kind is not bool:
         raise HavSimError(f"{where}.{key}: expected {kind.__name__}, got a boolean")
     if not isinstance(value, _TYPES[kind]):
-        raise HavSimError(f"{where}.{key}: expected {kind.__name__}, got {type(value).__name__} {value!r}")
+        raise HavSimError(f"{where}.{key}: expected {kind.__name__}, got {type(value).__name__} {validate.show(value)}")
     if kind is float:
         # NaN passes every comparison below unnoticed, and inf is never a usable setting.
         value = validate.finite(f"{where}.{key}", value)
@@ -289,13 +289,29 @@ def _simulation(t: dict, where: str = "simulation") -> SimulationConfig:
         raise HavSimError(
             f"{where}.settle_s: must be shorter than duration_s = {sim.duration_s:g} s, got {sim.settle_s:g} s"
         )
+    _window(sim, where)
     ratio = 1.0 if sim.timestep_s == "auto" else 1.0 / (sim.timestep_s * sim.output_rate_hz)
     if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
         raise HavSimError(
             f"{where}.output_rate_hz: must divide the step rate 1/timestep_s = "
-            f"{1 / sim.timestep_s:g} Hz by a whole number, got {sim.output_rate_hz:g} Hz"
+            f"{1 / sim.timestep_s:.12g} Hz by a whole number, got {sim.output_rate_hz:.12g} Hz"
         )
     return sim
+
+
+def _window(sim: SimulationConfig, where: str) -> None:
+    """The analysis window, ``duration_s - settle_s``, must hold ``MIN_WINDOW_SAMPLES`` output samples.
+
+    A shorter run is no measurement: it logs a few samples or none, and a random
+    excitation of that period has no frequency line in its band.
+    """
+    least = validate.MIN_WINDOW_SAMPLES / sim.output_rate_hz
+    if sim.duration_s - sim.settle_s < least * (1 - 1e-9):
+        raise HavSimError(
+            f"{where}.duration_s: {sim.duration_s:g} s with settle_s = {sim.settle_s:g} s is too short "
+            f"(allowed: duration_s - settle_s >= {least:g} s, {validate.MIN_WINDOW_SAMPLES} output samples "
+            f"at output_rate_hz = {sim.output_rate_hz:g} Hz)"
+        )
 
 
 def _log(t: dict, sim: SimulationConfig) -> LogConfig:
@@ -388,13 +404,17 @@ def _excitation(t: Any, sim: SimulationConfig, where: str = "excitation") -> dic
     band = t.get("band_hz")
     nyquist = sim.output_rate_hz / 2.0
     if isinstance(band, list) and len(band) == 2 and all(isinstance(b, (int, float)) for b in band):
-        if band[1] >= nyquist:
+        if validate.finite(f"{where}.band_hz", band[1], "[f1, f2] in Hz, finite") >= nyquist:
             raise HavSimError(
                 f"{where}.band_hz: upper edge {band[1]:g} Hz is at or above the Nyquist frequency "
                 f"{nyquist:g} Hz of simulation.output_rate_hz; lower it or raise the output rate"
             )
     f = t.get("frequency_hz")
-    if isinstance(f, (int, float)) and not isinstance(f, bool) and f >= nyquist:
+    if (
+        isinstance(f, (int, float))
+        and not isinstance(f, bool)
+        and validate.finite(f"{where}.frequency_hz", f) >= nyquist
+    ):
         raise HavSimError(f"{where}.frequency_hz: {f:g} Hz is at or above the Nyquist frequency {nyquist:g} Hz")
     return dict(t)
 

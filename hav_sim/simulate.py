@@ -65,7 +65,7 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
-from hav_sim import native, conventions, coupled, linear, tool
+from hav_sim import native, conventions, coupled, linear, params, tool, validate
 from hav_sim.assembly import Assembly
 from hav_sim.channels import Channel
 from hav_sim.errors import HavSimError
@@ -165,6 +165,10 @@ class ToolPoint:
 
     blows_per_min: float
     push_n: float
+
+    def __post_init__(self) -> None:
+        # The operator's feed force has the hand's push range (a push of 1e308 N overflows the preload).
+        validate.hand_force("tool.push_n", self.push_n, "push_n")
 
 
 def prepare(
@@ -605,6 +609,93 @@ def tool_timestep(dm: DrivenModel, output_rate_hz: float) -> tuple[float, str]:
     return _step_within(limits, detail, output_rate_hz)
 
 
+#: Bytes one step of a block holds while it is stepped and sampled: MuJoCo's state, sensors,
+#: controls and force knots, each float64, twice (the rollout's output and its copies).
+_STEP_COPIES = 2
+
+
+def check_run_size(
+    dm: DrivenModel, exc, duration_s: float, output_rate_hz: float, block_s: float, rule: str | None = None
+) -> None:
+    """Bound a run's steps and memory at its timestep before anything is allocated.
+
+    Every path passes here (one handle, a tri-axial handle, a free-running tool): the
+    drive motion of every driven axis on the step grid (72 bytes a step and axis, 48 for
+    its one-period FFT) and one block's steps (:data:`_STEP_COPIES` float64 copies of
+    state, sensors, controls and knots). ``rule`` is the timestep's reason (None: not
+    known); the error names the fastest element and the parameters that set it.
+
+    Raises
+    ------
+    HavSimError
+        One line naming the cause, the steps and the memory, if a bound is exceeded.
+    """
+    h, m = dm.timestep, dm.model
+    n_steps = duration_s / h
+    per_block = max(1, round(block_s * output_rate_hz)) * max(1, round(1.0 / (h * output_rate_hz)))
+    state = mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    per_step = 8 * _STEP_COPIES * (state + m.nsensordata + m.nu + m.nv)
+    grid = 0.0
+    for e in per_drive(dm, exc) if exc is not None else []:
+        grid += 72 * (n_steps + 1) + (48 * e.period_s / h if e.period_s else 0.0)
+    if n_steps <= validate.MAX_STEPS and max(per_step * min(per_block, n_steps), grid) <= validate.MAX_MEMORY_BYTES:
+        return  # within the bounds: the fastest element is looked for only for the message
+    how = "auto, " if rule is not None and not rule.startswith("given") else ""
+    cause = f"simulation.timestep_s = {how}{h:.3g} s (the element needing the smallest step: {_driver(dm)})"
+    validate.stepping(n_steps, min(per_block, n_steps), per_step, grid, cause)
+
+
+def _driver(dm: DrivenModel) -> str:
+    """The element that needs the smallest step (what makes an automatic step small) and its parameters, in words.
+
+    mu is the reduced mass of what an element joins (1 / (row M^-1 row)). A tool's
+    restitution contact needs :data:`CONTACT_STEPS` steps per contact time pi sqrt(mu / k);
+    any other spring (rate sqrt(k / mu)), damper (c / mu) or dry friction (slope
+    F / (v_slip mu)) half the integrator's stability limit at its rate.
+    """
+    lin = dm.lin
+    half = 0.5 * _STABILITY[dm.integrator]
+    inv_m = np.linalg.inv(lin.M[np.ix_(lin.free, lin.free)])
+    contacts = {e.tendon for e in dm.tool.elements if e.kind == "restitution"} if dm.tool is not None else set()
+    need: dict[tuple[str, str, str], tuple[float, np.ndarray]] = {}
+    for t in dm.tendons:
+        row = np.asarray(t["coef_full"], float)
+        w = float(row[lin.free] @ inv_m @ row[lin.free])
+        factor = np.pi / CONTACT_STEPS if t["name"] in contacts else half
+        need["tendon", t["name"], "stiffness"] = (factor / max(np.sqrt(max(t["k"], 0.0) * w), 1e-300), row)
+        need["tendon", t["name"], "damping"] = (half / max(t["c"] * w, 1e-300), row)
+    for e in dm.tool.elements if dm.tool is not None else []:
+        if tool.friction_acts(e):  # a tool: nothing driven, the stepped coordinates are the full ones
+            row = np.zeros(lin.M.shape[0])
+            row[e.dofs] = e.coefs
+            w = float(row[lin.free] @ inv_m @ row[lin.free])
+            need["numeric", f"hav:friction:{e.tendon}", "0"] = (half * e.params[1] / (e.params[0] * w), row)
+    key = min(need, key=lambda k: need[k][0])
+    full = dm.assembly.model
+    bodies = {_name(full, mujoco.mjtObj.mjOBJ_BODY, full.dof_bodyid[i]) for i in np.nonzero(need[key][1])[0]}
+    kind, name, attribute = key
+    what = f"friction {name.removeprefix('hav:friction:')}" if kind == "numeric" else f"tendon {name} {attribute}"
+    found = _parameters_of(dm.assembly, key, bodies)
+    return what + (f" ({', '.join(found)})" if found else "")
+
+
+def _parameters_of(asm: Assembly, key: tuple[str, str, str], bodies: set[str]) -> list[str]:
+    """``symbol = value`` of the parameters that set element ``key`` or a mass of ``bodies``; derived sets' origin."""
+    found = []
+    for role, table in asm.targets.items():
+        ps = asm.parameter_sets[role]
+        mine = [
+            f"{symbol} = {ps.values[symbol].value:.4g} {params.si_unit(ps.values[symbol].quantity)}"
+            for symbol, targets in table.items()
+            if symbol in ps.values
+            and any((t.kind, t.name, t.attribute) == key or (t.kind == "body" and t.name in bodies) for t in targets)
+        ]
+        if mine and ps.derived and ps.source.get("column"):
+            mine.append(f"{role} at {ps.source['column']}")
+        found += mine
+    return found
+
+
 def set_timestep(dm: DrivenModel, timestep: float) -> None:
     """Set the stepped model's timestep, checked against the stability limit.
 
@@ -756,6 +847,7 @@ def run(
     decim = int(round(1.0 / (h * output_rate_hz)))
     if decim < 1 or abs(decim * h * output_rate_hz - 1.0) > 1e-9:
         raise HavSimError(f"simulation.output_rate_hz: must divide the step rate {1 / h:g} Hz by a whole number")
+    check_run_size(dm, exc, duration_s, output_rate_hz, block_s)
     n_steps = int(round(duration_s / h))
     n_out = n_steps // decim
     per_block = max(1, int(round(block_s * output_rate_hz)))

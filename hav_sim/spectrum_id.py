@@ -253,8 +253,9 @@ def check_targets(t: Targets, substructures: list[str] | None = None, model: str
     4.55
     """
     validate.positive("blow_rate_hz", t.blow_rate_hz, "Hz")
-    a_rms = validate.positive("a_rms", t.a_rms, "m/s^2")
-    a_hw = validate.positive("a_hw", t.a_hw, "m/s^2")
+    # the same level bound as every excitation (a_rms^2 must not overflow either)
+    a_rms = validate.positive("a_rms", t.a_rms, "m/s^2", validate.MAX_A_HV_M_S2)
+    a_hw = validate.positive("a_hw", t.a_hw, "m/s^2", validate.MAX_A_HV_M_S2)
     if a_hw >= a_rms:
         raise HavSimError(
             f"a_hw: got {a_hw:g} >= a_rms = {a_rms:g} m/s^2 (allowed: a_hw < a_rms; |W_h| < 1 everywhere)"
@@ -266,14 +267,28 @@ def check_targets(t: Targets, substructures: list[str] | None = None, model: str
         raise HavSimError(
             f"blow_rate_hz: got {t.blow_rate_hz:g} (allowed: at most 2 x the band's upper edge {f_hi:g} Hz)"
         )
+    if 2 * f_hi / t.blow_rate_hz > validate.MAX_SPECTRUM_LINES:
+        # one unknown per line at m f_b / 2: bounded before the design matrix is built
+        raise HavSimError(
+            f"blow_rate_hz: got {t.blow_rate_hz:g} Hz, {2 * f_hi / t.blow_rate_hz:.3g} lines up to {f_hi:g} Hz "
+            f"(allowed: at least {2 * f_hi / validate.MAX_SPECTRUM_LINES:g} Hz, i.e. at most "
+            f"{validate.MAX_SPECTRUM_LINES} lines)"
+        )
     if not isinstance(t.vpa_mw, dict) or not t.vpa_mw:
         raise HavSimError("vpa_mw: empty (allowed: substructure = absorbed power in mW, at least one)")
     for name, value in t.vpa_mw.items():
-        validate.nonnegative(f"vpa_mw.{name}", value, "mW")
+        # bounded: a physical absorbed power (validate.MAX_VPA_MW says why), and no overflow below
+        validate.nonnegative(f"vpa_mw.{name}", value, "mW", validate.MAX_VPA_MW)
         if substructures is not None and name not in substructures:
             raise HavSimError(
                 f"vpa_mw.{name}: {model} has no substructure {name!r} (allowed: {', '.join(substructures)})"
             )
+    if not any(t.vpa_mw.values()):
+        # a handle vibrating at a_rms > 0 always loses power into the arm's dampers
+        raise HavSimError(
+            f"vpa_mw: every target is 0 mW (allowed: at least one substructure > 0 mW; a handle "
+            f"vibrating at a_rms = {a_rms:g} m/s^2 always delivers power to the arm)"
+        )
     return t
 
 

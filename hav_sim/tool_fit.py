@@ -767,7 +767,7 @@ def fit_tool(spec: FitSpec, workers: int = 2, progress=None) -> ToolFitResult:
     """
     from scipy.optimize import least_squares
 
-    workers = validate.count("--workers", workers, 1, 64)
+    workers = validate.workers("--workers", workers)
     with _pool(workers) as pool:
         problem = _Problem(spec, pool, progress)
         start = dict(spec.start_values)

@@ -187,6 +187,17 @@ def _axis(a: str, cfg: dict, duration_s: float, seed: int, folder: Path | None) 
         raise HavSimError(where) from None
 
 
+def _distinct(channels: list) -> None:
+    """Three different channels: one channel on two axes is a typo, not a tri-axial measurement."""
+    for ch in channels:
+        same = [a for a, other in zip(AXES, channels) if str(other) == str(ch)]
+        if len(same) > 1:
+            raise HavSimError(
+                f"channels: {validate.show(ch)} is given for axes {', '.join(same)} (allowed: three different "
+                "channels, one per axis in the order x, y, z; the same motion on several axes: [excitation.x], ...)"
+            )
+
+
 def _record(cfg: dict, duration_s: float, folder: Path | None) -> TriaxialExcitation:
     """Three channels of one measured record, in the order x, y, z."""
     if cfg["type"] != "record":
@@ -211,6 +222,7 @@ def _record(cfg: dict, duration_s: float, folder: Path | None) -> TriaxialExcita
                 f"channels: {what or 'got ' + validate.show(channels)} (allowed: exactly 3, one per axis in the order "
                 "x, y, z; name them in excitation.channels)"
             )
+        _distinct(channels)
         options = {k: cfg[k] for k in ("scale", "sample_rate_hz", "band_hz") if k in cfg}
         axes = {a: excitation.from_record(path, channel=ch, **options) for a, ch in zip(AXES, channels)}
     except HavSimError as exc:

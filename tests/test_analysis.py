@@ -59,7 +59,7 @@ def test_multisine_time_vs_frequency_vpa(tmp_path):
     r = analysis.analyze(out, resolution_hz=2.5)  # the window is one 0.4 s period
     for key, pct in r["difference_pct"].items():
         assert abs(pct) < (0.5 if key == "total" else 1.0), (key, pct)
-    assert r["vpa_time_uncertainty_mw"]["total"] == 0.0  # deterministic excitation
+    assert r["vpa_time_uncertainty_mw"]["total"] is None  # deterministic excitation: not estimable (issue #24)
 
 
 SDOF = """<mujoco model="sdof"><compiler angle="radian" inertiafromgeom="false"/><option gravity="0 0 0"/>

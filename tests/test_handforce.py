@@ -139,7 +139,7 @@ def test_bad_forces_in_scenarios_and_cli_are_one_line(capsys):
             scenario.parse(text.replace("grip_n = 30.0", f"grip_n = {bad}"))
     assert cli.main(["frf", "bent_arm", "--push", "inf", "--json"]) == 2
     out, err = capsys.readouterr()
-    assert out == "" and err == "hav-sim: error: --push: got inf (allowed: a finite number >= 0 N)\n"
+    assert out == "" and err.startswith("hav-sim: error: --push: got 'inf' (allowed: a finite number)")
 
 
 def test_to_toml_reads_back_exactly(tmp_path):

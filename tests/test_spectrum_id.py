@@ -313,7 +313,7 @@ def test_bad_input_one_line(arm, tmp_path, capsys):
         (["tool-spectrum", "--targets", str(bad)], "targets.a_rms: got -20.0"),
         (
             ["tool-spectrum", "--blow-rate", "30.5", "--a-rms", "inf", "--a-hw", "4", "--vpa", "wrist=1"],
-            "a_rms: got inf",
+            "--a-rms: got 'inf'",
         ),
         (["tool-spectrum", "low_speed_78N", "--a-rms", "20"], "condition: give one of"),
         (["tool-spectrum", "low_speed_78N", "--model", "iso10068"], "has no substructure 'fingers'"),
