@@ -4,19 +4,22 @@ Python API (:mod:`hav_sim.api`): ``import hav_sim as hs``, then :func:`hs.load_m
 :func:`hs.run`, :func:`hs.read_log` and :func:`hs.analyze`.
 
 Data flow: scenario -> assembled model -> excitation -> simulation -> log -> analysis ->
-report. The modules sit in layers; a module imports only from its own layer or lower
-ones, and no two modules import each other (``tests/test_hygiene.py`` checks this list):
+report. The subpackages are its rooms, lowest first (``[tool.hav_sim] layers`` in
+``pyproject.toml``; ``tests/test_hygiene.py`` keeps every import going down):
 
-0. foundations: errors, channels, validate, outputs, files, conventions
-1. base: handle, models, params, weighting, metrics, linear, modal
-2. scenario: scenario
-3. assembled model: assembly, biodynamics, vpa, fixture, sensitivity, identify, spectrum_id, iso_reference
-4. excitation: phasors, percussion, excitation, triaxial
-5. simulation: tool, coupled, _mjlayout, _kernel_cache, _tool_kernel, native, simulate
-6. log: mcap_log, pipeline
-7. analysis: analysis, tool_fit
-8. report: report, plots, spectrum_plots
-9. interface: api, sweep, cli
+- :mod:`hav_sim.errors`, :mod:`hav_sim.validate`: the one error type, the one validation layer
+- :mod:`hav_sim.io`: channels, TOML files, safe outputs, MCAP logs
+- :mod:`hav_sim.spectral`: ISO 5349-1 weighting, spectral estimates
+- :mod:`hav_sim.model`: MJCF registry, ``hav:`` annotations, parameter sets, assembly, linearization
+- :mod:`hav_sim.scenario`: scenario files
+- :mod:`hav_sim.frequency`: biodynamic responses, VPA, sensitivity, the handle on the fixture
+- :mod:`hav_sim.fit`: identification of hand-arm parameters and handle spectra; ISO 10068
+- :mod:`hav_sim.excitation`: phasors, signals, percussion trajectories, tri-axial excitation
+- :mod:`hav_sim.engine`: the one time-domain engine, the tool elements and their kernel
+- :mod:`hav_sim.runner`: the runner, scenario -> MCAP log
+- :mod:`hav_sim.analysis`: log -> results, figures, report
+- :mod:`hav_sim.studies`: parameter sweeps and the tool calibration
+- :mod:`hav_sim.api`, :mod:`hav_sim.cli`: the Python API and the ``hav-sim`` command
 """
 
 __version__ = "0.1.0"

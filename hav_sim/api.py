@@ -35,7 +35,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-from hav_sim import assembly, biodynamics, linear, modal, models, params, validate, vpa
+from hav_sim import validate
+from hav_sim.frequency import biodynamics, vpa
+from hav_sim.model import assembly, linear, modal, params, registry
 from hav_sim.errors import HavSimError
 
 __all__ = ["Matrices", "Model", "analyze", "load_model", "read_log", "run"]
@@ -73,7 +75,7 @@ class Model:
 
     Attributes
     ----------
-    assembly : hav_sim.assembly.Assembly
+    assembly : hav_sim.model.assembly.Assembly
         The compiled model and its annotations.
     """
 
@@ -124,7 +126,7 @@ class Model:
 
         Returns
         -------
-        list of hav_sim.modal.Mode
+        list of hav_sim.model.modal.Mode
             ``natural_hz``, ``damped_hz`` (None when over-damped), ``damping_ratio``,
             ``shape`` and ``dominant_dof`` of each mode, in the order of the model's
             coordinates (hand first), as the thesis lists them.
@@ -225,7 +227,7 @@ def load_model(
     grip_n, push_n : float, optional
         Hand forces of the parameter set, N (default: the reference 30 N grip, 50 N push);
         between and beyond the tabulated forces the set is interpolated
-        (:func:`hav_sim.params.at_force`).
+        (:func:`hav_sim.model.params.at_force`).
     fit : str, optional
         Identification basis: ``"combined"`` (default), ``"dpmi"`` or ``"transmissibility"``.
     stage : str, optional
@@ -257,10 +259,10 @@ def load_model(
 bent_arm, extended_arm, iso10068_2012_x, iso10068_2012_y, iso10068_2012_z or the path of your own MJCF file
     """
     text = str(validate.path_argument("name", name))
-    if text in models.HOLDER_MODELS + models.TOOL_MODELS:
+    if text in registry.HOLDER_MODELS + registry.TOOL_MODELS:
         raise HavSimError(
             f"model: {text!r} is not a hand-arm model; choose one of "
-            f"{', '.join(models.HAND_ARM_MODELS)} or the path of your own MJCF file"
+            f"{', '.join(registry.HAND_ARM_MODELS)} or the path of your own MJCF file"
         )
     choice = (fit, grip_n, push_n, stage)
     if parameters is not None:
@@ -325,7 +327,8 @@ def run(
     hav_sim.errors.HavSimError: run: unknown override 'duration' (allowed: duration_s, settle_s, seed, \
 integrator, timestep_s)
     """
-    from hav_sim import pipeline, scenario as scenario_mod  # the simulation stack loads only when needed
+    from hav_sim import scenario as scenario_mod  # the simulation stack loads only when needed
+    from hav_sim.runner import pipeline
 
     for key in overrides:
         if key not in RUN_OVERRIDES:
@@ -352,7 +355,7 @@ def read_log(path: str | os.PathLike, channels: Any = None):
 
     Returns
     -------
-    hav_sim.mcap_log.Log
+    hav_sim.io.mcap_log.Log
         ``channels`` (name -> ndarray), ``units`` (name -> SI unit), ``time_s`` (name ->
         sample times), ``sample_rate_hz``, ``metadata``, ``complete`` and ``warnings``.
 
@@ -364,7 +367,7 @@ def read_log(path: str | os.PathLike, channels: Any = None):
     ...
     hav_sim.errors.HavSimError: ...no-such-file.mcap...
     """
-    from hav_sim import mcap_log
+    from hav_sim.io import mcap_log
 
     return mcap_log.read_log(validate.path_argument("path", path), channels=channels)
 

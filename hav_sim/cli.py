@@ -20,12 +20,14 @@ from pathlib import Path
 
 import numpy as np
 
-from hav_sim import __version__, assembly, linear, modal, models, outputs, params, validate
-from hav_sim.assembly import parameter_sources as _source
-from hav_sim.biodynamics import frf_document
+from hav_sim import __version__, validate
+from hav_sim.io import outputs
+from hav_sim.model import assembly, linear, modal, params, registry
+from hav_sim.model.assembly import parameter_sources as _source
+from hav_sim.frequency.biodynamics import frf_document
 from hav_sim.errors import HavSimError
-from hav_sim.fixture import handle_design, handle_document
-from hav_sim.report import vpa_text as _vpa_table
+from hav_sim.frequency.fixture import handle_design, handle_document
+from hav_sim.analysis.report import vpa_text as _vpa_table
 
 
 def _finite_float(text: str) -> float:
@@ -52,7 +54,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _model_options(p: argparse.ArgumentParser, nargs: str | None = None, default: str | None = None) -> None:
-    what = f"{', '.join(models.HAND_ARM_MODELS)}, or the path of your own MJCF model"
+    what = f"{', '.join(registry.HAND_ARM_MODELS)}, or the path of your own MJCF model"
     if default is None:
         p.add_argument("model", nargs=nargs, help=what)
     else:
@@ -188,7 +190,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--model",
         default="bent_arm",
-        help=f"{', '.join(models.HAND_ARM_MODELS)} or the path of your own MJCF model (default bent_arm)",
+        help=f"{', '.join(registry.HAND_ARM_MODELS)} or the path of your own MJCF model (default bent_arm)",
     )
     p.add_argument("--start", metavar="PARAMS", help="start parameter file (default: the model's default set)")
     p.add_argument(
@@ -332,10 +334,10 @@ def _print_json(doc, **kwargs) -> None:
 
 
 def _parameter_set(args) -> params.ParameterSet | None:
-    if args.model in models.HOLDER_MODELS:
+    if args.model in registry.HOLDER_MODELS:
         raise HavSimError(
             f"model: {args.model!r} is a holder, not a hand-arm model; use 'hav-sim handle' "
-            f"or one of {', '.join(models.HAND_ARM_MODELS)}"
+            f"or one of {', '.join(registry.HAND_ARM_MODELS)}"
         )
     if args.params:
         if any(v is not None for v in (args.fit, args.grip, args.push, args.stage)):
@@ -431,7 +433,8 @@ def cmd_handle(args) -> int:
 
 
 def cmd_run(args) -> int:
-    from hav_sim import pipeline, scenario  # the simulation stack loads only when needed
+    from hav_sim import scenario  # the simulation stack loads only when needed
+    from hav_sim.runner import pipeline
 
     scn = scenario.load(args.scenario).with_overrides(
         duration_s=args.duration,
@@ -461,7 +464,7 @@ def cmd_run(args) -> int:
     try:
         summary = pipeline.run_scenario(scn, out, force=args.force, progress=progress if bar else None)
     except KeyboardInterrupt as exc:
-        from hav_sim import mcap_log
+        from hav_sim.io import mcap_log
 
         if bar:
             bar.close()
@@ -548,7 +551,7 @@ def cmd_analyze(args) -> int:
         estimator=args.estimator,
     )
     if folder is not None:
-        from hav_sim import plots, report
+        from hav_sim.analysis import plots, report
 
         _publish_report(folder, lambda tmp: report.write_report(result, tmp, plots.make_figures(result, tmp)))
         if not args.json:
@@ -602,7 +605,8 @@ def _triaxial_text(result: dict) -> str:
 def cmd_vpa(args) -> int:
     import tempfile
 
-    from hav_sim import analysis, pipeline, scenario
+    from hav_sim import analysis, scenario
+    from hav_sim.runner import pipeline
 
     scn = scenario.load(args.scenario).with_overrides(duration_s=args.duration, settle_s=args.settle, seed=args.seed)
     with tempfile.TemporaryDirectory() as tmp:
@@ -634,7 +638,7 @@ def cmd_vpa(args) -> int:
 
 
 def cmd_exposure(args) -> int:
-    from hav_sim import weighting
+    from hav_sim.spectral import weighting
 
     tasks = []
     for text in args.tasks:
@@ -657,14 +661,14 @@ def cmd_exposure(args) -> int:
 
 
 def cmd_sensitivity(args) -> int:
-    from hav_sim import sensitivity
+    from hav_sim.frequency import sensitivity
 
     if not 0 < args.step < 1:
         raise HavSimError(f"--step: must lie between 0 and 1, got {args.step:g}")
     ps = _parameter_set(args)
     if ps is None:
         raise HavSimError(f"model {args.model!r}: sensitivity needs a parameter file (--params)")
-    name = args.model if args.model in models.HAND_ARM_MODELS else models.model_file(args.model).stem
+    name = args.model if args.model in registry.HAND_ARM_MODELS else registry.model_file(args.model).stem
     freqs = np.geomspace(*validate.band("--fmin/--fmax", args.fmin, args.fmax), 200)
     sens = sensitivity.log_sensitivity(args.model, ps, freqs, args.step)
     doc = sensitivity.summary(sens, freqs, args.threshold)
@@ -690,7 +694,7 @@ def _pairs(text: str | None, what: str) -> dict[str, float]:
 
 
 def _fit_verdict(result) -> str:
-    from hav_sim.identify import USABLE_RMS
+    from hav_sim.fit.identify import USABLE_RMS
 
     how = "converged" if result.status > 0 else "did not converge"
     use = (
@@ -702,7 +706,7 @@ def _fit_verdict(result) -> str:
 
 
 def cmd_fit_tool(args) -> int:
-    from hav_sim import tool_fit
+    from hav_sim.studies import tool_fit
 
     if args.output is not None:
         outputs.check_target(args.output, args.force, "--output")
@@ -724,7 +728,7 @@ def cmd_fit_tool(args) -> int:
 
 
 def cmd_fit(args) -> int:
-    from hav_sim import identify
+    from hav_sim.fit import identify
 
     if args.output is not None:
         outputs.check_target(args.output, args.force, "--output")
@@ -734,9 +738,9 @@ def cmd_fit(args) -> int:
     characteristic = identify.characteristic_option(args.characteristic)
     weights = _pairs(args.weights, "--weights")
     targets = _fit_targets(args)
-    path = models.model_file(args.model)
-    name = args.model if args.model in models.HAND_ARM_MODELS else path.stem
-    start = params.load(args.start) if args.start else params.select(models.params_dir(path), name)
+    path = registry.model_file(args.model)
+    name = args.model if args.model in registry.HAND_ARM_MODELS else path.stem
+    start = params.load(args.start) if args.start else params.select(registry.params_dir(path), name)
     if start is None:
         raise HavSimError(f"--start: model {args.model!r} has no default parameter file; give one")
     fixed = tuple(s.strip() for s in (args.fixed or "").split(",") if s.strip())
@@ -801,12 +805,12 @@ def cmd_fit(args) -> int:
 
 
 def _fit_targets(args):
-    from hav_sim import identify, iso_reference
+    from hav_sim.fit import identify, iso10068
 
-    if args.targets == iso_reference.NAME:
-        return iso_reference.fit_targets(args.model, args.axis)
+    if args.targets == iso10068.NAME:
+        return iso10068.fit_targets(args.model, args.axis)
     if args.axis is not None:
-        raise HavSimError(f"--axis: only with the {iso_reference.NAME} target (allowed: no --axis with a targets file)")
+        raise HavSimError(f"--axis: only with the {iso10068.NAME} target (allowed: no --axis with a targets file)")
     return identify.read_targets(args.targets)
 
 
@@ -814,7 +818,7 @@ PLOT_SUFFIXES = (".png", ".svg", ".pdf")
 
 
 def cmd_validate(args) -> int:
-    from hav_sim import iso_reference
+    from hav_sim.fit import iso10068
 
     if args.all == (args.model is not None):
         raise HavSimError("validate: give a MODEL or --all (every shipped hand-arm model), not both or neither")
@@ -825,11 +829,11 @@ def cmd_validate(args) -> int:
             raise HavSimError(f"--plot: got {args.plot!r} (allowed: one MODEL and a {', '.join(PLOT_SUFFIXES)} file)")
         outputs.check_target(args.plot, args.force, "--plot")
     if args.all:
-        comparisons = iso_reference.compare_shipped()
+        comparisons = iso10068.compare_shipped()
     else:
-        comparisons = [iso_reference.compare(assembly.handle_driven(args.model, _parameter_set(args)), args.axis)]
+        comparisons = [iso10068.compare(assembly.handle_driven(args.model, _parameter_set(args)), args.axis)]
     if args.plot is not None:
-        from hav_sim import plots
+        from hav_sim.analysis import plots
 
         fig = plots.iso_reference_figure(comparisons[0].document())
         with outputs.atomic(args.plot, args.force, "--plot") as tmp:
@@ -838,7 +842,7 @@ def cmd_validate(args) -> int:
         docs = [c.document() for c in comparisons]
         _print_json(docs if args.all else docs[0])
     elif args.markdown:
-        print(iso_reference.markdown_table(comparisons))
+        print(iso10068.markdown_table(comparisons))
     else:
         for c in comparisons:
             print(c.text())
@@ -851,7 +855,8 @@ def cmd_validate(args) -> int:
 
 def _fit_report(rep: Path, args, name, start, targets, result, results, ev_modes) -> None:
     """report.md and fit.png of a fit."""
-    from hav_sim import identify, plots
+    from hav_sim.analysis import plots
+    from hav_sim.fit import identify
 
     fitted = identify.fitted_responses(args.model, start, result.values, targets)
     keys = [k for k in targets.magnitude if k in fitted]
@@ -907,7 +912,7 @@ def _fit_report(rep: Path, args, name, start, targets, result, results, ev_modes
 def cmd_sweep(args) -> int:
     from tqdm import tqdm
 
-    from hav_sim import sweep
+    from hav_sim.studies import sweep
 
     out = (
         validate.output_path("sweep -o", args.output)
@@ -940,7 +945,9 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_tool_spectrum(args) -> int:
-    from hav_sim import percussion, spectrum_id, spectrum_plots
+    from hav_sim.analysis import spectrum_plots
+    from hav_sim.excitation import percussion
+    from hav_sim.fit import spectrum_id
 
     targets = _spectrum_targets(args)
     outs = [None] * len(targets)
@@ -973,7 +980,7 @@ def cmd_tool_spectrum(args) -> int:
 
 def _spectrum_targets(args) -> list:
     """The targets of ``tool-spectrum``: a condition, ``all``, a targets file or the command line."""
-    from hav_sim import spectrum_id
+    from hav_sim.fit import spectrum_id
 
     given = {"blow_rate_hz": args.blow_rate, "a_rms": args.a_rms, "a_hw": args.a_hw, "vpa_mw": args.vpa}
     inline = any(v is not None for v in given.values())
@@ -1040,7 +1047,7 @@ class Terminated(KeyboardInterrupt):
 
 
 def _on_signal(signum, frame) -> None:
-    from hav_sim import mcap_log
+    from hav_sim.io import mcap_log
 
     for sig in _SIGNALS:  # a second signal must not interrupt the log's closing
         signal.signal(sig, signal.SIG_IGN)

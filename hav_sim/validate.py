@@ -364,7 +364,7 @@ BLOCK_TIME_TOLERANCE = 1e-3
 #: The blocks' dt_s and the channel's sample_rate_hz agree to rounding (the writer stores 1 / fs).
 SAMPLE_RATE_RTOL = 1e-9
 #: The SI unit hav-sim logs each quantity in, by the suffix of the channel name
-#: (hav_sim.simulate.channel_groups, hav_sim.coupled.TOOL_CHANNELS): the analysis takes
+#: (hav_sim.engine.simulate.channel_groups, hav_sim.engine.coupled.TOOL_CHANNELS): the analysis takes
 #: every value as SI, so a unit edited to ``g`` would be read as m/s^2.
 LOG_UNITS = (
     (re.compile(r".+_acc_[xyz]"), ("m/s^2",)),

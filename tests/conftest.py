@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hav_sim import models, params
+from hav_sim.model import params, registry
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -68,7 +68,7 @@ EXTENDED_DOFS = {
 
 def parameter_files(model: str) -> list[Path]:
     """Every shipped parameter file of a model."""
-    return sorted(models.params_dir(models.model_file(model)).glob("*.toml"))
+    return sorted(registry.params_dir(registry.model_file(model)).glob("*.toml"))
 
 
 def si_values(path: Path) -> dict[str, float]:

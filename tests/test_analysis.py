@@ -8,7 +8,9 @@ import numpy as np
 import pytest
 
 from conftest import ROOT, run_cli
-from hav_sim import analysis, pipeline, scenario, weighting
+from hav_sim import analysis, scenario
+from hav_sim.runner import pipeline
+from hav_sim.spectral import weighting
 
 DEFAULT = ROOT / "scenarios" / "shaker_bent_arm.toml"
 
@@ -36,7 +38,8 @@ def test_random_time_vs_frequency_vpa(default_compare):
 def test_random_vpa_is_consistent_with_thesis_level(default_compare):
     """The realized total lies within 3 sigma (ensemble) of the flat-PSD value (816 mW)."""
     doc = default_compare
-    from hav_sim import assembly, vpa
+    from hav_sim.frequency import vpa
+    from hav_sim.model import assembly
 
     asm = assembly.handle_driven("bent_arm")
     G = weighting.flat_psd_for_a_hw(5.25, 2.5, 2500.0)
@@ -221,7 +224,7 @@ def test_truncated_log_is_analysed_with_warning(short_log, tmp_path):
 
 def test_log_without_needed_channels(short_log, tmp_path):
     """A log whose writer had no damper channels cannot give a VPA: one-line error."""
-    from hav_sim import mcap_log
+    from hav_sim.io import mcap_log
 
     log = mcap_log.read_log(short_log)
     groups = [

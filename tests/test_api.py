@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 import hav_sim as hs
-from hav_sim import api, cli, report
+from hav_sim import api, cli
+from hav_sim.analysis import report
 from hav_sim.errors import HavSimError
 
 

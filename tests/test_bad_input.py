@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from conftest import run_cli
-from hav_sim import assembly, params
+from hav_sim.model import assembly, params
 from hav_sim.errors import HavSimError
 
 BASE = """[source]

@@ -92,7 +92,7 @@ def test_handle_design():
     handle = np.mean([1305 / 685, 2000 / 1045, 4000 / 2100])
     assert doc["ratio_base"] == pytest.approx(base, rel=0.02)
     assert doc["ratio_handle"] == pytest.approx(handle, rel=0.02)
-    from hav_sim.fixture import handle_document
+    from hav_sim.frequency.fixture import handle_document
 
     check = handle_document(doc["fn_base_hz"])
     assert check["fl_base_hz"] == pytest.approx(1000.0, rel=1e-3)

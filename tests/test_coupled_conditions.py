@@ -8,7 +8,7 @@ import json
 
 import pytest
 
-from hav_sim import mcap_log
+from hav_sim.io import mcap_log
 from test_coupled_hammer import _recorded_run, _run, check_recorded_engine
 
 

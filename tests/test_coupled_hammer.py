@@ -17,7 +17,9 @@ from pathlib import Path
 
 import pytest
 
-from hav_sim import analysis, mcap_log, pipeline, scenario
+from hav_sim import analysis, scenario
+from hav_sim.io import mcap_log
+from hav_sim.runner import pipeline
 from hav_sim.errors import HavSimError
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"

@@ -18,7 +18,7 @@ from pathlib import Path
 import pytest
 
 from conftest import ROOT
-from hav_sim import sweep
+from hav_sim.studies import sweep
 
 pytest.importorskip("distributed")
 

@@ -13,7 +13,8 @@ from nptdms import ChannelObject, TdmsWriter
 from scipy.stats import kurtosis
 
 from hav_sim import excitation as ex
-from hav_sim import weighting
+from hav_sim.excitation import phasors, signals
+from hav_sim.spectral import weighting
 from hav_sim.errors import HavSimError
 
 EPS = np.finfo(float).eps
@@ -63,7 +64,7 @@ def test_velocity_and_acceleration_are_the_derivatives(kind):
 
 def test_fft_path_equals_direct_summation():
     exc = ex.multisine(0.4, (10.0, 100.0), a_rms=1.0, phases="random", seed=7)
-    assert exc.frequencies_hz.size <= ex.DIRECT_MAX_COMPONENTS
+    assert exc.frequencies_hz.size <= phasors.DIRECT_MAX_COMPONENTS
     direct = dataclasses.replace(exc, period_s=None)
     dt, n, offset = 1 / 4000, 3000, 0.0123  # 1600 samples per period: tiling is exercised
     for fast, slow in zip(exc.motion_on_grid(dt, n, offset), direct.motion_on_grid(dt, n, offset)):
@@ -169,7 +170,7 @@ def test_psd_table_keeps_absolute_levels_and_interpolates_log_log():
     # chi-square with 2 dof per line: the mean ratio over 18 000 lines is 1 within 4 / sqrt(K)
     assert np.mean(g / expected) == pytest.approx(1.0, abs=4 / np.sqrt(f.size))
     assert_allclose(
-        ex._loglog(np.array(table), np.array([5.0, 10.0, 31.6227766, 100.0, 200.0])),
+        signals._loglog(np.array(table), np.array([5.0, 10.0, 31.6227766, 100.0, 200.0])),
         [0.0, 1.0, 0.1, 0.01, 0.0],
         rtol=1e-8,
     )

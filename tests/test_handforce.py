@@ -16,7 +16,10 @@ import warnings
 import pytest
 
 from conftest import ROOT
-from hav_sim import cli, mcap_log, params, pipeline, scenario
+from hav_sim import cli, scenario
+from hav_sim.io import mcap_log
+from hav_sim.model import params
+from hav_sim.runner import pipeline
 from hav_sim.errors import HavSimError, HavSimWarning
 
 #: Every model and basis with force tables.

@@ -8,7 +8,9 @@ import numpy as np
 import pytest
 
 from conftest import ROOT, run_cli
-from hav_sim import assembly, biodynamics, identify, params, sensitivity
+from hav_sim.fit import identify
+from hav_sim.frequency import biodynamics, sensitivity
+from hav_sim.model import assembly, params
 from hav_sim.errors import HavSimError
 
 TRUE = ROOT / "models_mjcf" / "bent_arm" / "params" / "table_4_4_combined_after.toml"
@@ -181,11 +183,11 @@ def test_analytic_jacobian_matches_finite_differences(problem):
     import mujoco
     from scipy.optimize._numdiff import approx_derivative
 
-    from hav_sim import conventions, models
+    from hav_sim.model import annotations, registry
 
     ps, resp, targets, start = problem
     asm = assembly.handle_driven("bent_arm", start)
-    ann = conventions.parse(mujoco.MjSpec.from_file(str(models.model_file("bent_arm"))))
+    ann = annotations.parse(mujoco.MjSpec.from_file(str(registry.model_file("bent_arm"))))
     base = {k: q.value for k, q in params.resolve(start, ann).items()}
     ev = identify._Evaluator(asm, ann, targets)
     symbols = list(ann.params)
@@ -236,14 +238,14 @@ def test_iso10068_fit_has_no_anthropometric_penalty(tmp_path):
 
 
 def test_fit_help_lists_every_hand_arm_model():
-    from hav_sim import models
+    from hav_sim.model import registry
 
     text = run_cli("fit", "--help").stdout
-    assert all(name in text for name in models.HAND_ARM_MODELS)
+    assert all(name in text for name in registry.HAND_ARM_MODELS)
 
 
 def test_fit_figure_shows_the_phase():
-    from hav_sim import plots
+    from hav_sim.analysis import plots
 
     f = np.geomspace(10, 500, 20)
     fig = plots.fit_figure(

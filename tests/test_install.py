@@ -77,7 +77,8 @@ def installed():
 
 def test_models_come_from_the_installed_package(installed):
     bin_, work, env = installed
-    where = _run([str(bin_ / "python"), "-c", "from hav_sim import models; print(models.models_dir())"], work, env)
+    code = "from hav_sim.model import registry; print(registry.models_dir())"
+    where = _run([str(bin_ / "python"), "-c", code], work, env)
     folder = Path(where.strip())
     assert bin_.parent in folder.parents and folder.name == "models_mjcf"
     assert (folder / "bent_arm" / "bent_arm.xml").is_file()

@@ -18,7 +18,12 @@ import pytest
 import reference_equations as ref98
 import reference_iso2012 as ref
 from conftest import ROOT, assert_rel
-from hav_sim import analysis, assembly, cli, conventions, iso_reference, linear, metrics, models, params, simulate
+from hav_sim import cli
+from hav_sim.analysis import results
+from hav_sim.engine import simulate
+from hav_sim.fit import iso10068
+from hav_sim.model import annotations, assembly, linear, params, registry
+from hav_sim.spectral import metrics
 from hav_sim.errors import HavSimError
 
 AXES = ("x", "y", "z")
@@ -67,7 +72,7 @@ def test_model2_reproduces_the_annex_a_means(axis):
     phase_error = np.degrees(np.angle(z_analytic * np.exp(-1j * np.radians(ref.ANNEX_A[axis]["phase"]))))
     assert np.abs(phase_error).max() < PHASE_LIMIT_DEG
     # hav-sim's figures (compiled model, shipped data) are the same to rounding.
-    c = iso_reference.compare(assembly.handle_driven(f"iso10068_2012_{axis}"))
+    c = iso10068.compare(assembly.handle_driven(f"iso10068_2012_{axis}"))
     np.testing.assert_allclose(c.impedance, z_analytic, rtol=1e-8)
     assert c.bands_inside == 18 and c.phase_inside.all()
     assert c.rms_log_error == pytest.approx(ref.rms_log_error(z_analytic, axis), rel=1e-8)
@@ -86,7 +91,7 @@ def test_table_c1_columns_belong_to_their_axes():
 @pytest.mark.parametrize("axis", AXES)
 def test_shipped_data_are_the_printed_tables(axis):
     """The reference data file and the parameter files hold the printed values."""
-    r = iso_reference.reference(axis)
+    r = iso10068.reference(axis)
     a = ref.ANNEX_A[axis]
     np.testing.assert_array_equal(r.frequency_hz, ref.FREQUENCY_HZ)
     for got, key in (
@@ -98,13 +103,13 @@ def test_shipped_data_are_the_printed_tables(axis):
         (r.phase_upper_deg, "phase_upper"),
     ):
         np.testing.assert_array_equal(got, a[key], err_msg=f"{axis} {key}")
-    ps = params.select(models.params_dir(models.model_file(f"iso10068_2012_{axis}")), f"iso10068_2012_{axis}")
+    ps = params.select(registry.params_dir(registry.model_file(f"iso10068_2012_{axis}")), f"iso10068_2012_{axis}")
     assert ps.si() == pytest.approx(ref.TABLE_C1[axis], rel=1e-12)
     assert "Table C.1" in ps.source["table"] and axis in ps.source["column"]
 
 
 def test_x_upper_limit_at_400_hz_is_kept_as_printed():
-    assert iso_reference.reference("x").magnitude_upper[16] == 260.0
+    assert iso10068.reference("x").magnitude_upper[16] == 260.0
 
 
 def test_validate_reproduces_the_1998_and_bent_arm_figures(capsys):
@@ -129,7 +134,7 @@ def test_validate_reproduces_the_1998_and_bent_arm_figures(capsys):
 def test_validate_takes_a_user_model_and_a_parameter_file(capsys, tmp_path):
     """A user's MJCF file (MJCF defaults) and a fitted-style parameter file give their own figures."""
     xml = tmp_path / "my_hand.xml"
-    xml.write_text(models.model_file("iso10068_2012_y").read_text())
+    xml.write_text(registry.model_file("iso10068_2012_y").read_text())
     code, out, _ = _cli(capsys, "validate", str(xml), "--json")
     doc = json.loads(out)
     assert code == 0 and doc["parameters"] == "MJCF defaults" and doc["axis"] == "y"
@@ -159,14 +164,15 @@ def test_validate_bad_input_is_one_line(capsys, tmp_path):
         (["fit", "iso10068_2012", "--model", "bent_arm", "--axis", "y"], "no driving point on y_h"),
     ]
     no_contact = tmp_path / "no_contact.xml"
-    no_contact.write_text(re.sub(r'\s*<text name="hav:contact:[^>]*/>', "", models.model_file("iso10068").read_text()))
+    shipped = registry.model_file("iso10068").read_text()
+    no_contact.write_text(re.sub(r'\s*<text name="hav:contact:[^>]*/>', "", shipped))
     cases.append((["validate", str(no_contact)], "declares no hav:contact"))
     for args, words in cases:
         code, out, err = _cli(capsys, *args)
         assert code == 2 and out == "" and len(err.strip().splitlines()) == 1, (args, err)
         assert words in err, (args, err)
     with pytest.raises(HavSimError, match="no driving point on x_h"):
-        iso_reference.compare(assembly.handle_driven("iso10068"), "x")
+        iso10068.compare(assembly.handle_driven("iso10068"), "x")
 
 
 def test_validate_all_markdown_is_the_readme_table(capsys):
@@ -174,7 +180,7 @@ def test_validate_all_markdown_is_the_readme_table(capsys):
     code, out, _ = _cli(capsys, "validate", "--all", "--markdown")
     assert code == 0
     rows = [line for line in out.splitlines() if line.startswith("| `")]
-    assert [r.split("`")[1] for r in rows] == list(models.HAND_ARM_MODELS)
+    assert [r.split("`")[1] for r in rows] == list(registry.HAND_ARM_MODELS)
     assert out.strip() in (ROOT / "README.md").read_text()
 
 
@@ -195,16 +201,16 @@ def test_fit_takes_the_iso_mean_as_target(capsys, tmp_path):
     out_file = tmp_path / "fit.toml"
     code, _, err = _cli(capsys, "fit", "iso10068_2012", "--model", "iso10068", "--starts", "1", "-o", str(out_file))
     assert code == 0, err
-    before = iso_reference.compare(assembly.handle_driven("iso10068"))
-    after = iso_reference.compare(assembly.handle_driven("iso10068", params.load(out_file)))
+    before = iso10068.compare(assembly.handle_driven("iso10068"))
+    after = iso10068.compare(assembly.handle_driven("iso10068", params.load(out_file)))
     assert after.rms_log_error < 0.6 * before.rms_log_error and after.bands_inside == 18
-    t = iso_reference.fit_targets("iso10068_2012_x")
+    t = iso10068.fit_targets("iso10068_2012_x")
     np.testing.assert_array_equal(t.magnitude["dpmi"], ref.ANNEX_A["x"]["mean"])
 
 
 def test_drive_axis_annotation(tmp_path):
     """hav:drive names the handle's axis; a wrong value, or a handle sliding elsewhere, is one line."""
-    text = models.model_file("iso10068_2012_x").read_text()
+    text = registry.model_file("iso10068_2012_x").read_text()
     bad = tmp_path / "bad.xml"
     bad.write_text(text.replace('<text name="hav:drive" data="x"/>', '<text name="hav:drive" data="w"/>'))
     with pytest.raises(HavSimError, match=r"hav:drive.*allowed: one of x, y, z"):
@@ -214,12 +220,12 @@ def test_drive_axis_annotation(tmp_path):
         assembly.handle_driven(bad)
     with pytest.raises(HavSimError, match="drives x_h.*holds its handle along z_h"):
         assembly.fixture_driven("iso10068_2012_x")
-    assert conventions.parse(assembly.handle_driven("bent_arm").spec).grip_joint == conventions.GRIP_JOINT
+    assert annotations.parse(assembly.handle_driven("bent_arm").spec).grip_joint == annotations.GRIP_JOINT
     with pytest.raises(HavSimError, match="drives y_h.*time-domain runs drive the handle along z_h"):
         simulate.prepare(assembly.handle_driven("iso10068_2012_y"))
 
 
 def test_doctests():
-    for module, least in ((iso_reference, 10), (metrics, 2), (analysis, 2)):
+    for module, least in ((iso10068, 10), (metrics, 2), (results, 2)):
         result = doctest.testmod(module, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
         assert result.failed == 0 and result.attempted >= least, module.__name__

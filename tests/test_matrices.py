@@ -13,8 +13,8 @@ import pytest
 
 import reference_equations as ref
 from conftest import BENT_DOFS, EXTENDED_DOFS, assert_rel, parameter_files, si_values
-from hav_sim import assembly, linear, models, params
-from hav_sim.handle import link_damping, link_stiffness
+from hav_sim.model import assembly, linear, params, registry
+from hav_sim.model.handle import link_damping, link_stiffness
 
 RTOL = 1e-9  # rounding of the finite-difference derivative; the models are linear
 
@@ -96,7 +96,7 @@ def test_fixture_matrices(path):
 
 
 def test_handle_link_formula_matches_reference():
-    # hav_sim.handle and the reference are written independently from the thesis equations.
+    # hav_sim.model.handle and the reference are written independently from the thesis equations.
     for fn in (900.0, 1305.0, 2000.0, 4000.0):
         assert link_stiffness(0.52, 0.20, fn) == pytest.approx(ref.handle_kh_from_fn(0.52, 0.20, fn), rel=1e-12)
     assert link_damping(0.52, 0.20, 1305.0, 0.009) == pytest.approx(106.266, rel=1e-4)
@@ -149,5 +149,5 @@ def test_default_files_match_independent_transcription():
         ("extended_arm", ref.TABLE_4_7_COMBINED),
         ("iso10068", ref.ISO10068),
     ):
-        ps = params.select(models.params_dir(models.model_file(model)), model)
+        ps = params.select(registry.params_dir(registry.model_file(model)), model)
         assert si_values(ps.path) == pytest.approx(table, rel=1e-12), model

@@ -1,4 +1,4 @@
-"""MCAP sensor logs (hav_sim.mcap_log): bit-exact round trip, wire format, validity, damage."""
+"""MCAP sensor logs (hav_sim.io.mcap_log): bit-exact round trip, wire format, validity, damage."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from mcap.reader import make_reader
 
 from hav_sim.errors import HavSimError
-from hav_sim.mcap_log import PREVIEW_TOPIC, SCENE_TOPIC, TF_TOPIC, Channel, Group, LogWriter, read_log
+from hav_sim.io.mcap_log import PREVIEW_TOPIC, SCENE_TOPIC, TF_TOPIC, Channel, Group, LogWriter, read_log
 
 FS = 1000.0
 BLOCK = 100
@@ -393,7 +393,7 @@ def test_killed_process_leaves_a_readable_prefix(tmp_path):
     path = tmp_path / "log.mcap"
     script = textwrap.dedent(f"""
         import os, numpy as np
-        from hav_sim.mcap_log import Channel, Group, LogWriter
+        from hav_sim.io.mcap_log import Channel, Group, LogWriter
         g = [Group("/hav/force", (Channel("grip_force", "N"), Channel("push_force", "N")))]
         log = LogWriter({str(path)!r}, g, sample_rate_hz=10000.0, precision="float64", metadata={{}})
         x = np.random.default_rng(1).standard_normal((1000, 2))

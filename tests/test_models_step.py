@@ -10,11 +10,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from hav_sim import assembly, models
+from hav_sim.model import assembly, registry
 
 # Every shipped hand-arm model on its prescribed handle (a model added to
-# models.HAND_ARM_MODELS is picked up here), the fixture, and the coupled assemblies.
-ASSEMBLIES = {name: (lambda name=name: assembly.handle_driven(name)) for name in models.HAND_ARM_MODELS}
+# registry.HAND_ARM_MODELS is picked up here), the fixture, and the coupled assemblies.
+ASSEMBLIES = {name: (lambda name=name: assembly.handle_driven(name)) for name in registry.HAND_ARM_MODELS}
 ASSEMBLIES.update(
     {
         "shaker_fixture": lambda: assembly.fixture_driven(None),
@@ -22,7 +22,7 @@ ASSEMBLIES.update(
         "bent_arm+shaker_fixture": lambda: assembly.fixture_driven("bent_arm"),
         "extended_arm+shaker_fixture": lambda: assembly.fixture_driven("extended_arm"),
         # The tool's MJCF alone (its crank, cushion and contact damping are added by
-        # hav_sim.tool while it runs; tests/test_coupled_hammer.py steps it that way).
+        # hav_sim.engine.tool while it runs; tests/test_coupled_hammer.py steps it that way).
         "chipping_hammer": lambda: assembly.tool_held("chipping_hammer", None),
         "bent_arm+chipping_hammer": lambda: assembly.tool_held("chipping_hammer", "bent_arm"),
     }

@@ -14,7 +14,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from hav_sim import _kernel_cache, _mjlayout, native, pipeline, scenario, tool
+from hav_sim import scenario
+from hav_sim.engine import _kernel_cache, _mjlayout, native, tool
+from hav_sim.runner import pipeline
 from hav_sim.errors import HavSimError, HavSimWarning
 
 HAMMER = "scenarios/chipping_hammer_coupled_high_speed_78N.toml"

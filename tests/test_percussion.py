@@ -8,11 +8,13 @@ import numpy as np
 import pytest
 
 from conftest import ROOT
-from hav_sim import percussion as pc
-from hav_sim import pipeline, scenario, simulate
+from hav_sim.excitation import percussion as pc
+from hav_sim import scenario
+from hav_sim.engine import simulate
+from hav_sim.runner import pipeline
 from hav_sim.errors import HavSimError
 from hav_sim.excitation import KINDS, Excitation
-from hav_sim.weighting import w_h
+from hav_sim.spectral.weighting import w_h
 
 T = 4.0  # s: the line spacing is 0.25 Hz
 HAMMERS = list(pc.CHIPPING_HAMMER_PRESETS)

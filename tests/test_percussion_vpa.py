@@ -14,7 +14,11 @@ import numpy as np
 import pytest
 
 from conftest import ROOT
-from hav_sim import analysis, assembly, percussion, pipeline, scenario, vpa
+from hav_sim import analysis, scenario
+from hav_sim.excitation import percussion
+from hav_sim.frequency import vpa
+from hav_sim.model import assembly
+from hav_sim.runner import pipeline
 
 
 @pytest.fixture(scope="module", params=percussion.SPECTRA)

@@ -19,7 +19,11 @@ import numpy as np
 import pytest
 
 from conftest import ROOT
-from hav_sim import analysis, biodynamics, cli, metrics, pipeline, report, scenario
+from hav_sim import analysis, cli, scenario
+from hav_sim.analysis import report
+from hav_sim.frequency import biodynamics
+from hav_sim.runner import pipeline
+from hav_sim.spectral import metrics
 from hav_sim.errors import HavSimError
 
 DEFAULT = ROOT / "scenarios" / "shaker_bent_arm.toml"

@@ -1,4 +1,4 @@
-"""Figures (hav_sim.plots) and the Markdown/JSON report (hav_sim.report) of an analysis result.
+"""Figures (hav_sim.analysis.plots) and the Markdown/JSON report (hav_sim.analysis.report) of an analysis result.
 
 The result dicts are synthetic but physically consistent: a 7-mass lumped hand-arm chain
 on a driven handle (fingers and palm tissue on the handle, then hand, forearm, upper arm,
@@ -16,7 +16,8 @@ import numpy as np
 import pytest
 from matplotlib.container import BarContainer
 
-from hav_sim import plots, report, weighting
+from hav_sim.analysis import plots, report
+from hav_sim.spectral import weighting
 from hav_sim.errors import HavSimError
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"

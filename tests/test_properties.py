@@ -16,9 +16,11 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from conftest import ROOT
-from hav_sim import params, scenario, validate, weighting
+from hav_sim import scenario, validate
+from hav_sim.model import params
+from hav_sim.spectral import weighting
 from hav_sim.errors import HavSimError
-from hav_sim.mcap_log import Channel, Group, LogWriter, read_log
+from hav_sim.io.mcap_log import Channel, Group, LogWriter, read_log
 
 SETTINGS = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 BASE = (ROOT / "scenarios" / "shaker_bent_arm.toml").read_text()

@@ -15,8 +15,9 @@ import pytest
 
 import reference_equations as ref
 from conftest import parameter_files, run_cli, si_values
-from hav_sim import assembly, biodynamics, params
-from hav_sim.biodynamics import frf_document
+from hav_sim.frequency import biodynamics
+from hav_sim.model import assembly, params
+from hav_sim.frequency.biodynamics import frf_document
 
 FREQS = np.geomspace(2.5, 1000.0, 60)
 RTOL = 1e-8
@@ -53,7 +54,7 @@ def test_outputs_match_equations(model, outputs, which):
 
 def test_total_dpmi_is_drive_reaction():
     """Sum of the contact forces = the force the drive applies on grip_z (Eq. 4.20)."""
-    from hav_sim import linear
+    from hav_sim.model import linear
 
     asm = assembly.handle_driven("bent_arm")
     r = biodynamics.respond(asm, FREQS)

@@ -16,22 +16,15 @@ import numpy as np
 import pytest
 
 from conftest import ROOT, run_cli
-from hav_sim import (
-    analysis,
-    assembly,
-    cli,
-    excitation,
-    mcap_log,
-    models,
-    outputs,
-    params,
-    pipeline,
-    scenario,
-    simulate,
-    sweep,
-)
+from hav_sim import analysis, cli, excitation, scenario
+from hav_sim.analysis import results
+from hav_sim.engine import simulate
+from hav_sim.io import mcap_log, outputs
+from hav_sim.model import assembly, params, registry
+from hav_sim.runner import pipeline
+from hav_sim.studies import sweep
 from hav_sim.errors import HavSimError
-from hav_sim.mcap_log import Channel, Group, LogWriter, read_log
+from hav_sim.io.mcap_log import Channel, Group, LogWriter, read_log
 
 BASE = (ROOT / "scenarios" / "shaker_bent_arm.toml").read_text()
 SHORT = BASE.replace("duration_s = 10.0", "duration_s = 1.5").replace("settle_s = 2.0", "settle_s = 0.5")
@@ -506,9 +499,9 @@ def test_source_as_a_string_and_bad_selection_words(tmp_path):
 def test_bad_json_in_log_metadata_is_one_line_error():
     """Class 13: analysis read metadata JSON with json.loads and died with JSONDecodeError."""
     with pytest.raises(HavSimError, match="log metadata: substructures"):
-        analysis._meta_json({"substructures": "{not json"}, "substructures", "{}")
+        results._meta_json({"substructures": "{not json"}, "substructures", "{}")
     with pytest.raises(HavSimError, match="log metadata: settle_s"):
-        analysis._meta_float({"settle_s": "soon"}, "settle_s", "0")
+        results._meta_float({"settle_s": "soon"}, "settle_s", "0")
 
 
 def test_negative_target_magnitude_is_one_line_error(tmp_path, capsys):
@@ -659,9 +652,9 @@ def test_options_out_of_range_are_refused(capsys, short_log, args, words):
 
 def test_fit_weights_and_fixed_must_name_something(tmp_path):
     """Class 16: fit --weights banana=1 and --fixed zz_9 were accepted and ignored."""
-    from hav_sim import identify
+    from hav_sim.fit import identify
 
-    start = params.select(models.params_dir(models.model_file("bent_arm")), "bent_arm")
+    start = params.select(registry.params_dir(registry.model_file("bent_arm")), "bent_arm")
     doc = cli.frf_document(assembly.handle_driven("bent_arm", start), np.geomspace(5, 500, 8))
     rows = ["frequency_hz,dpmi_magnitude"] + [f"{f},{m}" for f, m in zip(doc["frequency_hz"], doc["dpmi"]["magnitude"])]
     (tmp_path / "t.csv").write_text("\n".join(rows) + "\n")
@@ -697,7 +690,7 @@ def test_no_python_or_mujoco_warning_text_on_stderr(tmp_path, short_log):
     assert "UserWarning" not in res.stderr and "warnings.warn" not in res.stderr
     # A MuJoCo warning (a singular mass matrix here) goes through Python's warnings.
     code = (
-        "import mujoco, warnings\nfrom hav_sim import conventions\n"
+        "import mujoco, warnings\nfrom hav_sim.model import annotations\n"
         'm = mujoco.MjModel.from_xml_string(\'<mujoco><option timestep="1e300"/><worldbody><body>'
         '<joint type="slide"/><geom size=".1" mass="1"/></body></worldbody></mujoco>\')\n'
         "d = mujoco.MjData(m); d.qacc_warmstart[:] = 1e300; d.qvel[:] = 1e300\n"

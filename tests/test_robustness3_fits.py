@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from conftest import ROOT, parameter_files, run_cli
-from hav_sim import conventions, models, params
+from hav_sim.model import annotations, params, registry
 from hav_sim.errors import HavSimError
 
 
@@ -71,9 +71,9 @@ def test_fit_starts_is_bounded_before_anything_runs():
 
 
 def test_fit_api_refuses_a_zero_characteristic_frequency():
-    from hav_sim import identify, iso_reference
+    from hav_sim.fit import identify, iso10068
 
-    targets = iso_reference.fit_targets("iso10068")
+    targets = iso10068.fit_targets("iso10068")
     start = params.select(ROOT / "models_mjcf/iso10068/params", "iso10068")
     with pytest.raises(HavSimError, match="--characteristic"):
         identify.fit("iso10068", targets, start, starts=1, characteristic_hz=(0.0,))
@@ -108,12 +108,12 @@ def test_fit_target_columns_are_each_used_once(tmp_path, header, words):
 
 def test_default_bounds_contain_every_shipped_set():
     """Segment masses within Eq. 4.24 at the default eta, every other value within the bounds."""
-    from hav_sim import identify
+    from hav_sim.fit import identify
 
     checked = 0
-    for model in models.HAND_ARM_MODELS:
+    for model in registry.HAND_ARM_MODELS:
         bounds = identify.default_bounds(model)
-        ann = conventions.parse(mujoco.MjSpec.from_file(str(models.model_file(model))))
+        ann = annotations.parse(mujoco.MjSpec.from_file(str(registry.model_file(model))))
         for path in parameter_files(model):
             values = {k: q.value for k, q in params.resolve(params.load(path), ann).items()}
             for s, (lo, hi) in bounds.items():
@@ -200,7 +200,8 @@ def test_vpa_laws_are_drawn_in_mw_against_table_5_6():
     The chipping-hammer law was fitted to these four conditions: within 10 % of each total;
     the across-tools law is a looser summary: within a factor of 2.
     """
-    from hav_sim import plots, spectrum_id
+    from hav_sim.analysis import plots
+    from hav_sim.fit import spectrum_id
 
     conditions = list(spectrum_id.TABLE_5_6_TOTAL_MW)
     a_hw = np.array([spectrum_id.TARGETS[c].a_hw for c in conditions])

@@ -17,7 +17,10 @@ from mcap.writer import CompressionType, Writer
 
 import hav_sim as hs
 from conftest import ROOT
-from hav_sim import analysis, cli, mcap_log, pipeline, report, scenario
+from hav_sim import analysis, cli, scenario
+from hav_sim.analysis import report
+from hav_sim.io import mcap_log
+from hav_sim.runner import pipeline
 from hav_sim.errors import HavSimError
 
 BASE = (ROOT / "scenarios" / "shaker_bent_arm.toml").read_text()

@@ -23,9 +23,11 @@ import numpy as np
 import pytest
 
 from conftest import ROOT
-from hav_sim import cli, mcap_log, outputs, pipeline, scenario
+from hav_sim import cli, scenario
+from hav_sim.io import mcap_log, outputs
+from hav_sim.runner import pipeline
 from hav_sim.errors import HavSimError
-from hav_sim.mcap_log import Channel, Group, LogWriter, read_log
+from hav_sim.io.mcap_log import Channel, Group, LogWriter, read_log
 
 SCENARIO = ROOT / "scenarios" / "shaker_bent_arm.toml"
 SHORT = ("--duration", "0.2", "--settle", "0")

@@ -34,7 +34,12 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from conftest import ROOT
-from hav_sim import api, cli, identify, params, pipeline, scenario, sensitivity, sweep, tool_fit, validate
+from hav_sim import api, cli, scenario, validate
+from hav_sim.fit import identify
+from hav_sim.frequency import sensitivity
+from hav_sim.model import params
+from hav_sim.runner import pipeline
+from hav_sim.studies import sweep, tool_fit
 from hav_sim.errors import HavSimError, HavSimWarning
 
 STUB = "stub: validated, not run"

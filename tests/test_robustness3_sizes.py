@@ -19,7 +19,11 @@ import numpy as np
 import pytest
 
 import hav_sim as hs
-from hav_sim import assembly, cli, models, params, pipeline, scenario, simulate, triaxial, validate
+from hav_sim import cli, scenario, validate
+from hav_sim.engine import simulate
+from hav_sim.excitation import triaxial
+from hav_sim.model import assembly, params, registry
+from hav_sim.runner import pipeline
 from hav_sim.errors import HavSimError, HavSimWarning
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -149,7 +153,7 @@ def test_a_text_file_given_as_a_model_is_said_not_to_be_mjcf(capsys, tmp_path):
     rc, err = _cli(capsys, "frf", str(tmp_path / "notes.xml"), "--grip", "40")
     assert rc == 2 and "model notes.xml: not an MJCF file" in err and "params" not in err, err
     with pytest.raises(HavSimError, match=r"other.xml: not an MJCF file \(its root element is <robot>"):
-        models.model_file(tmp_path / "other.xml")
+        registry.model_file(tmp_path / "other.xml")
 
 
 def test_a_parameter_file_for_another_model_is_refused_naming_both(capsys, tmp_path):

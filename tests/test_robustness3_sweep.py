@@ -20,7 +20,8 @@ import numpy as np
 import pytest
 
 from conftest import ROOT, run_cli
-from hav_sim import sweep, tool_fit, validate
+from hav_sim import validate
+from hav_sim.studies import sweep, tool_fit
 from hav_sim.errors import HavSimError
 
 BASE = ROOT / "scenarios" / "shaker_bent_arm.toml"

@@ -10,7 +10,8 @@ import mujoco
 import pytest
 
 from conftest import ROOT
-from hav_sim import pipeline, scenario
+from hav_sim import scenario
+from hav_sim.runner import pipeline
 
 
 @pytest.mark.parametrize("name", ["chipping_hammer_coupled_high_speed_78N", "shaker_bent_arm"])

@@ -11,7 +11,10 @@ import numpy as np
 import pytest
 
 from conftest import ROOT, run_cli
-from hav_sim import mcap_log, pipeline, scenario, simulate
+from hav_sim import scenario
+from hav_sim.engine import simulate
+from hav_sim.io import mcap_log
+from hav_sim.runner import pipeline
 
 DEFAULT = ROOT / "scenarios" / "shaker_bent_arm.toml"
 DOCTOR = Path(sys.executable).with_name("pymcap-cli")

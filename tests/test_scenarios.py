@@ -13,7 +13,10 @@ import numpy as np
 import pytest
 
 from conftest import ROOT
-from hav_sim import mcap_log, pipeline, scenario, sweep
+from hav_sim import scenario
+from hav_sim.io import mcap_log
+from hav_sim.runner import pipeline
+from hav_sim.studies import sweep
 from hav_sim.errors import HavSimError
 
 ALL = sorted((ROOT / "scenarios").glob("*.toml"))

@@ -9,7 +9,8 @@ import pytest
 
 import reference_equations as ref
 from conftest import ROOT, run_cli
-from hav_sim import params, sensitivity
+from hav_sim.frequency import sensitivity
+from hav_sim.model import params
 
 FREQS = np.geomspace(2.5, 1000.0, 200)
 # The nominal set of the thesis's sensitivity analysis: the combined fit before it

@@ -16,7 +16,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hav_sim import biodynamics, excitation, mcap_log, pipeline, scenario, simulate
+from hav_sim import excitation, scenario
+from hav_sim.engine import simulate
+from hav_sim.frequency import biodynamics
+from hav_sim.io import mcap_log
+from hav_sim.runner import pipeline
 
 ROOT = Path(__file__).resolve().parent.parent
 RES_HZ = 2.5  # multisine line spacing: one period is 0.4 s

@@ -24,7 +24,14 @@ import numpy as np
 import pytest
 
 from conftest import ROOT
-from hav_sim import assembly, cli, percussion, pipeline, scenario, simulate, spectrum_id, vpa, weighting
+from hav_sim import cli, scenario
+from hav_sim.engine import simulate
+from hav_sim.excitation import percussion
+from hav_sim.fit import spectrum_id
+from hav_sim.frequency import vpa
+from hav_sim.model import assembly
+from hav_sim.runner import pipeline
+from hav_sim.spectral import weighting
 from hav_sim.errors import HavSimError
 
 CONDITIONS = spectrum_id.CONDITIONS

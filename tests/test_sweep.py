@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from conftest import ROOT, run_cli
-from hav_sim import metrics, sweep
+from hav_sim.spectral import metrics
+from hav_sim.studies import sweep
 from hav_sim.errors import HavSimError
 
 SWEEP = f"""

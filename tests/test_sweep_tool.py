@@ -14,7 +14,10 @@ import warnings
 import pytest
 
 from conftest import ROOT
-from hav_sim import cli, mcap_log, params, sweep
+from hav_sim import cli
+from hav_sim.io import mcap_log
+from hav_sim.model import params
+from hav_sim.studies import sweep
 from hav_sim.errors import HavSimError
 
 SWEEP = f"""

@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 import reference_equations as ref
-from hav_sim import assembly, linear, modal
-from hav_sim.fixture import handle_document
+from hav_sim.model import assembly, linear, modal
+from hav_sim.frequency.fixture import handle_document
 
 
 @pytest.mark.parametrize("fn, fl", sorted(ref.TABLE_2_6_F_L.items()))

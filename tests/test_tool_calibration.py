@@ -13,9 +13,10 @@ from __future__ import annotations
 
 import pytest
 
-from hav_sim import models, params, tool_fit
+from hav_sim.model import params, registry
+from hav_sim.studies import tool_fit
 
-CALIBRATED = models.model_file("chipping_hammer").parent / "params" / "sds_max_calibrated.toml"
+CALIBRATED = registry.model_file("chipping_hammer").parent / "params" / "sds_max_calibrated.toml"
 CONDITIONS = ("low_speed_78N", "high_speed_78N", "low_speed_118N", "high_speed_118N")
 SETTLE_S, WINDOW_S = 0.15, 0.3
 #: The mechanism checks run the set with one thing changed over 0.2 s: their figures agree with

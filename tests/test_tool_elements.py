@@ -1,4 +1,4 @@
-"""The percussive-tool elements (hav_sim.tool) and the push preload, against closed forms."""
+"""The percussive-tool elements (hav_sim.engine.tool) and the push preload, against closed forms."""
 
 import mujoco
 import numpy as np
@@ -7,7 +7,8 @@ from numpy.testing import assert_allclose
 
 from scipy import integrate
 
-from hav_sim import native, assembly, conventions, coupled, simulate, tool
+from hav_sim.engine import coupled, native, simulate, tool
+from hav_sim.model import annotations, assembly
 from hav_sim.errors import HavSimError
 
 
@@ -166,7 +167,7 @@ def test_push_preload_presses_the_handle_with_push_n(hand):
     coupled.preload(m, names, 78.0)
     d = mujoco.MjData(m)
     mujoco.mj_forward(m, d)
-    grip = m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, conventions.GRIP_JOINT)]
+    grip = m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, annotations.GRIP_JOINT)]
     hand_dofs = set()
     for t in names:
         tid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_TENDON, t)

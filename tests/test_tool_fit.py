@@ -11,10 +11,13 @@ import re
 import numpy as np
 import pytest
 
-from hav_sim import cli, metrics, models, params, tool_fit, weighting
+from hav_sim import cli
+from hav_sim.model import params, registry
+from hav_sim.spectral import metrics, weighting
+from hav_sim.studies import tool_fit
 from hav_sim.errors import HavSimError
 
-PARAMS = models.model_file("chipping_hammer").parent / "params"
+PARAMS = registry.model_file("chipping_hammer").parent / "params"
 CALIBRATED = PARAMS / "sds_max_calibrated.toml"
 
 
@@ -185,7 +188,7 @@ def test_tool_mass_window():
 
 def test_handle_bands_of_known_lines():
     """Two lines of known amplitude: band levels, the 2.5-1000 Hz a_rms, and a_hw from |W_h| at the lines
-    (hav_sim.weighting.w_h, itself checked against ISO 5349-1's 0.2020 at 79.577 Hz)."""
+    (hav_sim.spectral.weighting.w_h, itself checked against ISO 5349-1's 0.2020 at 79.577 Hz)."""
     fs, n = 10_000.0, 10_000
     t = np.arange(n) / fs
     acc = 3.0 * np.sin(2 * np.pi * 80.0 * t) + 4.0 * np.cos(2 * np.pi * 2000.0 * t)

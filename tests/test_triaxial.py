@@ -16,7 +16,13 @@ import pytest
 from mcap.reader import make_reader
 
 import reference_equations as ref
-from hav_sim import analysis, assembly, biodynamics, linear, mcap_log, pipeline, scenario, simulate, triaxial
+from hav_sim import analysis, scenario
+from hav_sim.engine import simulate
+from hav_sim.excitation import triaxial
+from hav_sim.frequency import biodynamics
+from hav_sim.io import mcap_log
+from hav_sim.model import assembly, linear
+from hav_sim.runner import pipeline
 from hav_sim.errors import HavSimError
 
 RES_HZ = 2.5  # line spacing of the x and z multisines: one period is 0.4 s
@@ -205,11 +211,12 @@ def test_engine_drives_a_coupled_three_axis_handle():
         <text name="hav:output:arm_z" data="arm z"/></custom></mujoco>"""
     import mujoco
 
-    from hav_sim import conventions, excitation
+    from hav_sim import excitation
+    from hav_sim.model import annotations
 
     spec = mujoco.MjSpec.from_string(xml)
     driven = ("grip_x", "grip_y", "grip_z")
-    asm = assembly.Assembly("coupled", spec.compile(), spec, conventions.parse(spec), driven)
+    asm = assembly.Assembly("coupled", spec.compile(), spec, annotations.parse(spec), driven)
     period = 0.2
     exc = triaxial.TriaxialExcitation(
         {a: excitation.multisine(period, (5.0 * (i + 1), 600.0), resolution_hz=5.0 * (i + 1), a_rms=5.0 + i)
@@ -324,7 +331,7 @@ def test_record_with_the_wrong_channel_count_is_a_one_line_error(tmp_path):
 
 
 def test_sweep_of_a_triaxial_scenario_is_a_one_line_error(tmp_path):
-    from hav_sim import sweep
+    from hav_sim.studies import sweep
 
     (tmp_path / "s.toml").write_text(MULTISINE)
     (tmp_path / "sweep.toml").write_text('scenario = "s.toml"\n[grid]\n"simulation.seed" = [1, 2]\n')
@@ -337,7 +344,7 @@ def test_sweep_of_a_triaxial_scenario_is_a_one_line_error(tmp_path):
 
 
 def test_report_shows_each_axis_and_a_hv(run, tmp_path):
-    from hav_sim import plots, report
+    from hav_sim.analysis import plots, report
 
     _, _, _, result, _, _ = run
     text = report.report_markdown(result, tmp_path)
@@ -352,6 +359,8 @@ def test_report_shows_each_axis_and_a_hv(run, tmp_path):
 def test_doctests():
     import doctest
 
-    for module in (triaxial, analysis, assembly, linear, biodynamics):
+    from hav_sim.analysis import results
+
+    for module in (triaxial, results, assembly, linear, biodynamics):
         result = doctest.testmod(module)
         assert result.failed == 0 and result.attempted >= 2, module.__name__

@@ -7,7 +7,9 @@ import numpy as np
 import pytest
 
 import reference_equations as ref
-from hav_sim import assembly, biodynamics, conventions, vpa, weighting
+from hav_sim.frequency import biodynamics, vpa
+from hav_sim.model import annotations, assembly
+from hav_sim.spectral import weighting
 
 G = weighting.flat_psd_for_a_hw(5.25, 2.5, 2500.0)
 
@@ -59,7 +61,7 @@ def test_single_dof_closed_form():
     <custom><text name="hav:substructure:link" data="link"/>
     <text name="hav:contact:hand" data="x link"/></custom></mujoco>"""
     spec = mujoco.MjSpec.from_string(xml)
-    asm = assembly.Assembly("sdof", spec.compile(), spec, conventions.parse(spec), "grip_z")
+    asm = assembly.Assembly("sdof", spec.compile(), spec, annotations.parse(spec), "grip_z")
     m, k, c, level = 2.0, 8000.0, 40.0, 0.7
     got = vpa.absorbed_power(asm, vpa.flat_psd(level, 5.0, 400.0), 5.0, 400.0)["link"]
     # Relative displacement per unit handle displacement: s = w^2 m / (k - w^2 m + j w c).

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import reference_equations as ref
-from hav_sim import weighting
+from hav_sim.spectral import weighting
 
 
 def test_check_value():

@@ -54,7 +54,14 @@ from scipy import signal
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bench_analyze  # noqa: E402  (a sibling tool)
 
-from hav_sim import assembly, biodynamics, identify, mcap_log, models, params, pipeline, scenario, simulate, sweep  # noqa: E402,E501
+from hav_sim import scenario  # noqa: E402,E501
+from hav_sim.engine import simulate
+from hav_sim.fit import identify
+from hav_sim.frequency import biodynamics
+from hav_sim.io import mcap_log
+from hav_sim.model import assembly, params, registry
+from hav_sim.runner import pipeline
+from hav_sim.studies import sweep
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -247,7 +254,7 @@ def sweep_scaling(duration: float, tmp: Path) -> dict:
 
 def fit_case() -> dict:
     """Wall time of a one-start bent-arm fit to a 99-line DPMI target, and how it ended."""
-    folder = models.params_dir(models.model_file("bent_arm"))
+    folder = registry.params_dir(registry.model_file("bent_arm"))
     truth = assembly.handle_driven("bent_arm", params.load(folder / "table_4_4_dpmi.toml"))
     f = np.geomspace(10.0, 500.0, 99)
     z = biodynamics.dpmi(truth, biodynamics.respond(truth, f))
@@ -269,7 +276,9 @@ COUPLED = ROOT / "scenarios" / "chipping_hammer_coupled_high_speed_78N.toml"
 STARTUP = """
 import time
 t0 = time.perf_counter()
-from hav_sim import native, pipeline, scenario
+from hav_sim import scenario
+from hav_sim.engine import native
+from hav_sim.runner import pipeline
 prep = pipeline.build(scenario.load({path!r}))
 native.kernel()
 print(time.perf_counter() - t0)

@@ -26,7 +26,9 @@ from pathlib import Path
 import numpy as np
 from scipy import signal
 
-from hav_sim import analysis, mcap_log, pipeline, scenario
+from hav_sim import analysis, scenario
+from hav_sim.io import mcap_log
+from hav_sim.runner import pipeline
 
 ROOT = Path(__file__).resolve().parent.parent
 

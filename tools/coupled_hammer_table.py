@@ -39,7 +39,8 @@ CASES = [
 
 
 def run_case(case, duration: float, settle: float, folder: str, hand_push: float | None = None) -> str:
-    from hav_sim import analysis, pipeline, scenario
+    from hav_sim import analysis, scenario
+    from hav_sim.runner import pipeline
 
     speed, push, hand, params, *blows_per_min = case
     path = SCENARIOS / f"chipping_hammer_coupled_{speed}_speed_{push}N.toml"

@@ -33,7 +33,8 @@ import json, sys
 from pathlib import Path
 import mujoco
 import hav_sim as hs
-from hav_sim import pipeline, scenario
+from hav_sim import scenario
+from hav_sim.runner import pipeline
 path, out, duration, settle = Path(sys.argv[1]), Path(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4])
 scn = scenario.load(path).with_overrides(duration_s=duration, settle_s=settle)
 s = pipeline.run_scenario(scn, out, force=True)

@@ -20,7 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-from hav_sim import analysis, biodynamics, pipeline, scenario
+from hav_sim import analysis, scenario
+from hav_sim.frequency import biodynamics
+from hav_sim.runner import pipeline
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT = ROOT / "scenarios" / "shaker_bent_arm.toml"

@@ -24,9 +24,13 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from hav_sim import assembly, percussion, spectrum_id, spectrum_plots, vpa
+from hav_sim.analysis import spectrum_plots
+from hav_sim.excitation import percussion
+from hav_sim.fit import spectrum_id
+from hav_sim.frequency import vpa
+from hav_sim.model import assembly
 
-#: mW, Adewusi (2009) Table 5.6, by preset name (the one copy lives in hav_sim.spectrum_id).
+#: mW, Adewusi (2009) Table 5.6, by preset name (the one copy lives in hav_sim.fit.spectrum_id).
 TABLE_5_6 = {
     name: {**spectrum_id.TARGETS[c].vpa_mw, "total": spectrum_id.TABLE_5_6_TOTAL_MW[c]}
     for name, c in percussion.PRESET_CONDITIONS.items()

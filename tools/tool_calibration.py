@@ -41,14 +41,14 @@ PUSHES = (58.0, 78.0, 98.0, 118.0, 138.0)
 
 
 def _spec():
-    from hav_sim import tool_fit
+    from hav_sim.studies import tool_fit
 
     return tool_fit.load_spec()
 
 
 def _run(args):
     """One run, its log kept in ``folder``: (ConditionRun, log path)."""
-    from hav_sim import tool_fit
+    from hav_sim.studies import tool_fit
 
     cond, params_file, settle, duration, folder = args
     log = Path(folder) / f"{cond.name}_{cond.push_n:g}_{Path(params_file).stem}.mcap"
@@ -62,7 +62,7 @@ def _runs(jobs, workers: int):
 
 
 def table(args) -> str:
-    from hav_sim import tool_fit
+    from hav_sim.studies import tool_fit
 
     spec = _spec()
     with tempfile.TemporaryDirectory() as folder:
@@ -90,7 +90,7 @@ EDGES_HZ = (141.0, 224.0)
 
 
 def reach(args) -> str:
-    from hav_sim import tool_fit
+    from hav_sim.studies import tool_fit
 
     spec = _spec()
     with tempfile.TemporaryDirectory() as folder:
@@ -122,7 +122,7 @@ def reach(args) -> str:
 
 
 def _scan_run(args):
-    from hav_sim import tool_fit
+    from hav_sim.studies import tool_fit
 
     cond, replaced, settle, duration = args
     return tool_fit.run_condition(cond, SETS["uncalibrated"], replaced, "bent_arm", settle, duration)
@@ -174,7 +174,7 @@ def scan(args) -> str:
 
 def _buffer_load_n(log_path: Path, settle: float) -> float:
     """The nose buffer's mean load (N): what its contact law's damping grows with (README)."""
-    from hav_sim import mcap_log
+    from hav_sim.io import mcap_log
 
     log = mcap_log.read_log(log_path, channels=lambda n: n == "buffer_force_n")
     return float(np.mean(log.channels["buffer_force_n"][int(settle * log.sample_rate_hz) :]))
@@ -188,7 +188,8 @@ def _tool_warnings(run) -> list[str]:
 def push(args) -> Path:
     from matplotlib.figure import Figure
 
-    from hav_sim import params, tool_fit
+    from hav_sim.model import params
+    from hav_sim.studies import tool_fit
 
     k_buffer = params.load(SETS["calibrated"]).values["k_buffer"].value
     speeds = {"low speed (1830/min)": 1830.0, "high speed (2600/min)": 2600.0}
@@ -237,7 +238,7 @@ def push(args) -> Path:
 def cycle(args) -> Path:
     from matplotlib.figure import Figure
 
-    from hav_sim import mcap_log
+    from hav_sim.io import mcap_log
 
     spec = _spec()
     cond = spec.conditions["high_speed_78N"]
@@ -266,7 +267,10 @@ def cycle(args) -> Path:
 def spectrum(args) -> Path:
     from matplotlib.figure import Figure
 
-    from hav_sim import mcap_log, metrics, spectrum_id, tool_fit
+    from hav_sim.fit import spectrum_id
+    from hav_sim.io import mcap_log
+    from hav_sim.spectral import metrics
+    from hav_sim.studies import tool_fit
 
     spec = _spec()
     with tempfile.TemporaryDirectory() as folder:

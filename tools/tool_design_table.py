@@ -45,7 +45,7 @@ def table(rows: list[dict]) -> str:
 
 
 def main() -> None:
-    from hav_sim import sweep
+    from hav_sim.studies import sweep
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("-o", "--output", default=str(ROOT / "logs" / "sweep_tool_design"))

@@ -18,7 +18,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 import reference_equations as ref  # noqa: E402  the tests' own W_h
 from test_triaxial import MULTISINE, RES_HZ, SETTLE_S  # noqa: E402
 
-from hav_sim import analysis, biodynamics, mcap_log, pipeline, scenario  # noqa: E402
+from hav_sim import analysis, scenario  # noqa: E402
+from hav_sim.frequency import biodynamics
+from hav_sim.io import mcap_log
+from hav_sim.runner import pipeline
 
 
 def main() -> None:

@@ -10,8 +10,10 @@ the compiled MuJoCo models. Deviations are printed, not tuned away (models_mjcf/
 
 from __future__ import annotations
 
-from hav_sim import assembly, linear, modal, vpa, weighting
-from hav_sim.fixture import handle_document
+from hav_sim.frequency import vpa
+from hav_sim.model import assembly, linear, modal
+from hav_sim.spectral import weighting
+from hav_sim.frequency.fixture import handle_document
 
 TABLE_2_6 = {900: (200, 475), 1305: (290, 685), 2000: (445, 1045), 4000: (875, 2100)}
 TABLE_3_3 = {

@@ -1,0 +1,10 @@
+"""Frequency-domain results of an assembled model: biodynamic responses, VPA,
+sensitivity, and the bare handle on the fixture.
+"""
+
+__all__ = [
+    "biodynamics",
+    "fixture",
+    "sensitivity",
+    "vpa",
+]

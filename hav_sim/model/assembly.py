@@ -1,0 +1,694 @@
+"""Assembly of MJCF models: a hand-arm model on a prescribed handle or on the shaker fixture.
+
+Three ways to hold a handle (README, "Assemblies"):
+
+* :func:`handle_driven` — the hand-arm model alone; its ``grip_z`` joint is the handle
+  displacement and is the driven coordinate (the thesis's Ch. 4-5 analyses).
+* :func:`fixture_driven` — the hand-arm model coupled to the split instrumented handle
+  on the shaker fixture; ``fixture_z`` is driven and the handle's own dynamics are in
+  the loop (Ch. 2). Without a hand-arm model it is the bare handle.
+* :func:`tool_held` — a free-running tool (``chipping_hammer``) whose handle the hand-arm
+  model holds; nothing is driven (:mod:`hav_sim.engine.coupled` steps it).
+* :func:`triaxial_driven` — one handle prescribed along x_h, y_h and z_h at once, each
+  basicentric axis with its own hand-arm model (README, "Tri-axial runs").
+
+Coupling merges the hand-arm's ``grip`` placeholder into the holder's ``grip`` body:
+the contact-tissue bodies and sites move onto the holder's grip, every other body of the
+hand-arm is placed so that the two grips coincide, and the hand-arm's tendons keep
+referring to ``grip_z``, which is now the holder's joint. The merge works on the MJCF
+text, before compilation, because MjSpec's XML writer rounds numbers to 6 digits.
+Parameter files are applied afterwards to the merged specification, each through the
+``hav:param`` map of the file it belongs to; the trunk's pelvic joint stays grounded to
+the earth, not to the shaker.
+"""
+
+from __future__ import annotations
+
+import copy
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from hav_sim import validate
+from hav_sim.model import annotations, linear, modal, params, registry
+from hav_sim.errors import HavSimError
+
+_ORIENTATION_ATTRS = ("quat", "euler", "axisangle", "xyaxes", "zaxis")
+_MERGED_SECTIONS = ("asset", "tendon", "sensor", "equality", "actuator", "contact", "custom")
+
+
+@dataclass
+class Assembly:
+    """A compiled model with what the analyses need to know about it.
+
+    Attributes
+    ----------
+    name : str
+        e.g. ``"bent_arm"`` or ``"bent_arm+shaker_fixture"``.
+    model : mujoco.MjModel
+        The compiled model: the single source of truth for M, C and K.
+    spec : mujoco.MjSpec
+        The specification it was compiled from.
+    annotations : annotations.Annotations
+        Contacts, outputs, forces and substructures of the assembly.
+    driven : str, tuple of str, or None
+        Name of the driven (prescribed-motion) slide joint; the handle's three slides
+        (``grip_x``, ``grip_y``, ``grip_z``) of a tri-axial assembly; None for a
+        free-running tool.
+    parameter_sets : dict
+        Role (``"hand_arm"``, ``"fixture"``) -> the :class:`params.ParameterSet` applied.
+    values : dict
+        Role -> symbol -> SI value applied.
+    """
+
+    name: str
+    model: mujoco.MjModel
+    spec: mujoco.MjSpec
+    annotations: annotations.Annotations
+    driven: str | tuple[str, ...] | None
+    parameter_sets: dict = field(default_factory=dict)
+    values: dict = field(default_factory=dict)
+    #: Tendons that came from the hand-arm model, in its file order (a tool's push preloads them).
+    hand_tendons: tuple[str, ...] = ()
+    #: Role -> symbol -> the elements it set (``hav:param``), so a check can name the parameter behind one.
+    targets: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        _check_values(self)
+
+    def xml(self) -> str:
+        """The assembled model as MJCF (MuJoCo's writer; numbers to 6 digits)."""
+        return self.spec.to_xml()
+
+
+def _check_values(asm: Assembly) -> None:
+    """Values every analysis relies on, checked once for every model, shipped or user-made.
+
+    A negative spring or damper makes the model unstable (modes then report a negative
+    damping ratio, the FRF is that of an unstable system); a hinge ``grip_z`` or a grip
+    on a moving body is not a handle the analyses can prescribe.
+    """
+    m = asm.model
+    for t in range(m.ntendon):
+        name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_TENDON, t)
+        for what, value in (("stiffness", m.tendon_stiffness[t]), ("damping", m.tendon_damping[t])):
+            negative = np.any(value < 0) and name not in asm.annotations.negative_allowed
+            if not np.all(np.isfinite(value)) or negative:
+                raise HavSimError(
+                    f"model {asm.name}: tendon {name!r} {what} = {float(np.ravel(value)[0]):g} "
+                    "(allowed: a finite value >= 0, or a negative one for a tendon the model "
+                    'lists in <text name="hav:negative"/>)'
+                )
+    driven = (asm.driven,) if isinstance(asm.driven, str) else asm.driven or ()
+    for joint in (j for j in annotations.GRIP_JOINTS.values() if j in driven):
+        jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, joint)
+        if jid < 0:
+            continue
+        if m.jnt_type[jid] != mujoco.mjtJoint.mjJNT_SLIDE:
+            raise HavSimError(
+                f"model {asm.name}: joint {joint!r} must be a slide joint "
+                '(allowed: type="slide", the handle\'s translation)'
+            )
+        if joint == asm.annotations.grip_joint:
+            _check_drive_direction(asm, jid)
+        body = int(m.body_parentid[m.jnt_bodyid[jid]])
+        while body > 0:
+            if m.body_dofnum[body] > 0:
+                raise HavSimError(
+                    f"model {asm.name}: body 'grip' must not be inside a moving body "
+                    f"({mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, body)!r} has joints)"
+                )
+            body = int(m.body_parentid[body])
+
+
+def _check_drive_direction(asm: Assembly, jid: int) -> None:
+    """The handle must slide along the axis the model says it drives (``hav:drive``)."""
+    ann = asm.annotations
+    axis = ann.axes.get(ann.drive)
+    if axis is None:
+        return  # reported by _with_axis, with the fix
+    data = mujoco.MjData(asm.model)
+    mujoco.mj_kinematics(asm.model, data)
+    if abs(abs(float(data.xaxis[jid] @ axis)) - 1.0) > 1e-9:
+        raise HavSimError(
+            f"model {asm.name}: joint {ann.grip_joint!r} slides along {np.round(data.xaxis[jid], 6).tolist()} "
+            f"(allowed: along hav:axis:{ann.drive} = {axis.tolist()}, the axis hav:drive names)"
+        )
+
+
+def parameter_sources(asm: Assembly) -> dict[str, dict]:
+    """Role -> the file, thesis table and column of each parameter set applied."""
+    return {
+        role: {"file": ps.path.name, "table": ps.source.get("table"), "column": ps.source.get("column")}
+        for role, ps in asm.parameter_sets.items()
+    }
+
+
+def _with_axis(asm: Assembly) -> Assembly:
+    """A model read from a file must declare its drive axis: the simulation and the outputs measure along it."""
+    axis = asm.annotations.drive
+    if axis not in asm.annotations.axes:
+        raise HavSimError(
+            f'model {asm.name}: no hav:axis:{axis} (allowed: a model with <numeric name="hav:axis:{axis}" '
+            'data="X Y Z"/> in <custom>; see README, Model conventions)'
+        )
+    return asm
+
+
+def _read_xml(path: Path) -> ET.Element:
+    try:
+        return ET.parse(path).getroot()
+    except ET.ParseError as exc:
+        raise HavSimError(f"model {path.name}: invalid XML: {exc}") from None
+    except OSError as exc:
+        raise HavSimError(f"model {path}: cannot read: {exc.strerror}") from None
+
+
+def _vec(el: ET.Element, attr: str = "pos") -> np.ndarray:
+    return np.array([float(x) for x in el.get(attr, "0 0 0").split()])
+
+
+def _find_grip(
+    root: ET.Element, where: str, joint: str = annotations.GRIP_JOINT
+) -> tuple[ET.Element, ET.Element, np.ndarray]:
+    """The ``grip`` body, its parent and its world position (translations only); ``joint`` is its one joint."""
+    world = root.find("worldbody")
+    if world is None:
+        raise HavSimError(f"model {where}: has no <worldbody>")
+    parents = {child: parent for parent in world.iter() for child in parent}
+    for body in world.iter("body"):
+        if body.get("name") == annotations.GRIP_BODY:
+            pos = np.zeros(3)
+            node = body
+            while node is not world:
+                if any(node.get(a) for a in _ORIENTATION_ATTRS):
+                    raise HavSimError(f"model {where}: the grip body and its parents must not be rotated")
+                pos += _vec(node)
+                node = parents[node]
+            joints = [j.get("name") for j in body.findall("joint")]
+            if joints != [joint]:
+                raise HavSimError(f"model {where}: body 'grip' must have exactly one joint, {joint!r}")
+            return body, parents[body], pos
+    raise HavSimError(f"model {where}: no body named 'grip' (the driving point; see README conventions)")
+
+
+def couple_xml(holder: ET.Element, hand: ET.Element, holder_name: str, hand_name: str) -> ET.Element:
+    """Merge a hand-arm MJCF tree into a holder's, uniting their ``grip`` bodies.
+
+    Parameters
+    ----------
+    holder, hand : xml.etree.ElementTree.Element
+        Root ``<mujoco>`` elements; neither is modified.
+    holder_name, hand_name : str
+        Names for error messages.
+
+    Returns
+    -------
+    xml.etree.ElementTree.Element
+        The merged tree. The hand-arm's ``hav:param`` entries are dropped (parameters
+        are applied per source model); its light and its placeholder grip's geoms too.
+    """
+    out = copy.deepcopy(holder)
+    hand = copy.deepcopy(hand)
+    out.set("model", f"{hand.get('model', hand_name)}+{holder.get('model', holder_name)}")
+    for tag in ("compiler",):
+        a, b = out.find(tag), hand.find(tag)
+        if a is not None and b is not None and a.get("angle") != b.get("angle"):
+            raise HavSimError(f"model {hand_name}: compiler angle units differ from {holder_name}'s")
+
+    h_grip, h_parent, h_pos = _find_grip(out, holder_name)
+    g_grip, g_parent, g_pos = _find_grip(hand, hand_name)
+    if g_parent is not hand.find("worldbody"):
+        raise HavSimError(f"model {hand_name}: the grip placeholder must be a child of <worldbody>")
+
+    for child in list(g_grip):
+        if child.tag in ("body", "site"):
+            h_grip.append(child)
+    frame = ET.SubElement(
+        out.find("worldbody"), "frame", name="hand_arm", pos=" ".join(f"{x:.17g}" for x in h_pos - g_pos)
+    )
+    for child in list(hand.find("worldbody")):
+        if child is not g_grip and child.tag != "light":
+            frame.append(child)
+
+    hand_default = hand.find("default")
+    if hand_default is not None:
+        out_default = out.find("default")
+        if out_default is None:
+            out_default = ET.SubElement(out, "default")
+        for cls in hand_default.findall("default"):
+            out_default.append(cls)
+
+    for tag in _MERGED_SECTIONS:
+        src = hand.find(tag)
+        if src is None:
+            continue
+        dst = out.find(tag)
+        if dst is None:
+            dst = ET.SubElement(out, tag)
+        have = {(el.tag, el.get("name")): el for el in dst}
+        for el in src:
+            if tag == "custom" and el.get("name", "").startswith("hav:param:"):
+                continue
+            key = (el.tag, el.get("name"))
+            if key in have:
+                if tag == "custom" and el.get("data") == have[key].get("data"):
+                    continue
+                raise HavSimError(f"model {hand_name}: {el.tag} {el.get('name')!r} also exists in {holder_name}")
+            dst.append(el)
+    return out
+
+
+def _strip_params(root: ET.Element) -> None:
+    custom = root.find("custom")
+    if custom is not None:
+        for el in list(custom):
+            if el.get("name", "").startswith("hav:param:"):
+                custom.remove(el)
+
+
+def _spec_from_tree(root: ET.Element, where: str) -> mujoco.MjSpec:
+    try:
+        return mujoco.MjSpec.from_string(ET.tostring(root, encoding="unicode"))
+    except ValueError as exc:
+        raise HavSimError(f"model {where}: MuJoCo rejected it: {_mujoco_message(exc)}") from None
+
+
+def _annotations(root: ET.Element, where: str) -> annotations.Annotations:
+    """The annotations of a model file, from the tree already read (each file is read once)."""
+    return annotations.parse(_spec_from_tree(root, where))
+
+
+def _default_params(path: Path, model_name: str, chosen: params.ParameterSet | None):
+    if chosen is not None:
+        # A set names the model it was identified for; another model's symbols may even match.
+        if chosen.model not in (model_name, path.stem):
+            raise HavSimError(
+                f"{chosen.path.name}: selection.model is {chosen.model!r}: the file is for model {chosen.model}, "
+                f"not {model_name} (allowed: a parameter file whose selection.model is {model_name!r})"
+            )
+        return chosen
+    return params.select(registry.params_dir(path), model_name)
+
+
+def _compile(spec: mujoco.MjSpec, where: str) -> mujoco.MjModel:
+    try:
+        return spec.compile()
+    except ValueError as exc:
+        raise HavSimError(f"model {where}: MuJoCo rejected it: {_mujoco_message(exc)}") from None
+
+
+def _mujoco_message(exc: ValueError) -> str:
+    """MuJoCo's error on one line, with the element it names (its second line)."""
+    return " ".join(str(exc).split())
+
+
+def _apply(spec, ps, ann, role, sets, values, targets):
+    if ps is None:
+        return
+    sets[role] = ps
+    values[role] = params.apply(spec, ps, ann)
+    targets[role] = dict(ann.params)
+
+
+def handle_driven(hand_arm: str | Path, parameters: params.ParameterSet | None = None) -> Assembly:
+    """A hand-arm model whose handle coordinate ``grip_z`` is prescribed.
+
+    Parameters
+    ----------
+    hand_arm : str or Path
+        A shipped model name (``iso10068``, ``bent_arm``, ``extended_arm``) or an MJCF path.
+    parameters : params.ParameterSet, optional
+        Defaults to the model's default parameter file (the reference condition).
+    """
+    path = registry.model_file(hand_arm)
+    asm, ps = _handle_driven(path, _read_xml(path), parameters)
+    _check_stable(asm, ps)
+    return asm
+
+
+def _handle_driven(
+    path: Path, root: ET.Element, parameters: params.ParameterSet | None
+) -> tuple[Assembly, params.ParameterSet | None]:
+    ann_src = _annotations(root, path.name)
+    _find_grip(root, path.name, ann_src.grip_joint)
+    name = root.get("model", path.stem)
+    ps = _default_params(path, name, parameters)
+    _strip_params(root)
+    spec = _spec_from_tree(root, path.name)
+    sets, values, targets = {}, {}, {}
+    _apply(spec, ps, ann_src, "hand_arm", sets, values, targets)
+    model = _compile(spec, path.name)
+    asm = Assembly(
+        name, model, spec, annotations.parse(spec), ann_src.grip_joint, sets, values, _tendon_names(root), targets
+    )
+    return _with_axis(asm), ps
+
+
+def fixture_driven(
+    hand_arm: str | Path | None = None,
+    parameters: params.ParameterSet | None = None,
+    fixture_parameters: params.ParameterSet | None = None,
+) -> Assembly:
+    """The shaker fixture with its split handle, optionally gripped by a hand-arm model.
+
+    The driven coordinate is ``fixture_z`` (the shaker table).
+
+    Parameters
+    ----------
+    hand_arm : str or Path, optional
+        Hand-arm model; ``None`` gives the bare handle.
+    parameters : params.ParameterSet, optional
+        Hand-arm parameters (default: the model's default file).
+    fixture_parameters : params.ParameterSet, optional
+        Handle preset (default: the instrumented 40 mm handle, 1305 Hz).
+    """
+    return _held("shaker_fixture", "fixture", fixture_parameters, hand_arm, parameters, "fixture_z")
+
+
+def tool_held(
+    tool: str | Path = "chipping_hammer",
+    hand_arm: str | Path | None = "bent_arm",
+    parameters: params.ParameterSet | None = None,
+    tool_parameters: params.ParameterSet | None = None,
+) -> Assembly:
+    """A free-running tool whose handle ``grip`` a hand-arm model holds (nothing is driven).
+
+    Parameters
+    ----------
+    tool : str or Path
+        Tool model (``chipping_hammer``) or an MJCF path following its conventions.
+    hand_arm : str or Path, optional
+        Hand-arm model; its finger and palm contacts attach to the tool's handle.
+    parameters, tool_parameters : params.ParameterSet, optional
+        Hand-arm and tool parameters (defaults: each model's default file).
+    """
+    return _held(tool, "tool", tool_parameters, hand_arm, parameters, None)
+
+
+def _held(holder: str | Path, role: str, holder_parameters, hand_arm, parameters, driven) -> Assembly:
+    """A holder model (fixture or tool), optionally coupled to a hand-arm model at ``grip``."""
+    fpath = registry.model_file(holder)
+    holder_root = _read_xml(fpath)
+    ann_holder = _annotations(holder_root, fpath.name)
+    fps = _default_params(fpath, holder_root.get("model", fpath.stem), holder_parameters)
+    sets, values = {}, {}
+    if hand_arm is None:
+        root, ann_hand, hps = holder_root, None, None
+    else:
+        hpath = registry.model_file(hand_arm)
+        hand = _read_xml(hpath)
+        ann_hand = _annotations(hand, hpath.name)
+        if ann_hand.drive != ann_holder.drive:
+            raise HavSimError(
+                f"model {hpath.name}: drives {ann_hand.drive}_h (hav:drive), but {fpath.name} holds its handle "
+                f"along {ann_holder.drive}_h (allowed: a hand-arm model that drives {ann_holder.drive}_h)"
+            )
+        hps = _default_params(hpath, hand.get("model", hpath.stem), parameters)
+        check_stable(hpath, hps, hand)
+        root = couple_xml(holder_root, hand, fpath.name, hpath.name)
+    name = root.get("model", fpath.stem)
+    root = copy.deepcopy(root)
+    _strip_params(root)
+    spec = _spec_from_tree(root, name)
+    targets = {}
+    _apply(spec, fps, ann_holder, role, sets, values, targets)
+    if ann_hand is not None:
+        _apply(spec, hps, ann_hand, "hand_arm", sets, values, targets)
+    model = _compile(spec, name)
+    hand_tendons = () if hand_arm is None else _tendon_names(hand)
+    asm = Assembly(name, model, spec, annotations.parse(spec), driven, sets, values, hand_tendons, targets)
+    return _with_axis(asm)
+
+
+def _tendon_names(root: ET.Element) -> tuple[str, ...]:
+    section = root.find("tendon")
+    return () if section is None else tuple(el.get("name") for el in section if el.get("name"))
+
+
+# ---------------------------------------------------------------- tri-axial handle
+
+#: The basicentric axes of a tri-axial handle.
+TRIAXIAL_AXES = ("x", "y", "z")
+#: Their world directions (hav-sim's frame: z_h = +X along the forearm, y_h = -Z along the
+#: handle, x_h = y_h x z_h = -Y), so that (x_h, y_h, z_h) is right-handed.
+TRIAXIAL_DIRECTIONS = {"x": (0.0, -1.0, 0.0), "y": (0.0, 0.0, -1.0), "z": (1.0, 0.0, 0.0)}
+_AXIS_SECTIONS = ("compiler", "option", "size", "visual", "statistic", "default", "worldbody", "tendon", "custom")
+
+
+def triaxial_driven(axes: dict, parameters: dict | None = None) -> Assembly:
+    """One handle prescribed along x_h, y_h and z_h, each axis with its own hand-arm model.
+
+    ISO 10068 treats the three basicentric axes as independent; so does this assembly:
+    the handle body ``grip`` slides along all three (``grip_x``, ``grip_y``, ``grip_z``,
+    all driven), and each axis model is a copy of a one-axis model (its handle joint
+    ``grip_<drive axis>`` renamed to the handle slide of the axis it is set on), rotated
+    so that its drive axis (``hav:drive``; z_h by default) lies along that axis: a model
+    made for that axis is not turned at all. Every name of the copy on axis a takes the prefix ``a_`` (``x_finger_pad``,
+    contact ``x_fingers``, output ``x_wrist_x``), and its parameter file is applied
+    through its own ``hav:param`` map. The copies share no coordinate, so M, C and K are
+    block-diagonal: each axis answers only its own drive, with its model's own matrices.
+    A coupled model (cross-axis terms) is one MJCF file whose ``grip`` body already has
+    the three slides and whose tendons span several axes; it would be given for all
+    three axes and compiled as it is (README, "Tri-axial runs").
+
+    Parameters
+    ----------
+    axes : dict
+        ``{"x": model, "y": model, "z": model}``: shipped names or MJCF paths.
+    parameters : dict, optional
+        Axis -> :class:`params.ParameterSet` (default: each model's default file).
+
+    Raises
+    ------
+    HavSimError
+        If an axis is missing or unknown, or a model cannot be set on an axis (a rotated
+        grip, sections or annotations an axis model cannot have).
+
+    Examples
+    --------
+    >>> asm = triaxial_driven({"x": "iso10068", "y": "iso10068", "z": "bent_arm"})
+    >>> asm.driven
+    ('grip_x', 'grip_y', 'grip_z')
+    >>> sorted(asm.annotations.contacts)
+    ['x_hand', 'y_hand', 'z_fingers', 'z_palm']
+    """
+    if not isinstance(axes, dict) or sorted(axes) != sorted(TRIAXIAL_AXES):
+        got = ", ".join(sorted(map(str, axes))) if isinstance(axes, dict) else validate.show(axes)
+        raise HavSimError(f"axes: got {got or 'none'} (allowed: one hand-arm model for each of x, y, z)")
+    parameters = parameters or {}
+    root = ET.Element("mujoco", model="triaxial")
+    ET.SubElement(root, "compiler", angle="radian", autolimits="true", inertiafromgeom="false")
+    ET.SubElement(root, "option", gravity="0 0 0")
+    default, world = ET.SubElement(root, "default"), ET.SubElement(root, "worldbody")
+    tendon, custom = ET.SubElement(root, "tendon"), ET.SubElement(root, "custom")
+    handle = None
+    sources = {}
+    for a in TRIAXIAL_AXES:
+        path = registry.model_file(axes[a])
+        hand = _read_xml(path)
+        ann = _annotations(hand, path.name)
+        if handle is None:  # the handle sits where the first axis model holds its grip
+            handle = _handle_body(world, _find_grip(hand, path.name, ann.grip_joint)[2], custom)
+        sources[a] = (path, ann, _default_params(path, hand.get("model", path.stem), parameters.get(a)))
+        check_stable(path, sources[a][2], hand)
+        _place_axis(a, hand, path.name, ann, handle, world, default, tendon, custom)
+    name = "triaxial(" + ", ".join(f"{a}={sources[a][0].stem}" for a in TRIAXIAL_AXES) + ")"
+    root.set("model", name)
+    spec = _spec_from_tree(root, name)
+    sets, values, targets = {}, {}, {}
+    for a, (_, ann, ps) in sources.items():
+        _apply(spec, ps, _prefixed_params(ann, f"{a}_"), f"hand_arm_{a}", sets, values, targets)
+    model = _compile(spec, name)
+    driven = tuple(annotations.GRIP_JOINTS[a] for a in TRIAXIAL_AXES)
+    return Assembly(name, model, spec, annotations.parse(spec), driven, sets, values, _tendon_names(root), targets)
+
+
+def _handle_body(world: ET.Element, pos: np.ndarray, custom: ET.Element) -> ET.Element:
+    """The tri-axial handle: body ``grip`` with one slide per basicentric axis, and the axes' annotations."""
+    body = ET.SubElement(world, "body", name=annotations.GRIP_BODY, pos=" ".join(f"{x:.17g}" for x in pos))
+    for a in TRIAXIAL_AXES:
+        direction = " ".join(f"{x:g}" for x in TRIAXIAL_DIRECTIONS[a])
+        ET.SubElement(body, "joint", name=annotations.GRIP_JOINTS[a], type="slide", axis=direction)
+        ET.SubElement(custom, "numeric", name=f"hav:axis:{a}", data=direction)
+    ET.SubElement(
+        body, "geom", name="handle_visual", type="cylinder", size="0.02 0.06", contype="0", conaffinity="0",
+        group="1", rgba="0.5 0.5 0.55 1",
+    )  # fmt: skip
+    return body
+
+
+def axis_map(drive: str, a: str) -> dict[str, str]:
+    """Where a model's own axes go when a model that drives ``drive`` is set on axis ``a``.
+
+    Its drive axis goes onto a and the other two follow in cyclic order (x -> y -> z -> x),
+    so that the placement is a rotation.
+
+    Examples
+    --------
+    >>> axis_map("z", "x")
+    {'x': 'y', 'y': 'z', 'z': 'x'}
+    >>> axis_map("x", "x")
+    {'x': 'x', 'y': 'y', 'z': 'z'}
+    """
+    shift = TRIAXIAL_AXES.index(a) - TRIAXIAL_AXES.index(drive)
+    return {k: TRIAXIAL_AXES[(i + shift) % 3] for i, k in enumerate(TRIAXIAL_AXES)}
+
+
+def _rotation(a: str, ann: annotations.Annotations, where: str) -> np.ndarray:
+    """R taking an axis model's own (x_h, y_h, z_h) onto the handle's axes for axis a."""
+    z = ann.axes.get("z", np.array(TRIAXIAL_DIRECTIONS["z"]))
+    y = ann.axes.get("y", np.array(TRIAXIAL_DIRECTIONS["y"]))
+    if abs(float(y @ z)) > 1e-9 or ann.drive not in ann.axes:
+        raise HavSimError(
+            f"model {where}: needs hav:axis:{ann.drive} (its drive axis) and perpendicular hav:axis:y and z "
+            "to be set on a tri-axial axis"
+        )
+    source = np.column_stack([np.cross(y, z), y, z])
+    turn = axis_map(ann.drive, a)
+    target = np.column_stack([TRIAXIAL_DIRECTIONS[turn[k]] for k in TRIAXIAL_AXES])
+    return target @ source.T
+
+
+def _place_axis(a, hand, where, ann, handle, world, default, tendon, custom) -> None:
+    """Copy an axis model into the tri-axial tree: renamed, rotated onto axis a, its grip merged into the handle."""
+    extra = sorted({el.tag for el in hand} - set(_AXIS_SECTIONS))
+    if extra:
+        raise HavSimError(f"model {where}: <{extra[0]}> is not supported in a tri-axial axis model")
+    g_grip, g_parent, g_pos = _find_grip(hand, where, ann.grip_joint)
+    if g_parent is not hand.find("worldbody"):
+        raise HavSimError(f"model {where}: the grip placeholder must be a child of <worldbody>")
+    R = _rotation(a, ann, where)
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, R.ravel())
+    q = " ".join(f"{x:.17g}" for x in quat)
+    rename = _renamer(hand, f"{a}_", ann.grip_joint, annotations.GRIP_JOINTS[a])
+    on_grip = ET.SubElement(handle, "frame", quat=q)
+    for child in g_grip:
+        if child.tag in ("body", "site", "frame"):
+            on_grip.append(_renamed(child, rename))
+    pos = _vec(handle) - R @ g_pos
+    frame = ET.SubElement(world, "frame", name=f"{a}_hand_arm", pos=" ".join(f"{x:.17g}" for x in pos), quat=q)
+    for child in hand.find("worldbody"):
+        if child is not g_grip and child.tag != "light":
+            frame.append(_renamed(child, rename))
+    for cls in hand.find("default") if hand.find("default") is not None else ():
+        if cls.tag == "default":
+            default.append(_renamed(cls, rename))
+    for el in hand.find("tendon") if hand.find("tendon") is not None else ():
+        if el.tag != "fixed":
+            raise HavSimError(f"model {where}: tendon {el.get('name')!r} must be a fixed tendon")
+        tendon.append(_renamed(el, rename))
+    _axis_annotations(a, hand, where, rename, custom, axis_map(ann.drive, a))
+
+
+def _renamer(hand: ET.Element, prefix: str, own_grip: str, grip_joint: str):
+    """old name -> new name for every named element and default class of an axis model."""
+    names = {el.get("name") for el in hand.iter() if el.get("name") and el is not hand}
+    names |= {el.get("class") for el in hand.iter("default") if el.get("class")}
+    table = {n: prefix + n for n in names}
+    table[own_grip] = grip_joint
+    return table
+
+
+_REFERENCES = ("name", "class", "childclass", "joint", "site", "body", "tendon", "material", "mesh")
+
+
+def _renamed(el: ET.Element, rename: dict) -> ET.Element:
+    out = copy.deepcopy(el)
+    for node in out.iter():
+        for attr in _REFERENCES:
+            value = node.get(attr)
+            if value is not None and value in rename:
+                node.set(attr, rename[value])
+    return out
+
+
+def _axis_annotations(a: str, hand: ET.Element, where: str, rename: dict, custom: ET.Element, turn: dict) -> None:
+    """The axis model's hav: annotations, renamed, with its output axes turned with it."""
+    section = hand.find("custom")
+    for el in section if section is not None else ():
+        name, data = el.get("name", ""), el.get("data", "")
+        skip = name.startswith("hav:param:") or name == "hav:drive" or not name.startswith("hav:")
+        if el.tag == "numeric" or skip:
+            if el.tag == "numeric" and not name.startswith("hav:axis:"):
+                raise HavSimError(f"model {where}: custom numeric {name!r} is not supported in a tri-axial axis model")
+            continue
+        kind, key = (name.split(":", 2) + [""])[1:3]
+        words = [rename.get(w, w) for w in data.split()]
+        if kind == "output" and len(words) == 2:
+            own = data.split()[1]
+            axis = turn.get(own, own)
+            base = key[: -len(own) - 1] if key.endswith("_" + own) else key
+            ET.SubElement(custom, "text", name=f"hav:output:{a}_{base}_{axis}", data=f"{words[0]} {axis}")
+        elif kind in ("contact", "force", "substructure"):
+            ET.SubElement(custom, "text", name=f"hav:{kind}:{a}_{key}", data=" ".join(words))
+        elif name in ("hav:negative", "hav:moving_frame"):
+            # one entry of each for the whole assembly: the axes' lists joined
+            joined = next((e for e in custom if e.get("name") == name), None)
+            if joined is None:
+                joined = ET.SubElement(custom, "text", name=name, data="")
+            joined.set("data", " ".join(joined.get("data").split() + words))
+        else:
+            raise HavSimError(f"model {where}: custom text {name!r} is not supported in a tri-axial axis model")
+
+
+def _prefixed_params(ann: annotations.Annotations, prefix: str) -> annotations.Annotations:
+    """The parameter map of an axis model, pointed at its renamed copy."""
+    targets = {s: tuple(replace(t, name=prefix + t.name) for t in ts) for s, ts in ann.params.items()}
+    return annotations.Annotations(params=targets)
+
+
+def check_stable(hand_arm: str | Path, ps: params.ParameterSet | None, root: ET.Element | None = None) -> None:
+    """Refuse an extrapolated set whose model is not stable (one line naming the force).
+
+    Every assembly that applies a hand-arm set calls it, so a set derived by
+    :func:`params.at_force` beyond the tables is checked whichever path uses it.
+
+    Extrapolation continues each parameter's slope: far beyond the tables a stiffness can
+    shrink to nothing or grow by factors of 1e10, and the model then has a root at zero
+    or, after rounding, in the right half-plane (NaN damping ratios, an FRF of nothing).
+
+    Parameters
+    ----------
+    hand_arm : str or Path
+        The hand-arm model the set is for.
+    ps : params.ParameterSet or None
+        A set; only an extrapolated one (``source["derivation"]["kind"]``) is checked.
+    root : xml.etree.ElementTree.Element, optional
+        The model's XML, when the caller has read it already (it is not changed).
+
+    Raises
+    ------
+    HavSimError
+        If the handle-driven model with ``ps`` has a root outside the left half-plane or a
+        damping ratio that is not finite and positive.
+    """
+    if _extrapolated(ps):
+        path = registry.model_file(hand_arm)
+        tree = _read_xml(path) if root is None else copy.deepcopy(root)
+        _check_stable(_handle_driven(path, tree, ps)[0], ps)
+
+
+def _extrapolated(ps: params.ParameterSet | None) -> bool:
+    return ps is not None and ps.source.get("derivation", {}).get("kind") == "extrapolated"
+
+
+def _check_stable(asm: Assembly, ps: params.ParameterSet | None) -> None:
+    if not _extrapolated(ps):
+        return
+    why = modal.instability(linear.linearize(asm.model, asm.driven))
+    if why is None:
+        return
+    how = ps.source["derivation"]
+    axes = [a for a in ("grip_n", "push_n") if how[a]["extrapolated"]]
+    spans = ", ".join(f"{a.removesuffix('_n')} {how[a]['span_n'][0]:g}-{how[a]['span_n'][1]:g} N" for a in axes)
+    forces = ", ".join(f"{how[a]['force_n']:g} N" for a in axes)
+    raise HavSimError(
+        f"{', '.join(axes)}: {forces} gives an extrapolated "
+        f"{ps.model} ({ps.basis}) parameter set that is not stable: {why} "
+        f"(allowed: forces whose extrapolated set is stable; tabulated: {spans})"
+    )

@@ -1,0 +1,5 @@
+"""The runner: scenario -> assembly -> excitation -> simulation -> MCAP log."""
+
+__all__ = [
+    "pipeline",
+]

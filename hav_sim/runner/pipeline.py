@@ -1,0 +1,593 @@
+"""A virtual shaker run, end to end: scenario -> assembly -> excitation -> simulation -> MCAP.
+
+:func:`build` resolves a scenario into the assembled model, the stepped model and the
+excitation; :func:`run_scenario` steps it and writes every block to an MCAP log with
+the run configuration, versions and model attached. An interrupt (Ctrl-C) or a
+diverging simulation still finalizes the file, marked incomplete.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import platform
+import sys
+import time
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import mcap
+import mujoco
+import numpy as np
+import scipy
+
+from hav_sim import __version__, excitation
+from hav_sim.engine import coupled, simulate
+from hav_sim.excitation import triaxial
+from hav_sim.frequency import biodynamics
+from hav_sim.model import assembly, params, registry
+from hav_sim.spectral import metrics
+from hav_sim.errors import HavSimError
+from hav_sim.io.mcap_log import Group, LogWriter
+from hav_sim.io.outputs import OutputError
+from hav_sim.scenario import Scenario
+
+
+@dataclass
+class Prepared:
+    """Everything a run needs, resolved from a scenario."""
+
+    scenario: Scenario
+    assembly: assembly.Assembly
+    driven: simulate.DrivenModel
+    # None: a free-running tool, nothing prescribed; one per axis for a tri-axial handle
+    excitation: excitation.Excitation | triaxial.TriaxialExcitation | None
+    timestep_rule: str = ""  # how the timestep was chosen (simulation.timestep_s = "auto")
+
+
+@dataclass
+class RunSummary:
+    path: Path
+    complete: bool
+    a_rms: float
+    a_hw: float
+    duration_s: float
+    wall_s: float
+    energy_closure: float | None
+    reason: str = ""
+    lines: list = field(default_factory=list)  # further lines for the command line (tool runs)
+
+
+def hand_parameters(scn: Scenario) -> params.ParameterSet | None:
+    """The hand-arm parameter set of a scenario: a file, or the set at its hand forces (:func:`params.at_force`)."""
+    mc = scn.model
+    if mc.hand_arm is None:
+        return None
+    if mc.params:
+        return params.load(mc.params)
+    return params.at_force(mc.hand_arm, mc.grip_n, hand_push_n(scn), basis=mc.fit, stage=mc.stage)
+
+
+def hand_push_n(scn: Scenario) -> float | None:
+    """The push force the hand-arm parameter set is taken at.
+
+    ``model.push_n`` if given. Otherwise, with a free-running tool, the tool's feed force
+    ``tool.push_n``: the operator who pushes the tool with 118 N holds it with a hand-arm
+    in its 118 N state (the identified sets change with push, Tables 4.10-4.13). That
+    applies to models whose sets are tabulated over push (bent_arm, extended_arm); a
+    model with one set (ISO 10068) keeps it. ``model.push_n = 50.0`` pins the reference set.
+    """
+    mc = scn.model
+    if mc.push_n is not None or scn.tool is None:
+        return mc.push_n
+    table = params.force_table(mc.hand_arm, mc.fit, mc.stage)
+    return scn.tool.push_n if table is not None and len(table.push) > 1 else None
+
+
+def tool_parameters(scn: Scenario) -> params.ParameterSet | None:
+    """A tool scenario's tool parameter set: ``tool.params`` (or the default) with the ``[tool]`` replacements."""
+    t = scn.tool
+    base = params.load(t.params) if t.params else params.default_set(t.model)
+    return params.with_values(base, t.parameters, "tool") if t.parameters else base
+
+
+def _axis_parameters(scn: Scenario, axis: str) -> params.ParameterSet | None:
+    """The parameter set of one axis model of a tri-axial scenario (errors name the axis)."""
+    try:
+        return hand_parameters(replace(scn, model=scn.model.axes[axis]))
+    except HavSimError as exc:
+        raise HavSimError(f"model.axes.{axis}: {exc}") from None
+
+
+def _fixture_params(scn: Scenario) -> params.ParameterSet:
+    folder = registry.params_dir(registry.model_file("shaker_fixture"))
+    if scn.model.handle is None:
+        ps = params.select(folder, "shaker_fixture")
+    else:
+        names = sorted(p.stem for p in folder.glob("*.toml"))
+        if scn.model.handle not in names:
+            raise HavSimError(f"model.handle: unknown handle {scn.model.handle!r}; choose one of {', '.join(names)}")
+        ps = params.load(folder / f"{scn.model.handle}.toml")
+    if scn.model.handle_fn_hz is not None:
+        ps.values["f_n"] = params.Quantity(scn.model.handle_fn_hz, "frequency", f"{scn.model.handle_fn_hz:g} Hz")
+    return ps
+
+
+def equalize(asm: assembly.Assembly, target: excitation.Excitation) -> excitation.Excitation:
+    """Fixture drive whose cap (control accelerometer) acceleration equals ``target``.
+
+    A random-vibration controller iterates the drive spectrum until the control
+    accelerometer meets the reference; for a linear model one division by the
+    fixture-to-cap transmissibility of the same compiled model does it exactly.
+    """
+    r = biodynamics.respond(asm, target.frequencies_hz)
+    to_cap = biodynamics.grip_motion(asm, r)
+    return replace(
+        target, phasors=target.phasors / to_cap, description={**target.description, "equalized_at": "grip (cap)"}
+    )
+
+
+def assemble(scn: Scenario) -> assembly.Assembly:
+    """The assembled model a scenario describes."""
+    mc = scn.model
+    if mc.axes:
+        return assembly.triaxial_driven(
+            {a: m.hand_arm for a, m in mc.axes.items()},
+            {a: _axis_parameters(scn, a) for a in mc.axes},
+        )
+    hand_ps = hand_parameters(scn)
+    if mc.drive == "handle":
+        return assembly.handle_driven(mc.hand_arm, hand_ps)
+    if mc.drive == "tool":
+        return assembly.tool_held(scn.tool.model, mc.hand_arm, hand_ps, tool_parameters(scn))
+    return assembly.fixture_driven(mc.hand_arm, hand_ps, _fixture_params(scn))
+
+
+def analysis_assembly(scn: Scenario) -> assembly.Assembly:
+    """The model whose frequency-domain response explains a log of this scenario.
+
+    For a free-running tool that is the hand-arm alone on the handle motion the log
+    holds (the thesis's Ch. 5 method): the hand-arm is linear, so the logged handle
+    acceleration determines its response, whatever the tool did to produce it.
+    """
+    if scn.model.drive == "tool":
+        return assembly.handle_driven(scn.model.hand_arm, hand_parameters(scn))
+    return assemble(scn)
+
+
+def build(scn: Scenario) -> Prepared:
+    """Resolve a scenario into the models and the excitation (no stepping)."""
+    mc, sim = scn.model, scn.simulation
+    asm = assemble(scn)
+    if mc.drive == "tool":
+        point = simulate.ToolPoint(scn.tool.blows_per_min, scn.tool.push_n)
+        if sim.timestep_s == "auto":
+            dm = simulate.prepare(asm, sim.integrator, None, point)
+            h, reason = simulate.tool_timestep(dm, sim.output_rate_hz)
+            simulate.set_timestep(dm, h)
+        else:
+            dm = simulate.prepare(asm, sim.integrator, sim.timestep_s, point)
+            reason = "given as simulation.timestep_s"
+        simulate.check_run_size(dm, None, sim.duration_s, sim.output_rate_hz, scn.log.block_s, reason)
+        return Prepared(scn, asm, dm, None, reason)
+    exc = _excitation(scn)
+    if mc.equalize:
+        exc = equalize(asm, exc)
+    if sim.timestep_s == "auto":
+        dm = simulate.prepare(asm, sim.integrator, None)
+        h, reason = simulate.auto_timestep(dm, float(exc.frequencies_hz.max()), sim.output_rate_hz)
+        simulate.set_timestep(dm, h)
+    else:
+        dm = simulate.prepare(asm, sim.integrator, sim.timestep_s)
+        reason = "given as simulation.timestep_s"
+    simulate.check_run_size(dm, exc, sim.duration_s, sim.output_rate_hz, scn.log.block_s, reason)
+    return Prepared(scn, asm, dm, exc, reason)
+
+
+def _excitation(scn: Scenario) -> excitation.Excitation | triaxial.TriaxialExcitation:
+    """The prescribed motion a scenario describes (one per axis for a tri-axial handle)."""
+    sim = scn.simulation
+    folder = scn.path.parent if scn.path is not None else None
+
+    def table(cfg: dict) -> dict:
+        cfg = dict(cfg)
+        if isinstance(cfg.get("path"), str) and folder is not None and not Path(cfg["path"]).is_absolute():
+            cfg["path"] = str(folder / cfg["path"])
+        if cfg.get("type") in ("sweep", "chipping_hammer"):
+            # Synthesize these at the output rate so that none of their components lies
+            # above the output grid's Nyquist frequency.
+            cfg.setdefault("sample_rate_hz", sim.output_rate_hz)
+        return cfg
+
+    # The excitation's period (random, sweep, record) is the analysis window after the
+    # settle time; the settle time plays the end of that period first, so the window
+    # is one whole period in periodic steady state (leakage-free analysis).
+    window = sim.duration_s - sim.settle_s
+    if scn.model.axes:
+        cfg = dict(scn.excitation)
+        cfg = table(cfg) if "type" in cfg else {k: table(v) if isinstance(v, dict) else v for k, v in cfg.items()}
+        return triaxial.from_config(cfg, window, sim.seed)
+    return excitation.from_config(table(scn.excitation), window, sim.seed)
+
+
+def versions() -> dict[str, str]:
+    return {
+        "hav_sim": __version__,
+        "mujoco": mujoco.__version__,
+        "numpy": np.__version__,
+        "scipy": scipy.__version__,
+        "mcap": getattr(mcap, "__version__", "unknown"),
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+    }
+
+
+def _metadata(prep: Prepared) -> dict[str, str]:
+    scn, asm, dm = prep.scenario, prep.assembly, prep.driven
+    param_info = {
+        role: {"file": str(ps.path), "source": ps.source, "values_si": asm.values[role]}
+        for role, ps in asm.parameter_sets.items()
+    }
+    meta = {
+        "scenario_name": scn.name,
+        "scenario_path": str(scn.path or ""),
+        "scenario_toml": scn.source_text,
+        "overrides": json.dumps(scn.overrides),
+        "assembly": asm.name,
+        "drive": " ".join((asm.driven,) if isinstance(asm.driven, str) else asm.driven or ("tool",)),
+        "parameters": json.dumps(param_info),
+        "excitation": json.dumps(prep.excitation.summary() if prep.excitation is not None else _tool_summary(prep)),
+        "seed": str(scn.simulation.seed),
+        "integrator": scn.simulation.integrator,
+        "timestep_s": repr(dm.timestep),
+        "timestep_rule": prep.timestep_rule,
+        "output_rate_hz": repr(scn.simulation.output_rate_hz),
+        "duration_s": repr(scn.simulation.duration_s),
+        "settle_s": repr(scn.simulation.settle_s),
+        "substructures": json.dumps(asm.annotations.substructures),
+        "contacts": json.dumps({k: list(v[1]) for k, v in asm.annotations.contacts.items()}),
+        "dampers": json.dumps({t["name"]: t["c"] for t in simulate.logged_dampers(dm)}),
+        "versions": json.dumps(versions()),
+        "created_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+        "command": " ".join(sys.argv),
+    }
+    if scn.model.axes:
+        meta["axes"] = json.dumps(_axes_metadata(prep))
+    if dm.tool is not None:
+        meta["push_preload"] = (
+            "hand-arm tendon rest lengths shifted so the arm presses the handle with push_n at qpos = 0"
+        )
+    return meta
+
+
+def _axes_metadata(prep: Prepared) -> dict:
+    """A tri-axial run's axes: each one's model, world direction, driven joint and channels' prefix."""
+    ann = prep.assembly.annotations
+    return {
+        a: {
+            "model": Path(m.hand_arm).stem,
+            "direction": ann.axes[a].tolist(),
+            "driven": prep.assembly.driven[i],
+            "prefix": f"{a}_",
+            "contacts": [c for c in ann.contacts if c.startswith(f"{a}_")],
+            "substructures": [k for k in ann.substructures if k.startswith(f"{a}_")],
+        }
+        for i, (a, m) in enumerate(prep.scenario.model.axes.items())
+    }
+
+
+def _tool_summary(prep: Prepared) -> dict:
+    ts = prep.driven.tool
+    return {
+        "kind": "tool",
+        "tool": Path(prep.scenario.tool.model).stem,
+        "blows_per_min": ts.blows_per_min,
+        "crank_hz": ts.crank_hz,
+        "push_n": ts.push_n,
+    }
+
+
+def _attachments(prep: Prepared) -> list[tuple[str, str, bytes]]:
+    asm = prep.assembly
+    out = [("model.xml", "application/xml", asm.xml().encode())]
+    sources = {registry.model_file("shaker_fixture")} if asm.driven == "fixture_z" else set()
+    if prep.scenario.tool is not None:
+        sources.add(registry.model_file(prep.scenario.tool.model))
+    if prep.scenario.model.hand_arm:
+        sources.add(registry.model_file(prep.scenario.model.hand_arm))
+    for m in (prep.scenario.model.axes or {}).values():
+        sources.add(registry.model_file(m.hand_arm))
+    for path in sorted(sources):
+        out.append((f"source/{path.name}", "application/xml", path.read_bytes()))
+    for role, ps in asm.parameter_sets.items():
+        text = params.to_toml(ps).encode() if ps.derived else ps.path.read_bytes()
+        out.append((f"params/{role}/{ps.path.name}", "application/toml", text))
+    if prep.scenario.source_text:
+        out.append(("scenario.toml", "application/toml", prep.scenario.source_text.encode()))
+    return out
+
+
+def _scene(dm: simulate.DrivenModel) -> list[dict]:
+    """Foxglove scene primitives for the model's geoms, attached to their bodies' frames."""
+    m = dm.assembly.model
+    prims = []
+    kinds = {
+        int(mujoco.mjtGeom.mjGEOM_SPHERE): "sphere",
+        int(mujoco.mjtGeom.mjGEOM_CAPSULE): "cylinder",
+        int(mujoco.mjtGeom.mjGEOM_CYLINDER): "cylinder",
+        int(mujoco.mjtGeom.mjGEOM_BOX): "cube",
+        int(mujoco.mjtGeom.mjGEOM_ELLIPSOID): "sphere",
+    }
+    for g in range(m.ngeom):
+        kind = kinds.get(int(m.geom_type[g]))
+        body = int(m.geom_bodyid[g])
+        if kind is None or body == 0:
+            continue
+        sx, sy, sz = m.geom_size[g]
+        if kind == "sphere":
+            size = {"x": 2 * sx, "y": 2 * sx, "z": 2 * sx}
+        elif kind == "cube":
+            size = {"x": 2 * sx, "y": 2 * sy, "z": 2 * sz}
+        else:  # capsule or cylinder: radius, half-length
+            size = {
+                "x": 2 * sx,
+                "y": 2 * sx,
+                "z": 2 * sy + (2 * sx if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_CAPSULE else 0),
+            }
+        w, x, y, z = m.geom_quat[g]
+        px, py, pz = m.geom_pos[g]
+        r, gg, b, a = m.geom_rgba[g]
+        prims.append(
+            {
+                "frame_id": mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, body),
+                "id": f"geom{g}",
+                "type": kind,
+                "pose": {"position": {"x": px, "y": py, "z": pz}, "orientation": {"x": x, "y": y, "z": z, "w": w}},
+                "size": size,
+                "color": {"r": r, "g": gg, "b": b, "a": a},
+            }
+        )
+    return prims
+
+
+def _poses(dm: simulate.DrivenModel, q: np.ndarray, amplification: float):
+    """Body positions and orientations for display, displacements amplified."""
+    pos = np.stack([b["pos"][None, :] + amplification * q @ b["jacp"].T for b in dm.bodies], axis=1)
+    quats = []
+    for b in dm.bodies:
+        rotvec = amplification * q @ b["jacr"].T
+        angle = np.linalg.norm(rotvec, axis=1)
+        half = 0.5 * angle
+        with np.errstate(invalid="ignore", divide="ignore"):
+            axis = np.where(angle[:, None] > 0, rotvec / angle[:, None], 0.0)
+        dq = np.column_stack([np.cos(half), axis * np.sin(half)[:, None]])
+        quats.append(_quat_mul(dq, np.broadcast_to(b["quat"], dq.shape)))
+    return pos, np.stack(quats, axis=1)
+
+
+def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    w1, x1, y1, z1 = a.T
+    w2, x2, y2, z2 = b.T
+    return np.column_stack(
+        [
+            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+        ]
+    )
+
+
+def default_output(scn: Scenario) -> Path:
+    stamp = _dt.datetime.now(_dt.UTC).strftime("%Y%m%dT%H%M%SZ")
+    return Path("logs") / f"{scn.name}-{stamp}.mcap"
+
+
+PREVIEW_TOPICS = ("/hav/drive", "/hav/acceleration", "/hav/force", "/hav/energy")
+
+
+def run_scenario(scn: Scenario, out: Path, force: bool = False, progress=None) -> RunSummary:
+    """Run a scenario (virtual shaker or free-running tool) and log it to ``out`` (MCAP).
+
+    Parameters
+    ----------
+    progress : callable, optional
+        ``progress(simulated_seconds)`` after each block.
+
+    Raises
+    ------
+    HavSimError
+        On bad input, an existing output without ``force``, or a diverging simulation
+        (the partial log is then closed and marked incomplete; the message says so).
+    """
+    prep = build(scn)
+    dm, sim, lc = prep.driven, scn.simulation, scn.log
+    groups = simulate.channel_groups(dm)
+    topics = PREVIEW_TOPICS + (("/hav/tool",) if dm.tool is not None else ())
+    preview = [(topic, c.name) for topic in topics for c in groups[topic]]
+    pose_every = int(round(sim.output_rate_hz / lc.pose_rate_hz))
+    t_wall = time.perf_counter()
+    writer = LogWriter(
+        out,
+        [Group(topic, tuple(chans)) for topic, chans in groups.items()],
+        sample_rate_hz=sim.output_rate_hz,
+        precision=lc.precision,
+        metadata=_metadata(prep),
+        attachments=_attachments(prep),
+        preview=preview,
+        preview_decimation=int(round(sim.output_rate_hz / lc.preview_rate_hz)),
+        frames=[b["name"] for b in dm.bodies],
+        force=force,
+        compression=lc.compression,
+    )
+    tool_log = _ToolLog(prep, writer) if dm.tool is not None else None
+    energy = None
+    with writer:
+        writer.set_scene(_scene(dm))
+        try:
+            for block in simulate.run(
+                dm,
+                prep.excitation,
+                sim.duration_s,
+                sim.output_rate_hz,
+                lc.block_s,
+                progress,
+                tool_log.state if tool_log else None,
+            ):
+                writer.write_block(block.t0, block.data)
+                idx = np.arange(0, block.q.shape[0], pose_every)
+                pos, quat = _poses(dm, block.q[idx], lc.pose_amplification)
+                writer.write_poses(block.t0 + idx / sim.output_rate_hz, pos, quat)
+                energy = block.data["/hav/energy"][-1]
+                if tool_log:
+                    tool_log.block(block)
+        except OutputError:
+            raise  # the log could not be written: it is removed, there is none to point to
+        except HavSimError as exc:
+            writer.close(complete=False, reason=str(exc))
+            raise HavSimError(f"{exc}; the log up to there is in {writer.path}, marked incomplete") from None
+        lines = tool_log.finish() if tool_log else []
+        writer.close(complete=True)
+    # Residual of the energy ledger relative to the energy put in (last sample).
+    closure = float(energy[4] / energy[3]) if energy is not None and energy[3] != 0 else None
+    if tool_log:
+        a_rms, a_hw = tool_log.handle_vibration()
+    else:
+        a_rms, a_hw = _applied_levels(prep.excitation, lines)
+    return RunSummary(Path(out), True, a_rms, a_hw, sim.duration_s, time.perf_counter() - t_wall, closure, lines=lines)
+
+
+def _applied_levels(exc, lines: list[str]) -> tuple[float, float]:
+    """a_rms and a_hw of the prescribed motion; for a tri-axial handle the vector sums (a_hv),
+    with the per-axis values on a line of their own."""
+    if not isinstance(exc, triaxial.TriaxialExcitation):
+        return exc.a_rms, exc.a_hw
+    per_axis = ", ".join(f"{a} {e.a_hw:.4g}" for a, e in exc.axes.items())
+    lines.append(f"per axis a_hw = {per_axis} m/s^2; vibration total value a_hv = {exc.a_hv:.4g} m/s^2")
+    return exc.a_rms, exc.a_hv
+
+
+# ---------------------------------------------------------------- free-running tools
+
+#: JSON schema of the per-blow messages on ``/hav/blows`` (Foxglove-readable).
+BLOW_SCHEMA = {
+    "title": "hav_sim.Blow",
+    "type": "object",
+    "properties": {
+        "time_s": {"type": "number", "description": "contact onset, s"},
+        "impact_velocity_m_s": {"type": "number", "description": "striker velocity at impact, m/s"},
+        "energy_j": {"type": "number", "description": "blow energy (striker kinetic energy at impact), J"},
+        "peak_force_n": {"type": "number", "description": "peak striker-chisel contact force, N"},
+        "duration_s": {"type": "number", "description": "contact duration, s"},
+        "contact_step_energy_j": {
+            "type": "number",
+            "description": "striker kinetic energy at the first step inside the contact, J",
+        },
+        "interval_s": {"type": "number", "description": "time since the previous blow, s"},
+    },
+}
+
+
+class _ToolLog:
+    """What a tool run logs besides its blocks: one event per blow, statistics, warnings."""
+
+    def __init__(self, prep: Prepared, writer: LogWriter):
+        self.prep, self.writer = prep, writer
+        self.state = coupled.RunState()
+        self.handle: list[np.ndarray] = []
+        self.written = 0
+
+    def block(self, block: simulate.Block) -> None:
+        self.handle.append(block.data["/hav/drive"][:, 2])
+        blows = self.state.blows
+        for i, b in enumerate(blows[self.written :], start=self.written):
+            interval = b.time_s - blows[i - 1].time_s if i > 0 else 0.0
+            self.writer.write_event("/hav/blows", BLOW_SCHEMA, b.time_s, {**b.__dict__, "interval_s": interval})
+        self.written = len(blows)
+
+    def finish(self) -> list[str]:
+        sim, ts, state = self.prep.scenario.simulation, self.prep.driven.tool, self.state
+        stats = blow_statistics(state.blows, sim.settle_s, ts.crank_hz)
+        warnings = _tool_warnings(stats, state, ts)
+        self.writer.add_metadata(
+            "hav_sim.tool",
+            {
+                "blow_statistics": json.dumps(stats),
+                "warnings": json.dumps(warnings),
+                "energy_ledger_j": json.dumps(
+                    {
+                        "motor_work": state.energy_in_j,
+                        "stored_change": state.stored_change_j,
+                        "dissipated": state.dissipated_j,
+                        "residual": state.residual_j,
+                    }
+                ),
+                "vent_open_fraction": repr(state.vent_open_fraction),
+                "retainer_fraction": repr(state.retainer_fraction),
+                "buffer_open_fraction": repr(state.buffer_open_fraction),
+            },
+        )
+        lines = [
+            f"blows: {stats['blows']} after the settle time, "
+            f"{stats.get('blow_rate_hz', 0):.3f} Hz at a crank frequency of {ts.crank_hz:.3f} Hz; "
+            f"blow energy {stats.get('energy_j_mean', 0):.2f} J, impact velocity "
+            f"{stats.get('impact_velocity_m_s_mean', 0):.2f} m/s, "
+            f"peak force {stats.get('peak_force_n_mean', 0) / 1e3:.1f} kN"
+        ]
+        return lines + [f"warning: {w}" for w in warnings]
+
+    def handle_vibration(self) -> tuple[float, float]:
+        """a_rms and a_hw (m/s^2) of the handle after the settle time."""
+        from hav_sim.spectral import weighting
+
+        sim = self.prep.scenario.simulation
+        acc = np.concatenate(self.handle)[int(round(sim.settle_s * sim.output_rate_hz)) :]
+        return weighting.a_hw_of_lines(*metrics.line_spectrum(acc, sim.output_rate_hz))
+
+
+def blow_statistics(blows: list, t_from: float, crank_hz: float) -> dict:
+    """Blow rate, energy, impact velocity and peak force over the blows after ``t_from``."""
+    sel = [b for b in blows if b.time_s >= t_from]
+    if len(sel) < 2:
+        return {"blows": len(sel), "crank_hz": crank_hz}
+    times = np.array([b.time_s for b in sel])
+    energy = np.array([b.energy_j for b in sel])
+    first_step = np.array([b.contact_step_energy_j for b in sel])
+    vel = np.array([b.impact_velocity_m_s for b in sel])
+    peak = np.array([b.peak_force_n for b in sel])
+    rate = (len(sel) - 1) / (times[-1] - times[0])
+    return {
+        "blows": len(sel),
+        "crank_hz": crank_hz,
+        "blow_rate_hz": float(rate),
+        "blows_per_revolution": float(rate / crank_hz),
+        "energy_j_mean": float(energy.mean()),
+        "energy_j_std": float(energy.std()),
+        "contact_step_energy_j_mean": float(first_step.mean()),
+        "impact_velocity_m_s_mean": float(vel.mean()),
+        "peak_force_n_mean": float(peak.mean()),
+        "interval_s_cv": float(np.std(np.diff(times)) / np.mean(np.diff(times))),
+        "on_workpiece_fraction": float(np.mean([b.on_workpiece for b in sel])),
+    }
+
+
+def _tool_warnings(stats: dict, state, ts) -> list[str]:
+    """Operating problems worth a line in the log and on the command line."""
+    out = []
+    if state.vent_open_fraction > 0.05:
+        out.append(
+            f"the idle port was open {100 * state.vent_open_fraction:.0f} % of the time: the push force "
+            f"{ts.push_n:g} N is too small to keep the tool on the workpiece (it lifts off and idles)"
+        )
+    if state.retainer_fraction > 0.0:
+        out.append(
+            f"the chisel hung on its retainer {100 * state.retainer_fraction:.1f} % of the time: "
+            f"the tool jumps off the workpiece at {ts.push_n:g} N push"
+        )
+    bpr = stats.get("blows_per_revolution")
+    if bpr is None or abs(bpr - 1.0) > 0.01:
+        out.append(
+            f"irregular operation: {stats['blows']} blows, "
+            f"{bpr if bpr is not None else 0:.3g} blows per crank revolution (a working hammer strikes once)"
+        )
+    return out
