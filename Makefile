@@ -1,13 +1,15 @@
 # Two commands do all the setup on a fresh machine (README, Quick start):
 #   make run    — create .venv, install hav-sim, run the virtual shaker on the default scenario
 #   make test   — create .venv, install hav-sim with test extras, run the test-suite
+#   make docs   — the same venv with the docs extra, then the site into site/ (warnings are errors)
 # The install takes its exact versions from requirements/lock.txt; `make lock` refreshes it.
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
+DOCS_STAMP := $(VENV)/.installed-docs
 
-.PHONY: run test install clean lock
+.PHONY: run test install docs clean lock
 
 $(STAMP): pyproject.toml requirements/lock.txt
 	$(PYTHON) -m venv $(VENV)
@@ -25,15 +27,24 @@ run: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest -q -n 3 --dist loadfile
 
+$(DOCS_STAMP): $(STAMP)
+	PYTHONWARNINGS="ignore:Editable installation" \
+		$(BIN)/python -m pip install --quiet -c requirements/lock.txt -e '.[test,docs]'
+	touch $(DOCS_STAMP)
+
+# The tutorials' code blocks run during the build (markdown-exec): one that fails fails it.
+docs: $(DOCS_STAMP)
+	NO_MKDOCS_2_WARNING=1 $(BIN)/python -m mkdocs build --strict --site-dir site
+
 # Resolve the newest versions pyproject.toml allows in a throw-away venv and pin them.
 lock:
 	rm -rf .lock-venv
 	$(PYTHON) -m venv .lock-venv
 	.lock-venv/bin/python -m pip install --quiet --upgrade pip
-	.lock-venv/bin/python -m pip install --quiet '.[test]'
+	.lock-venv/bin/python -m pip install --quiet '.[test,docs]'
 	{ grep '^#' requirements/lock.txt; .lock-venv/bin/python -m pip freeze --exclude hav-sim; } > requirements/lock.new
 	mv requirements/lock.new requirements/lock.txt
 	rm -rf .lock-venv
 
 clean:
-	rm -rf $(VENV) build *.egg-info
+	rm -rf $(VENV) build *.egg-info site

@@ -158,6 +158,13 @@ class Model:
             ``transmissibility``: output name -> ndarray (1); complex arrays, one value
             per frequency. A model with several contacts adds ``dpmi_<contact>``.
 
+        Raises
+        ------
+        HavSimError
+            If ``frequency_hz`` is not a non-empty 1-D array of at most
+            :data:`hav_sim.validate.MAX_FRF_POINTS` real numbers from
+            :data:`hav_sim.validate.MIN_FREQUENCY_HZ` to :data:`hav_sim.validate.MAX_FREQUENCY_HZ`.
+
         Examples
         --------
         >>> import numpy as np, hav_sim as hs
@@ -195,6 +202,13 @@ class Model:
         -------
         dict of str to float
             Substructure -> mean absorbed power, mW, and ``total``.
+
+        Raises
+        ------
+        HavSimError
+            If the band is not ``[f1, f2]`` with f1 < f2 in the allowed frequency range, a
+            level is negative or not finite, a table is malformed (fewer than 2 rows, f not
+            increasing, a value <= 0), or a function returns a negative or non-finite value.
 
         Examples
         --------
@@ -238,12 +252,13 @@ def load_model(
     Returns
     -------
     Model
+        The assembled model on a prescribed handle, with the parameter set chosen.
 
     Raises
     ------
     HavSimError
-        For an unknown model, a holder or tool model, or a force combination the model has
-        no parameter set for.
+        For an unknown model, a holder or tool model, a force combination the model has
+        no parameter set for, or ``parameters`` given together with fit/grip_n/push_n/stage.
 
     Examples
     --------
@@ -303,6 +318,13 @@ def run(
     pathlib.Path
         The log written.
 
+    Raises
+    ------
+    HavSimError
+        For an unknown override, a ``progress`` that is not callable, a non-boolean
+        ``force``, an invalid scenario or override, or an existing ``output`` without
+        ``force=True``.
+
     Examples
     --------
     >>> import tempfile, pathlib, hav_sim as hs
@@ -359,6 +381,11 @@ def read_log(path: str | os.PathLike, channels: Any = None):
         ``channels`` (name -> ndarray), ``units`` (name -> SI unit), ``time_s`` (name ->
         sample times), ``sample_rate_hz``, ``metadata``, ``complete`` and ``warnings``.
 
+    Raises
+    ------
+    HavSimError
+        If the file is missing or unreadable, or is not a hav-sim MCAP log.
+
     Examples
     --------
     >>> import hav_sim as hs
@@ -392,8 +419,14 @@ def analyze(
     Returns
     -------
     dict
-        The analysis result (README, "Analysis"): every list of numbers as an ndarray,
+        The analysis result (docs/explanation/analysis.md): every list of numbers as an ndarray,
         e.g. ``result["frf"]["dpmi"]["magnitude"]``; scalars stay floats.
+
+    Raises
+    ------
+    HavSimError
+        If the band is invalid, the log is missing or not a hav-sim log, its window is
+        shorter than one segment of ``resolution_hz``, or an option is invalid.
 
     Examples
     --------

@@ -225,7 +225,7 @@ def test_docs_point_nowhere_outside_the_repository():
     # the names are split so that this file itself passes a plain grep for them
     notes = ("MODEL" + "_NOTES", "ENGINEERING" + "_NOTES")
     pattern = re.compile("|".join(notes) + r"|shared[/]reference|\.\./shared")
-    roots = [ROOT / "hav_sim", ROOT / "models_mjcf", ROOT / "tools", ROOT / "tests", ROOT / "README.md"]
+    roots = [ROOT / "hav_sim", ROOT / "models_mjcf", ROOT / "tools", ROOT / "tests", ROOT / "docs", ROOT / "README.md"]
     hits = []
     for root in roots:
         for path in [root] if root.is_file() else sorted(root.rglob("*")):

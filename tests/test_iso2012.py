@@ -176,12 +176,12 @@ def test_validate_bad_input_is_one_line(capsys, tmp_path):
 
 
 def test_validate_all_markdown_is_the_readme_table(capsys):
-    """`hav-sim validate --all --markdown` lists every shipped hand-arm model; the README shows its output."""
+    """`hav-sim validate --all --markdown` lists every shipped hand-arm model; the validation page shows its output."""
     code, out, _ = _cli(capsys, "validate", "--all", "--markdown")
     assert code == 0
     rows = [line for line in out.splitlines() if line.startswith("| `")]
     assert [r.split("`")[1] for r in rows] == list(registry.HAND_ARM_MODELS)
-    assert out.strip() in (ROOT / "README.md").read_text()
+    assert out.strip() in (ROOT / "docs" / "explanation" / "validation.md").read_text()
 
 
 def test_validate_plot_is_written_once(capsys, tmp_path):

@@ -18,12 +18,14 @@ import pytest
 from conftest import ROOT, run_cli
 from hav_sim import analysis, cli, excitation, scenario
 from hav_sim.analysis import results
+from hav_sim.cli import _output as cli_output
 from hav_sim.engine import simulate
 from hav_sim.io import mcap_log, outputs
 from hav_sim.model import assembly, params, registry
 from hav_sim.runner import pipeline
 from hav_sim.studies import sweep
 from hav_sim.errors import HavSimError
+from hav_sim.frequency.biodynamics import frf_document
 from hav_sim.io.mcap_log import Channel, Group, LogWriter, read_log
 
 BASE = (ROOT / "scenarios" / "shaker_bent_arm.toml").read_text()
@@ -125,7 +127,7 @@ def test_exposure_hours_add_up_to_at_most_a_day(capsys):
 
 def test_json_output_is_strict(capsys):
     """Class 2: --json never prints NaN or Infinity; they become null, with a warning."""
-    cli._print_json({"a": float("nan"), "b": [1.0, float("inf")], "c": {"d": -float("inf")}})
+    cli_output._print_json({"a": float("nan"), "b": [1.0, float("inf")], "c": {"d": -float("inf")}})
     out, err = capsys.readouterr()
     assert json.loads(out) == {"a": None, "b": [1.0, None], "c": {"d": None}}
     assert "NaN" not in out and "Infinity" not in out
@@ -655,7 +657,7 @@ def test_fit_weights_and_fixed_must_name_something(tmp_path):
     from hav_sim.fit import identify
 
     start = params.select(registry.params_dir(registry.model_file("bent_arm")), "bent_arm")
-    doc = cli.frf_document(assembly.handle_driven("bent_arm", start), np.geomspace(5, 500, 8))
+    doc = frf_document(assembly.handle_driven("bent_arm", start), np.geomspace(5, 500, 8))
     rows = ["frequency_hz,dpmi_magnitude"] + [f"{f},{m}" for f, m in zip(doc["frequency_hz"], doc["dpmi"]["magnitude"])]
     (tmp_path / "t.csv").write_text("\n".join(rows) + "\n")
     targets = identify.read_targets(tmp_path / "t.csv")

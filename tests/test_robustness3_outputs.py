@@ -24,7 +24,9 @@ import pytest
 
 from conftest import ROOT
 from hav_sim import cli, scenario
-from hav_sim.io import mcap_log, outputs
+from hav_sim.io import _mcap_writer, mcap_log, outputs
+from hav_sim.cli import _entry as cli_entry
+from hav_sim.cli import _output as cli_output
 from hav_sim.runner import pipeline
 from hav_sim.errors import HavSimError
 from hav_sim.io.mcap_log import Channel, Group, LogWriter, read_log
@@ -194,7 +196,7 @@ def _full_disk_for_logs(monkeypatch, limit: int) -> None:
         raw.limit = limit
         return io.BufferedWriter(raw)
 
-    monkeypatch.setattr(mcap_log, "open", fake_open, raising=False)
+    monkeypatch.setattr(_mcap_writer, "open", fake_open, raising=False)
 
 
 @pytest.fixture(scope="module")
@@ -286,7 +288,7 @@ def test_other_file_system_errors_are_one_line(capsys, monkeypatch):
     def refuse(args):
         raise PermissionError(errno.EACCES, os.strerror(errno.EACCES), "/somewhere/file")
 
-    monkeypatch.setitem(cli.COMMANDS, "modes", refuse)
+    monkeypatch.setitem(cli_entry.COMMANDS, "modes", refuse)
     rc, err = _cli(capsys, "modes", "bent_arm")
     assert rc == 2
     _one_line_error(err, "/somewhere/file: Permission denied")
@@ -313,7 +315,7 @@ def test_hidden_report_folder_of_a_dead_run_is_removed(tmp_path):
     stale = tmp_path / f".report.{_dead_pid()}.tmp"
     stale.mkdir()
     (stale / "dpmi.png").write_bytes(b"half")
-    cli._publish_report(tmp_path, lambda tmp: (tmp / "report.md").write_text("# report\n"))
+    cli_output._publish_report(tmp_path, lambda tmp: (tmp / "report.md").write_text("# report\n"))
     assert _names(tmp_path) == ["report.md"]
 
 

@@ -35,6 +35,7 @@ from hypothesis import strategies as st
 
 from conftest import ROOT
 from hav_sim import api, cli, scenario, validate
+from hav_sim.cli import _entry as cli_entry
 from hav_sim.fit import identify
 from hav_sim.frequency import sensitivity
 from hav_sim.model import params
@@ -166,7 +167,7 @@ def _cli(argv: list[str]) -> tuple[int, str, str]:
     """``hav-sim argv`` in this process (as tests/conftest.run_cli), with library warnings recorded."""
     out, err, here = io.StringIO(), io.StringIO(), os.getcwd()
     leaked = []
-    original = cli._one_line_warning
+    original = cli_entry._one_line_warning
 
     def recording(message, category, *args, **kwargs):
         if not issubclass(category, HavSimWarning):
@@ -174,7 +175,7 @@ def _cli(argv: list[str]) -> tuple[int, str, str]:
         original(message, category, *args, **kwargs)
 
     os.chdir(ROOT)
-    cli._one_line_warning = recording
+    cli_entry._one_line_warning = recording
     try:
         with bounded(), contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
             try:
@@ -182,7 +183,7 @@ def _cli(argv: list[str]) -> tuple[int, str, str]:
             except SystemExit as exc:
                 rc = exc.code if isinstance(exc.code, int) else 2
     finally:
-        cli._one_line_warning = original
+        cli_entry._one_line_warning = original
         os.chdir(here)
     assert not leaked, f"hav-sim {' '.join(argv)}: leaked {sorted(set(leaked))}"
     return rc, out.getvalue(), err.getvalue()

@@ -9,6 +9,7 @@ runs the command line does so under a memory limit.
 
 from __future__ import annotations
 
+import re
 import resource
 import subprocess
 import sys
@@ -140,7 +141,8 @@ def test_the_tool_ranges_hold_every_shipped_set_and_the_calibration_bounds():
 def test_a_tool_auto_step_is_bounded_naming_its_parameter(monkeypatch):
     short = HAMMER.replace("duration_s = 10.0", "duration_s = 0.5").replace("settle_s = 2.0", "settle_s = 0.25")
     scn = scenario.parse(short)
-    monkeypatch.setattr(validate, "MAX_MEMORY_BYTES", 2**20)  # as if the step were 100 times smaller
+    for where in (validate, validate._sizes):  # the engine's check and the message's
+        monkeypatch.setattr(where, "MAX_MEMORY_BYTES", 2**20)  # as if the step were 100 times smaller
     with pytest.raises(
         HavSimError, match=r"^simulation.timestep_s = auto, .*striker_chisel stiffness .*k_impact = 6e\+07"
     ):
@@ -174,3 +176,21 @@ def test_a_triaxial_record_with_one_channel_on_several_axes_is_refused(tmp_path)
     cfg = {"type": "record", "path": "tri.csv", "channels": ["a0", "a0", "a0"]}
     with pytest.raises(HavSimError, match=r"^excitation.channels: 'a0' is given for axes x, y, z \(allowed: three"):
         triaxial.from_config(cfg, 0.2, 0, tmp_path)
+
+
+def test_a_site_and_a_tendon_of_one_name_are_refused(tmp_path):
+    """Channels are named after sites and tendons: two things of one name would log as one.
+
+    It was ``internal error: ValueError: repeated name 'vel:wrist' in sensor``.
+    """
+    import shutil
+
+    folder = tmp_path / "bent_arm"
+    shutil.copytree(registry.model_file("bent_arm").parent, folder)
+    xml = folder / "bent_arm.xml"
+    xml.write_text(re.sub(r"\bfinger_pad\b", "wrist", xml.read_text()))
+    text = (ROOT / "scenarios" / "shaker_bent_arm.toml").read_text()
+    text = text.replace('hand_arm = "bent_arm"', f'hand_arm = "{xml}"')
+    scn = scenario.parse(text).with_overrides(duration_s=0.2, settle_s=0.0)
+    with pytest.raises(HavSimError, match=r"^model: 'wrist' names both a site and a tendon"):
+        pipeline.build(scn)

@@ -72,17 +72,17 @@ def test_workers_are_bounded_before_the_cases_are_built(tmp_path, no_cases_built
 
 def test_workers_bound_follows_the_machine(monkeypatch):
     """The bound is min(64, 4 per core, available memory / 512 MiB), the same for sweep and fit-tool."""
-    monkeypatch.setattr(validate, "_usable_cores", lambda: 2)
-    monkeypatch.setattr(validate, "_available_memory", lambda: 64 * 2**30)
+    monkeypatch.setattr(validate._sizes, "_usable_cores", lambda: 2)
+    monkeypatch.setattr(validate._sizes, "_available_memory", lambda: 64 * 2**30)
     assert validate.max_workers()[0] == 8
-    monkeypatch.setattr(validate, "_available_memory", lambda: 3 * 2**30 // 2)  # 1.5 GiB: 3 workers
+    monkeypatch.setattr(validate._sizes, "_available_memory", lambda: 3 * 2**30 // 2)  # 1.5 GiB: 3 workers
     assert validate.max_workers()[0] == 3
     assert validate.workers("--workers", 3) == 3
     with pytest.raises(HavSimError, match=r"--workers: got 4 .*1\.5 GiB available / 512 MiB\) = 3 on this machine"):
         validate.workers("--workers", 4)
     with pytest.raises(HavSimError, match=r"--workers: got 4 .* = 3 on this machine"):
         tool_fit.fit_tool(None, 4)  # fit-tool's cap was 64 whatever the machine
-    monkeypatch.setattr(validate, "_available_memory", lambda: 2**20)  # under one worker's share: still 1
+    monkeypatch.setattr(validate._sizes, "_available_memory", lambda: 2**20)  # under one worker's share: still 1
     assert validate.max_workers()[0] == 1
 
 

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Benchmark harness: the speed and accuracy figures of the README's "Performance" section.
+"""Benchmark harness: the speed and accuracy figures of docs/explanation/performance.md.
 
 Usage: ``.venv/bin/python tools/bench.py [--quick] [--json logs/bench.json] [--duration 60]``
 

@@ -20,7 +20,7 @@ Usage: ``nice .venv/bin/python tools/tool_calibration.py {table,push,cycle,spect
 - ``scan``: the estimate (``sds_max.toml``) with the values of ``--set "SYM=VALUE;..."`` replaced, at the two
   78 N conditions, over every combination of ``--grid "SYM=V1|V2|..."`` (repeatable): a_hw, a_rms, blow
   energy and blows per turn at both speeds, the high/low a_hw ratio and how long the nose buffer stands open
-  (markdown). It maps where the mechanism can and cannot go (README, "Shortfalls").
+  (markdown). It maps where the mechanism can and cannot go (docs/explanation/percussion-calibration.md).
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Design study of the coupled chipping hammer: the README table "Design study", from one sweep.
+"""Design study of the coupled chipping hammer: docs/explanation/coupled-hammer.md, "Design study", from one sweep.
 
 Usage: ``nice .venv/bin/python tools/tool_design_table.py [-o logs/sweep_tool_design] [--workers 2] [--force]``
 

@@ -1,4 +1,4 @@
-"""The tri-axial acceptance figures (README, "Tri-axial runs"): one multisine run of the test's scenario.
+"""The tri-axial acceptance figures (docs/explanation/triaxial.md): one multisine run of the test's scenario.
 
 Prints, per axis, the largest DPMI error against the frequency-domain core up to 500 Hz and
 1 kHz, a_hw from the raw logged accelerations against the analysis, a_hv, and the total VPA

@@ -5,17 +5,17 @@ The public names of :mod:`hav_sim.analysis.results` are available here.
 """
 
 from hav_sim.analysis.results import (  # noqa: F401 (the package's public surface)
-    SUBSTRUCTURE_ORDER,
-    RANDOM_KINDS,
     DEFAULT_RESOLUTION_HZ,
+    DOMAIN_TOLERANCE_PCT,
     ESTIMATORS,
     PERIOD_RTOL,
-    excitation_period,
-    frf_estimates,
+    RANDOM_KINDS,
+    SUBSTRUCTURE_ORDER,
     analyze,
-    DOMAIN_TOLERANCE_PCT,
     analyze_triaxial,
     axis_result,
+    excitation_period,
+    frf_estimates,
 )
 
 __all__ = [

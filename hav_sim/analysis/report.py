@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 from urllib.parse import quote
 
-#: Substructures of Eq. 5.1 in anatomical order, hand to trunk (README, "Substructures").
+#: Substructures of Eq. 5.1 in anatomical order, hand to trunk (docs/explanation/models.md).
 SUBSTRUCTURES = ("fingers", "palm", "hand_back", "wrist", "elbow", "shoulder", "trunk")
 
 #: The keys of ``summary.json``, in the order written.
@@ -62,7 +62,18 @@ _NA = "n/a"
 
 
 def substructure_label(name: str) -> str:
-    """Human-readable name of a substructure key (``"hand_back"`` -> ``"hand back"``)."""
+    """Human-readable name of a substructure key (``"hand_back"`` -> ``"hand back"``).
+
+    Parameters
+    ----------
+    name : str
+        A substructure key.
+
+    Returns
+    -------
+    str
+        Its label.
+    """
     return name.replace("_", " ")
 
 
@@ -101,6 +112,11 @@ def percent_difference(time_value: Any, frequency_value: Any) -> float | None:
 
     The frequency-domain value (the model under the logged PSD) is the reference, so
     the sign says whether the simulation absorbed more (+) or less (−) than predicted.
+
+    Parameters
+    ----------
+    time_value, frequency_value : float or None
+        The two estimates (any non-finite or non-numeric value counts as missing).
 
     Returns
     -------
@@ -218,6 +234,16 @@ def _vpa_values(result: dict[str, Any]) -> list[tuple[str, tuple[Any, Any, Any]]
 def vpa_text(result: dict[str, Any]) -> str:
     """The VPA per substructure as a plain-text table for the terminal (mW, same rows as :func:`vpa_table`).
 
+    Parameters
+    ----------
+    result : dict
+        An analysis result.
+
+    Returns
+    -------
+    str
+        The table, one row per substructure.
+
     Examples
     --------
     >>> print(vpa_text({"vpa_time_mw": {"palm": 2.0, "total": 2.0}, "vpa_frequency_mw": {"palm": 1.0, "total": 1.0}}))
@@ -267,6 +293,16 @@ def summary(result: dict[str, Any]) -> dict[str, Any]:
     """The JSON contract subset of ``result``: exactly :data:`SUMMARY_KEYS`.
 
     Missing entries are ``None``, except ``warnings`` (``[]``).
+
+    Parameters
+    ----------
+    result : dict
+        An analysis result.
+
+    Returns
+    -------
+    dict
+        JSON-safe (non-finite numbers as None, paths as strings).
     """
     out = {key: result.get(key) for key in SUMMARY_KEYS}
     out["warnings"] = list(result.get("warnings") or [])
@@ -276,7 +312,20 @@ def summary(result: dict[str, Any]) -> dict[str, Any]:
 
 
 def write_summary(result: dict[str, Any], outdir: Path) -> Path:
-    """Write ``outdir/summary.json`` (see :func:`summary`) and return its path."""
+    """Write ``outdir/summary.json`` (see :func:`summary`) and return its path.
+
+    Parameters
+    ----------
+    result : dict
+        An analysis result.
+    outdir : Path
+        Output folder (created if needed).
+
+    Returns
+    -------
+    Path
+        ``outdir/summary.json``.
+    """
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     path = outdir / "summary.json"
@@ -375,7 +424,22 @@ def _figure_lines(figures: dict[str, Path] | None, outdir: Path) -> list[str]:
 
 
 def report_markdown(result: dict[str, Any], outdir: Path, figures: dict[str, Path] | None = None) -> str:
-    """Text of ``report.md`` (see :func:`write_report`)."""
+    """Text of ``report.md`` (see :func:`write_report`).
+
+    Parameters
+    ----------
+    result : dict
+        An analysis result.
+    outdir : Path
+        The folder the report goes in (figure links are relative to it).
+    figures : dict, optional
+        Figure name -> file, as :func:`hav_sim.analysis.plots.make_figures` returns.
+
+    Returns
+    -------
+    str
+        The Markdown text.
+    """
     title = result.get("scenario") or "unnamed scenario"
     lines = [f"# hav-sim report: {title}", ""]
     lines += _completeness_lines(result)

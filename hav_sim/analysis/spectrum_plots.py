@@ -33,6 +33,16 @@ def spectrum_figure(spectra: list, resolution_hz: float = 0.25) -> Figure:
     spectra : list of hav_sim.fit.spectrum_id.Identified
     resolution_hz : float
         Bin width of the narrowband view, Hz.
+
+    Returns
+    -------
+    Figure
+        The figure.
+
+    Raises
+    ------
+    HavSimError
+        If ``spectra`` is empty.
     """
     if not spectra:
         raise HavSimError("spectrum_figure: no spectra to plot")
@@ -74,6 +84,16 @@ def vpa_figure(rows: dict[str, dict[str, dict[str, float]]], reference_label: st
     rows : dict
         Condition -> {``"reference"``: {substructure: mW}, label: {substructure: mW}, ...};
         every entry after the reference is drawn beside it.
+
+    Returns
+    -------
+    Figure
+        The figure.
+
+    Raises
+    ------
+    HavSimError
+        If ``rows`` is empty.
     """
     if not rows:
         raise HavSimError("vpa_figure: no conditions to plot")
@@ -99,7 +119,29 @@ def vpa_figure(rows: dict[str, dict[str, dict[str, float]]], reference_label: st
 
 
 def save(fig: Figure, path: str | Path, force: bool, dpi: int = 130) -> Path:
-    """Save a figure atomically; the format follows the suffix (png, svg or pdf)."""
+    """Save a figure atomically; the format follows the suffix (png, svg or pdf).
+
+    Parameters
+    ----------
+    fig : Figure
+        The figure.
+    path : str or Path
+        The file; its suffix picks the format.
+    force : bool
+        Replace an existing file.
+    dpi : int
+        Resolution of a raster format.
+
+    Returns
+    -------
+    Path
+        The file written.
+
+    Raises
+    ------
+    HavSimError
+        For an unsupported suffix, or an existing file without ``force``.
+    """
     fmt = Path(path).suffix.lower().lstrip(".")
     if fmt not in FORMATS:
         raise HavSimError(f"--plot: got {str(path)!r} (allowed: a file name ending in {', '.join(FORMATS)})")

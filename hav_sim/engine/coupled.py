@@ -64,7 +64,23 @@ class Blow:
 
 
 def speed_range(model: mujoco.MjModel) -> tuple[float, float]:
-    """The tool's crank speed range (blows/min), from ``hav:speed_range`` (Hz)."""
+    """The tool's crank speed range (blows/min), from ``hav:speed_range`` (Hz).
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        The tool's model (its ``hav:`` annotations and tendons).
+
+    Returns
+    -------
+    lo, hi : float
+        The slowest and the fastest crank speed, blows/min.
+
+    Raises
+    ------
+    HavSimError
+        If the model has no two-value numeric ``hav:speed_range``.
+    """
     rng = annotations.model_numeric(model, "hav:speed_range")
     if rng is None or len(rng) != 2:
         raise HavSimError("model: the tool needs numeric hav:speed_range (min and max crank frequency, Hz)")
@@ -72,7 +88,23 @@ def speed_range(model: mujoco.MjModel) -> tuple[float, float]:
 
 
 def initial_positions(model: mujoco.MjModel) -> dict[str, float]:
-    """Start positions ``hav:initial:JOINT`` (m) of a tool's parts; others start at 0."""
+    """Start positions ``hav:initial:JOINT`` (m) of a tool's parts; others start at 0.
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        The tool's model (its ``hav:`` annotations and tendons).
+
+    Returns
+    -------
+    dict of str to float
+        Joint -> start position, m (or rad).
+
+    Raises
+    ------
+    HavSimError
+        If a ``hav:initial`` numeric names a joint that does not exist.
+    """
     out = {}
     for joint, values in annotations.model_numerics(model, "initial").items():
         if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, joint) < 0:
@@ -87,10 +119,24 @@ def preload(model: mujoco.MjModel, tendons: list[str], push_n: float) -> dict[st
     Solves the static deflection q_s of the sub-system those tendons span (grip free),
     K_a q_s = -push_n e_grip, and sets each rest length to -(its stretch at q_s).
 
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        The stepped model; its tendon rest lengths are changed in place.
+    tendons : list of str
+        The hand-arm's tendons.
+    push_n : float
+        The push force, N.
+
     Returns
     -------
     dict
         Tendon -> rest-length shift (m or rad).
+
+    Raises
+    ------
+    HavSimError
+        If the hand-arm is not grounded (its stiffness is singular).
     """
     rows = np.array([linear.tendon_coefficients(model, t) for t in tendons])
     k = np.array([linear.tendon_stiffness_damping(model, t)[0] for t in tendons])
@@ -114,7 +160,22 @@ def preload(model: mujoco.MjModel, tendons: list[str], push_n: float) -> dict[st
 
 
 def check_operating_point(model: mujoco.MjModel, blows_per_min: float, push_n: float) -> None:
-    """Reject a crank speed outside the tool's range or a non-positive push (one line)."""
+    """Reject a crank speed outside the tool's range or a non-positive push (one line).
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        The tool's model (its ``hav:`` annotations and tendons).
+    blows_per_min : float
+        Crank speed, blows/min.
+    push_n : float
+        The operator's feed force, N.
+
+    Raises
+    ------
+    HavSimError
+        If the speed is outside :func:`speed_range` or the push is not > 0 N.
+    """
     lo, hi = speed_range(model)
     if not lo <= blows_per_min <= hi:
         raise HavSimError(f"tool.blows_per_min: {blows_per_min:g} is outside the tool's range {lo:g}-{hi:g} blows/min")
@@ -123,7 +184,18 @@ def check_operating_point(model: mujoco.MjModel, blows_per_min: float, push_n: f
 
 
 def accumulator_names(model: mujoco.MjModel) -> list[str]:
-    """Names of the ledger and discrete-state activations a tool model needs, in act order."""
+    """Names of the ledger and discrete-state activations a tool model needs, in act order.
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        The tool's model (its ``hav:`` annotations and tendons).
+
+    Returns
+    -------
+    list of str
+        ``motor_work``, the ``loss:``, ``charge:``, ``port:`` and ``v_in:`` accumulators.
+    """
     els = tool.elements(model)
     names = ["motor_work"]
     names += [f"loss:{e.tendon}" for e in els if e.kind in ("crank", "restitution") or tool.friction_acts(e)]
@@ -143,7 +215,21 @@ def accumulator_names(model: mujoco.MjModel) -> list[str]:
 
 
 def joint_actuator(spec: mujoco.MjSpec, name: str, joint: str, dyntype, gain: float) -> None:
-    """Add an unlimited actuator on ``joint`` with the given dynamics type and fixed gain."""
+    """Add an unlimited actuator on ``joint`` with the given dynamics type and fixed gain.
+
+    Parameters
+    ----------
+    spec : mujoco.MjSpec
+        The specification to extend.
+    name : str
+        The actuator's name.
+    joint : str
+        The joint it drives.
+    dyntype : mujoco.mjtDyn
+        Its activation dynamics.
+    gain : float
+        Its fixed gain.
+    """
     act = spec.add_actuator(
         name=name,
         target=joint,
@@ -180,13 +266,42 @@ def add_accumulators(spec: mujoco.MjSpec, model: mujoco.MjModel) -> None:
 
 
 def program_size(model: mujoco.MjModel) -> int:
-    """Length of the kernel's program (and of its scratch, ``mjData.userdata``) for a tool model."""
+    """Length of the kernel's program (and of its scratch, ``mjData.userdata``) for a tool model.
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        The tool's model (its ``hav:`` annotations and tendons).
+
+    Returns
+    -------
+    int
+        Number of float64 values.
+    """
     names = accumulator_names(model)
     return tool.program(model, tool.elements(model), 0.0, dict.fromkeys(names, 0), 0).size
 
 
 def accumulators(model: mujoco.MjModel) -> tuple[dict[str, int], int]:
-    """Accumulator name -> index in ``mjData.act``, and the first accumulator's actuator id."""
+    """Accumulator name -> index in ``mjData.act``, and the first accumulator's actuator id.
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        The stepped model (:func:`add_accumulators` gave it the accumulators).
+
+    Returns
+    -------
+    act : dict of str to int
+        Accumulator name -> index in ``mjData.act``.
+    first : int
+        The first accumulator's actuator id.
+
+    Raises
+    ------
+    HavSimError
+        If the accumulator actuators are missing or not contiguous.
+    """
     ids = [
         i
         for i in range(model.nu)
@@ -227,18 +342,53 @@ class ToolSetup:
 
     @property
     def crank_hz(self) -> float:
+        """Crank frequency, Hz."""
         return self.blows_per_min / 60.0
 
     @property
     def omega(self) -> float:
+        """Crank angular speed, rad/s."""
         return 2.0 * math.pi * self.crank_hz
 
     def element(self, kind: str, tendon: str | None = None):
+        """The first tool element of a kind (on a tendon).
+
+        Parameters
+        ----------
+        kind : str
+            The element kind (``"gas"``, ``"crank"``, ``"restitution"``, ...).
+        tendon : str, optional
+            The tendon it acts on (None: any).
+
+        Returns
+        -------
+        tool.Element
+
+        Raises
+        ------
+        StopIteration
+            If the tool has no such element.
+        """
         return next(e for e in self.elements if e.kind == kind and (tendon is None or e.tendon == tendon))
 
 
 def setup(model: mujoco.MjModel, hand_tendons: list[str], blows_per_min: float, push_n: float) -> ToolSetup:
     """Preload the stepped model's hand-arm for ``push_n`` and write the kernel's program.
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        The stepped model (changed in place: preload and program).
+    hand_tendons : list of str
+        The hand-arm's tendons.
+    blows_per_min : float
+        Crank speed, blows/min.
+    push_n : float
+        The operator's feed force, N.
+
+    Returns
+    -------
+    ToolSetup
 
     Raises
     ------
@@ -276,6 +426,7 @@ def setup(model: mujoco.MjModel, hand_tendons: list[str], blows_per_min: float, 
 
 
 def _loss_group(ts: ToolSetup, name: str) -> str:
+    """The ledger group (impact, absorber, hand_arm, tool) of loss accumulator ``name``."""
     tendon = name.split(":", 1)[1]
     if tendon == ts.impact:
         return "impact"
@@ -289,7 +440,19 @@ def _loss_group(ts: ToolSetup, name: str) -> str:
 
 
 def initial_act(ts: ToolSetup, na: int) -> np.ndarray:
-    """Activations at the start: ledger at zero, each cushion holding its air charge."""
+    """Activations at the start: ledger at zero, each cushion holding its air charge.
+
+    Parameters
+    ----------
+    ts : ToolSetup
+        The tool.
+    na : int
+        Number of activations of the stepped model.
+
+    Returns
+    -------
+    ndarray, shape (na,)
+    """
     act = np.zeros(na)
     for e in ts.elements:
         if e.kind == "gas":
@@ -324,6 +487,7 @@ class BlowTracker:
     Parameters
     ----------
     ts : ToolSetup
+        The tool.
     model : mujoco.MjModel
         The stepped model (the impact and workpiece tendons' coefficients).
     mass : ndarray
@@ -344,7 +508,17 @@ class BlowTracker:
         self.tail = np.zeros((0, 3))  # (time, depth, striker velocity) of the last two step starts
 
     def feed(self, t: np.ndarray, q: np.ndarray, v: np.ndarray, act_after: np.ndarray) -> None:
-        """Steps starting at times ``t`` in states (q, v); ``act_after`` the activations after each."""
+        """Track the blows over a block of steps.
+
+        Parameters
+        ----------
+        t : ndarray, shape (n,)
+            Start time of each step, s.
+        q, v : ndarray, shape (n, nq) and (n, nv)
+            The state at the start of each step.
+        act_after : ndarray, shape (n, na)
+            The activations after each step.
+        """
         depth = self.lo - q @ self.coef
         rate = -(v @ self.coef)
         k0 = len(self.tail)
@@ -366,6 +540,7 @@ class BlowTracker:
         self.tail = ext[-2:]
 
     def _onset(self, ext: np.ndarray, a: int, q_a: np.ndarray) -> Blow:
+        """A blow starting at extended step ``a``: onset time and impact velocity extrapolated."""
         (t1, d1, v1), (t2, d2, v2) = ext[a - 1], ext[a]
         t0 = t1 + (-d1 / (d2 - d1) if d2 != d1 else 1.0) * (t2 - t1)
         vel = v1 if a < 2 else v1 + (v1 - ext[a - 2, 2]) / (t1 - ext[a - 2, 0]) * (t0 - t1)
@@ -379,6 +554,7 @@ class BlowTracker:
         )
 
     def _close_or_carry(self, t, force, ok, a: int, end: int) -> None:
+        """Update the current blow's peak force; close it if its contact ends in this block."""
         seg = force[a:end][ok[a:end]]
         if seg.size:
             self.current.peak_force_n = max(self.current.peak_force_n, float(seg.max()))
@@ -421,7 +597,20 @@ class Samples:
 
 
 def contact_forces(ts: ToolSetup, s: Samples) -> dict[str, np.ndarray]:
-    """Total force of each restitution contact (N, pushing apart) at the samples."""
+    """Total force of each restitution contact (N, pushing apart) at the samples.
+
+    Parameters
+    ----------
+    ts : ToolSetup
+        The tool.
+    s : Samples
+        One block of output samples.
+
+    Returns
+    -------
+    dict of str to ndarray
+        Contact tendon -> force at each sample, N.
+    """
     out = {}
     for e in ts.elements:
         if e.kind != "restitution":
@@ -436,7 +625,19 @@ def contact_forces(ts: ToolSetup, s: Samples) -> dict[str, np.ndarray]:
 
 
 def vent_open(ts: ToolSetup, s: Samples) -> np.ndarray:
-    """Whether the idle port is open over the step that starts at each sample."""
+    """Whether the idle port is open over the step that starts at each sample.
+
+    Parameters
+    ----------
+    ts : ToolSetup
+        The tool.
+    s : Samples
+        One block of output samples.
+
+    Returns
+    -------
+    ndarray of bool, shape (n,)
+    """
     vents = [e for e in ts.elements if e.kind == "vent"]
     if not vents:
         return np.zeros(len(s.t), bool)

@@ -49,12 +49,18 @@ MODEL_FIELDS = {
 
 
 def _name(struct: str, field: str) -> str:
+    """The template name of a struct field."""
     return f"{'OFF' if struct == 'mjData' else 'M'}_{field.upper()}"
 
 
 @lru_cache(maxsize=1)
 def layout() -> dict[str, int]:
     """The kernel's offsets (template names ``OFF_*`` in mjData, ``M_*`` in mjModel), from the headers.
+
+    Returns
+    -------
+    dict of str to int
+        Template name -> byte offset of the field in its struct.
 
     Raises
     ------
@@ -86,6 +92,7 @@ def _pointers(model: mujoco.MjModel, data: mujoco.MjData) -> tuple[int, int]:
 
 
 def _read(address: int, ctype: str):
+    """The word at ``address`` read as ``ctype`` (a pointer for any other type; NULL as 0)."""
     kinds = {"double": ctypes.c_double, "int64_t": ctypes.c_int64}
     return kinds.get(ctype, ctypes.c_void_p).from_address(address).value or 0
 
@@ -95,6 +102,11 @@ def check_layout(offsets: dict[str, int]) -> None:
 
     Every read lies inside the struct (offsets beyond its size are refused first), so a
     wrong offset is an error here, before the compiled kernel dereferences it.
+
+    Parameters
+    ----------
+    offsets : dict of str to int
+        Template name -> byte offset (:func:`layout`).
 
     Raises
     ------
@@ -128,7 +140,23 @@ _LAYOUT_PROBE = f"""<mujoco><size nuserdata="37"/><worldbody><body><joint name="
 
 
 def source(offsets: dict[str, int]) -> str:
-    """The kernel template with ``offsets`` filled in."""
+    """The kernel template with ``offsets`` filled in.
+
+    Parameters
+    ----------
+    offsets : dict of str to int
+        Template name -> byte offset (:func:`layout`).
+
+    Returns
+    -------
+    str
+        The kernel's Python source.
+
+    Raises
+    ------
+    HavSimError
+        If the template lacks one of the names, or holds it more than once.
+    """
     text = _TEMPLATE.read_text()
     for name, value in offsets.items():
         marker = f"\n{name} = -1\n"
@@ -141,6 +169,11 @@ def source(offsets: dict[str, int]) -> str:
 @lru_cache(maxsize=1)
 def kernel():
     """The compiled kernel module (``passive`` and ``act_dyn`` cfuncs) for this MuJoCo build, self-tested.
+
+    Returns
+    -------
+    module
+        The kernel, compiled (or loaded from its cache) and self-tested.
 
     Raises
     ------
@@ -278,6 +311,17 @@ def _installed_module(module):
 
 @contextlib.contextmanager
 def installed():
-    """Install the tool kernel as MuJoCo's passive-force and actuator-dynamics callbacks."""
+    """Install the tool kernel as MuJoCo's passive-force and actuator-dynamics callbacks.
+
+    Yields
+    ------
+    module
+        The kernel, installed until the ``with`` block ends (then both callbacks are cleared).
+
+    Raises
+    ------
+    HavSimError
+        If this MuJoCo's layout or rollout differs from what the kernel reads.
+    """
     with _installed_module(kernel()) as module:
         yield module

@@ -67,6 +67,28 @@ def crank_offset(theta, r: float, l: float):
 
     theta = 0 is the piston's rearmost position (crank pin on the far side of the crank
     centre): s = r (1 - cos theta) + sqrt(l^2 - r^2 sin^2 theta) - l
+
+    Parameters
+    ----------
+    theta : float or ndarray
+        Crank angle, rad.
+    r : float
+        Crank radius, m.
+    l : float
+        Connecting-rod length, m (> r).
+
+    Returns
+    -------
+    s : float or ndarray
+        Piston offset, m.
+    ds : float or ndarray
+        ds/dtheta, m/rad.
+
+    Examples
+    --------
+    >>> s, ds = crank_offset(np.pi, 0.01, 0.05)
+    >>> round(float(s), 12), round(float(ds), 12)
+    (0.02, 0.0)
     """
     sin, cos = np.sin(theta), np.cos(theta)
     root = np.sqrt(l * l - (r * sin) ** 2)
@@ -79,6 +101,31 @@ def gas_force(dl, area: float, length0: float, p0: float, n: float, charge=None)
     F = A p0 [(l_c / (L0 + dl))^n - 1]: positive (pushing the ends apart) when compressed.
     ``charge`` l_c is the cushion length at which the enclosed air is at p0 (default L0);
     a vent resets it.
+
+    Parameters
+    ----------
+    dl : float or ndarray
+        Length change of the cushion, m (negative: compressed).
+    area : float
+        Piston area, m^2.
+    length0 : float
+        Cushion length L0, m.
+    p0 : float
+        Pressure at l_c, Pa.
+    n : float
+        Polytropic exponent.
+    charge : float or ndarray, optional
+        l_c, m (default ``length0``).
+
+    Returns
+    -------
+    float or ndarray
+        Force, N.
+
+    Examples
+    --------
+    >>> float(gas_force(0.0, 1e-3, 0.02, 1e5, 1.4))
+    0.0
     """
     charge = length0 if charge is None else charge
     return area * p0 * ((charge / (length0 + dl)) ** n - 1.0)
@@ -88,6 +135,16 @@ def gas_energy(dl, area: float, length0: float, p0: float, n: float, charge=None
     """Energy (J) stored in the cushion: the work done against ``gas_force`` from l = l_c.
 
     E = A p0 [l_c ((l_c / l)^(n-1) - 1) / (n - 1) + l - l_c], l = L0 + dl
+
+    Parameters
+    ----------
+    dl, area, length0, p0, n, charge
+        As for :func:`gas_force`.
+
+    Returns
+    -------
+    float or ndarray
+        Stored energy, J.
     """
     charge = length0 if charge is None else charge
     length = length0 + dl
@@ -141,6 +198,28 @@ def restitution(chi: float) -> float:
     v = -e, so e is the root in (0, min(1, 1/chi)) of
     ln((1 + chi) / (1 - chi e)) = chi (1 + e). (The force never vanishes before x = 0:
     v = -1/chi is a fixed point of the trajectory, approached but not crossed.)
+
+    Parameters
+    ----------
+    chi : float
+        Hysteresis factor, >= 0.
+
+    Returns
+    -------
+    float
+        Coefficient of restitution e, in (0, 1].
+
+    Raises
+    ------
+    HavSimError
+        If ``chi`` is negative.
+
+    Examples
+    --------
+    >>> restitution(0.0)
+    1.0
+    >>> round(restitution(hysteresis_factor(0.6)), 9)
+    0.6
     """
     if chi < 0.0:
         raise HavSimError(f"hysteresis factor must be >= 0, got {chi!r}")
@@ -163,6 +242,21 @@ def hysteresis_factor(e: float) -> float:
     chi of the same closed-form balance. The dissipative term grows from zero with the
     depth, so the force is continuous at the onset, unlike a Kelvin-Voigt dashpot, whose
     jump c v_in costs an explicit integrator its accuracy.
+
+    Parameters
+    ----------
+    e : float
+        Coefficient of restitution, in [0.05, 1].
+
+    Returns
+    -------
+    float
+        The hysteresis factor chi, >= 0.
+
+    Raises
+    ------
+    HavSimError
+        If ``e`` is outside [0.05, 1].
     """
     if not 0.05 <= e <= 1.0:
         raise HavSimError(f"restitution coefficient must be in [0.05, 1], got {e!r}")
@@ -184,6 +278,7 @@ class Element:
 
 
 def _tendon_terms(model: mujoco.MjModel, tid: int) -> tuple[np.ndarray, np.ndarray]:
+    """The dofs a fixed tendon spans and its coefficient on each."""
     adr, num = model.tendon_adr[tid], model.tendon_num[tid]
     dofs = np.array([model.jnt_dofadr[model.wrap_objid[w]] for w in range(adr, adr + num)], int)
     return dofs, np.array(model.wrap_prm[adr : adr + num], float)
@@ -191,6 +286,16 @@ def _tendon_terms(model: mujoco.MjModel, tid: int) -> tuple[np.ndarray, np.ndarr
 
 def elements(model: mujoco.MjModel) -> list[Element]:
     """The ``hav:gas``, ``hav:crank``, ``hav:restitution``, ``hav:friction`` and ``hav:vent`` elements of a model.
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        A compiled tool model.
+
+    Returns
+    -------
+    list of Element
+        Every element, its values checked (a contact's completed).
 
     Raises
     ------
@@ -222,7 +327,18 @@ def elements(model: mujoco.MjModel) -> list[Element]:
 
 
 def friction_acts(e: Element) -> bool:
-    """Whether a friction element exerts a force: one of 0 N is left out of the kernel and the ledger."""
+    """Whether a friction element exerts a force: one of 0 N is left out of the kernel and the ledger.
+
+    Parameters
+    ----------
+    e : Element
+        A tool element.
+
+    Returns
+    -------
+    bool
+        True for a friction element with a force above 0 N.
+    """
     return e.kind == "friction" and e.params[0] > 0.0
 
 
@@ -299,6 +415,7 @@ def program(
         Accumulator name -> index in ``mjData.act``; its order is that of the accumulator
         actuators, the first of which is actuator ``first_actuator``.
     first_actuator : int
+        The id of the first accumulator actuator.
 
     Returns
     -------
@@ -310,40 +427,10 @@ def program(
     vents = {e.params[1]: e for e in els if e.kind == "vent"}
     records = []
     for e in els:
-        if e.kind == "gas":
-            v = vents.get(e.tid)
-            rec = [
-                KERNEL_GAS,
-                0,
-                e.tid,
-                *e.params[:4],
-                v.tid if v else -1,
-                v.params[0] if v else 0.0,
-                act[f"charge:{e.tendon}"],
-                act.get(f"loss:{e.tendon}_vent", 0),
-                act.get(f"port:{e.tendon}", -1),
-                0.0,
-                *_terms(e),
-            ]
-        elif e.kind == "crank":
-            rec = [KERNEL_CRANK, 0, e.tid, *e.params, slot["motor_work"], slot[f"loss:{e.tendon}"], *_terms(e)]
-        elif e.kind == "restitution":
-            rec = [
-                KERNEL_CONTACT,
-                0,
-                e.tid,
-                *e.params[1:],
-                0.0,
-                act[f"v_in:{e.tendon}"],
-                slot[f"loss:{e.tendon}"],
-                *_terms(e),
-            ]
-        elif friction_acts(e):
-            rec = [KERNEL_FRICTION, 0, e.tid, *e.params, slot[f"loss:{e.tendon}"], *_terms(e)]
-        else:
-            continue
-        rec[1] = len(rec)
-        records.append(rec)
+        rec = _record(e, act, slot, vents)
+        if rec is not None:
+            rec[1] = len(rec)
+            records.append(rec)
     for i in range(model.ntendon):
         c = float(np.ravel(model.tendon_damping[i])[0])
         if c > 0:
@@ -355,6 +442,41 @@ def program(
     header = [KERNEL_MAGIC, size, omega, len(records), rates, first_actuator, MIN_VOLUME_RATIO, MIN_CLOSING_SPEED]
     header += [0.0] * (KERNEL_HEADER - len(header))
     return np.array(header + body + [0.0] * len(act), dtype=float)
+
+
+def _record(e: Element, act: dict[str, int], slot: dict[str, int], vents: dict) -> list | None:
+    """One element's kernel record, its length field still 0 (None: the element has no record)."""
+    if e.kind == "gas":
+        v = vents.get(e.tid)
+        return [
+            KERNEL_GAS,
+            0,
+            e.tid,
+            *e.params[:4],
+            v.tid if v else -1,
+            v.params[0] if v else 0.0,
+            act[f"charge:{e.tendon}"],
+            act.get(f"loss:{e.tendon}_vent", 0),
+            act.get(f"port:{e.tendon}", -1),
+            0.0,
+            *_terms(e),
+        ]
+    if e.kind == "crank":
+        return [KERNEL_CRANK, 0, e.tid, *e.params, slot["motor_work"], slot[f"loss:{e.tendon}"], *_terms(e)]
+    if e.kind == "restitution":
+        return [
+            KERNEL_CONTACT,
+            0,
+            e.tid,
+            *e.params[1:],
+            0.0,
+            act[f"v_in:{e.tendon}"],
+            slot[f"loss:{e.tendon}"],
+            *_terms(e),
+        ]
+    if friction_acts(e):
+        return [KERNEL_FRICTION, 0, e.tid, *e.params, slot[f"loss:{e.tendon}"], *_terms(e)]
+    return None
 
 
 def write_program(model: mujoco.MjModel, program: np.ndarray) -> None:

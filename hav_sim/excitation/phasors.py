@@ -20,6 +20,17 @@ from hav_sim.validate import count, finite, positive, show
 from hav_sim.errors import HavSimError
 from hav_sim.spectral.weighting import w_h
 
+__all__ = [
+    "KINDS",
+    "PERCUSSION_KINDS",
+    "DIRECT_MAX_COMPONENTS",
+    "INTEGER_PERIOD_RTOL",
+    "KEEP_FRACTION",
+    "jsonable",
+    "Excitation",
+    "config_kind",
+]
+
 KINDS = ("random", "multisine", "sine", "sweep", "psd_table", "record", "chipping_hammer", "tool")
 #: Kinds built by :mod:`hav_sim.excitation.percussion` (impact trajectories and tool spectra).
 PERCUSSION_KINDS = ("chipping_hammer", "tool")
@@ -33,7 +44,24 @@ _CHUNK_ELEMENTS = 1 << 18  # direct summation: bound on the (samples x component
 
 
 def jsonable(value: Any) -> Any:
-    """Plain JSON types for a description (numpy scalars, tuples and paths are not)."""
+    """Plain JSON types for a description (numpy scalars, tuples and paths are not).
+
+    Parameters
+    ----------
+    value : object
+        A description or any part of one.
+
+    Returns
+    -------
+    object
+        The same content as dicts with string keys, lists, bool, int, float, str and
+        None; anything else as its ``str``.
+
+    Examples
+    --------
+    >>> jsonable({"band": (np.float64(2.5), 10), "path": Path("a.csv")})
+    {'band': [2.5, 10], 'path': 'a.csv'}
+    """
     if isinstance(value, dict):
         return {str(k): jsonable(v) for k, v in value.items()}
     if isinstance(value, (list, tuple, np.ndarray)):
@@ -122,6 +150,13 @@ class Excitation:
         -------
         z, v, a : ndarray, shape (n,)
             m, m/s, m/s^2; exact samples of the closed-form motion.
+
+        Raises
+        ------
+        HavSimError
+            A bad step, count or offset; a grid too large for memory; a band that
+            reaches the grid's Nyquist frequency; or, without an integer period per
+            step, more components than direct summation allows.
 
         Notes
         -----
@@ -220,7 +255,14 @@ class Excitation:
         return self.frequencies_hz[order], np.abs(self.phasors[order]) ** 2 / 2.0 / df
 
     def summary(self) -> dict:
-        """JSON-serializable levels and provenance of the excitation."""
+        """JSON-serializable levels and provenance of the excitation.
+
+        Returns
+        -------
+        dict
+            ``kind``, ``a_rms_m_s2``, ``a_hw_m_s2``, ``band_hz``, ``duration_s``,
+            ``period_s``, ``n_components`` and ``description``.
+        """
         f = self.frequencies_hz
         return {
             "kind": self.kind,
@@ -234,7 +276,23 @@ class Excitation:
         }
 
     def scaled(self, factor: float) -> Excitation:
-        """The same excitation with every phasor multiplied by ``factor`` (a real number)."""
+        """The same excitation with every phasor multiplied by ``factor`` (a real number).
+
+        Parameters
+        ----------
+        factor : float
+            Finite scale factor; the description's ``scale_factor`` accumulates it.
+
+        Returns
+        -------
+        Excitation
+            The scaled copy.
+
+        Raises
+        ------
+        HavSimError
+            If ``factor`` is not a finite number.
+        """
         factor = finite("factor", factor)
         description = dict(self.description, scale_factor=self.description.get("scale_factor", 1.0) * factor)
         return dataclasses.replace(self, phasors=self.phasors * factor, description=description)
@@ -251,6 +309,20 @@ def _tile(one_period: np.ndarray, n: int) -> np.ndarray:
 
 def config_kind(cfg: Any, config_keys: dict[str, tuple[str, ...]]) -> tuple[str, tuple[str, ...]]:
     """Check an ``[excitation]`` table's type and keys; return the type and its keys.
+
+    Parameters
+    ----------
+    cfg : dict
+        The ``[excitation]`` table.
+    config_keys : dict
+        Type -> the keys it takes (besides ``type``).
+
+    Returns
+    -------
+    kind : str
+        The table's ``type``.
+    allowed : tuple of str
+        The keys that type takes.
 
     Raises
     ------

@@ -30,19 +30,31 @@ import dataclasses
 import math
 from pathlib import Path
 from typing import Any
-from collections.abc import Callable
 
 import numpy as np
 
-from hav_sim import validate
-from hav_sim.excitation import percussion
-from hav_sim.validate import finite as _finite
-from hav_sim.validate import is_real as _is_real
-from hav_sim.validate import nonnegative as _nonnegative
-from hav_sim.validate import positive as _positive
-from hav_sim.validate import seed as _seed
-from hav_sim.validate import show as _show
 from hav_sim.errors import HavSimError
+from hav_sim.excitation import percussion
+from hav_sim.excitation._psd_tables import _gaussian_lines, _loglog, _table
+from hav_sim.excitation._records import (
+    MIN_RECORD_SAMPLES,
+    RECORD_SUFFIXES,
+    UNIFORM_TIME_RTOL,
+    _read_csv,
+    _read_tdms,
+    _read_wav,
+    _record_path,
+    _record_rate,
+)
+from hav_sim.excitation._signal_lines import (
+    _band,
+    _grid_lines,
+    _one_target,
+    _raised_cosine_fade,
+    _scaled_to_target,
+    _tapered,
+    _target_description,
+)
 from hav_sim.excitation.phasors import (  # noqa: F401  the excitation's own names, defined where percussion can share them
     DIRECT_MAX_COMPONENTS,
     INTEGER_PERIOD_RTOL,
@@ -53,137 +65,36 @@ from hav_sim.excitation.phasors import (  # noqa: F401  the excitation's own nam
     config_kind,
 )
 from hav_sim.spectral.weighting import w_h
+from hav_sim.validate import finite as _finite
+from hav_sim.validate import nonnegative as _nonnegative
+from hav_sim.validate import positive as _positive
+from hav_sim.validate import seed as _seed
+from hav_sim.validate import show as _show
+
+__all__ = [
+    "PHASES",
+    "RECORD_SUFFIXES",
+    "MIN_RECORD_SAMPLES",
+    "UNIFORM_TIME_RTOL",
+    "SWEEP_KEEP_FRACTION",
+    "random",
+    "psd_table",
+    "schroeder_phases",
+    "multisine",
+    "sine",
+    "sweep",
+    "from_samples",
+    "from_record",
+    "record_channels",
+    "CONFIG_KEYS",
+    "from_config",
+]
 
 PHASES = ("schroeder", "random")
-RECORD_SUFFIXES = (".csv", ".wav", ".tdms")
-
-MIN_RECORD_SAMPLES = 16
-UNIFORM_TIME_RTOL = 1e-6  # CSV time column: allowed jitter of the step, relative
 SWEEP_KEEP_FRACTION = KEEP_FRACTION  # sweep components kept up to this fraction of the sample rate
 
 
-# --------------------------------------------------------------------------- validation
-
-
-def _band(value: Any, name: str = "band_hz") -> tuple[float, float]:
-    allowed = f"[f1, f2] in Hz with {validate.MIN_FREQUENCY_HZ:g} <= f1 < f2"
-    if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != 2:
-        raise HavSimError(f"{name}: got {_show(value)} (allowed: {allowed})")
-    f1, f2 = (_finite(name, f, allowed) for f in value)
-    if not validate.MIN_FREQUENCY_HZ <= f1 < f2:
-        raise HavSimError(f"{name}: got {_show(list(value))} (allowed: {allowed})")
-    return f1, f2
-
-
-def _table(value: Any, name: str) -> np.ndarray:
-    """A PSD table [(f_hz, G), ...] as an (n, 2) float array, validated."""
-    allowed = "a list of at least 2 [f_hz, G] pairs, f > 0 strictly increasing, G >= 0 in (m/s^2)^2/Hz, some G > 0"
-    try:
-        rows = [(r[0], r[1]) for r in value if len(r) == 2]
-        ok = len(rows) == len(value) >= 2 and all(_is_real(x) for r in rows for x in r)
-    except (TypeError, KeyError, IndexError):
-        ok = False
-    if not ok:
-        raise HavSimError(f"{name}: got {_show(value)} (allowed: {allowed})")
-    t = np.array(rows, dtype=float)
-    f, g = t[:, 0], t[:, 1]
-    if not (np.all(np.isfinite(t)) and f[0] > 0 and np.all(np.diff(f) > 0) and np.all(g >= 0) and np.any(g > 0)):
-        raise HavSimError(f"{name}: got {_show(value)} (allowed: {allowed})")
-    return t
-
-
-def _one_target(required: bool, **targets: Any) -> tuple[str, float] | None:
-    """The single level target among keyword arguments (name, value), or None."""
-    given = {k: v for k, v in targets.items() if v is not None}
-    if len(given) > 1 or (required and not given):
-        what = "exactly one" if required else "at most one"
-        raise HavSimError(
-            f"{'/'.join(given or targets)}: got {len(given)} level targets (allowed: {what} of {', '.join(targets)})"
-        )
-    if not given:
-        return None
-    ((key, value),) = given.items()
-    # Far above any tool (a few hundred m/s^2): such a level overflows the simulation,
-    # which would then blame its timestep.
-    return key, _positive(key, value, "m/s^2", validate.MAX_A_HV_M_S2)
-
-
-# --------------------------------------------------------------------------- the excitation
-
-
-def _scaled_to_target(phasors: np.ndarray, freqs: np.ndarray, target: tuple[str, float] | None) -> np.ndarray:
-    """Phasors rescaled so that the discrete a_hw or a_rms equals the target exactly."""
-    if target is None:
-        return phasors
-    name, value = target
-    weight = np.abs(w_h(freqs)) if name == "a_hw" else 1.0
-    current = float(np.sqrt(np.sum(np.abs(weight * phasors) ** 2) / 2.0))
-    if current == 0.0:
-        raise HavSimError(f"{name}: cannot scale a signal whose {name} is 0 (allowed: a signal with content in band)")
-    return phasors * (value / current)
-
-
-def _target_description(target: tuple[str, float] | None) -> dict:
-    return {} if target is None else {"target": {f"{target[0]}_m_s2": target[1]}}
-
-
 # --------------------------------------------------------------------------- random
-
-
-def _grid_lines(duration: float, band: tuple[float, float]) -> np.ndarray:
-    """Harmonic numbers k of the lines k / duration inside the band (inclusive)."""
-    # tolerance: a band edge that is meant to sit on a line must not lose it to rounding
-    k1 = max(1, math.ceil(band[0] * duration * (1 - 1e-12)))
-    k2 = math.floor(band[1] * duration * (1 + 1e-12))
-    if k2 < k1 and duration * band[1] < 1:  # shorter than one period of the band's top: the duration's fault
-        raise HavSimError(
-            f"duration_s: {duration:g} s is shorter than one period of the band's upper edge {band[1]:g} Hz, "
-            f"so no frequency line k/duration_s lies in {band[0]:g}-{band[1]:g} Hz "
-            f"(allowed: at least {1 / band[1]:g} s)"
-        )
-    if k2 < k1:
-        raise HavSimError(
-            f"band_hz: no frequency line k/{duration:g} s in {band[0]:g}-{band[1]:g} Hz "
-            f"(allowed: a band wider than the line spacing {1 / duration:g} Hz)"
-        )
-    return np.arange(k1, k2 + 1)
-
-
-def _loglog(table: np.ndarray, f: np.ndarray) -> np.ndarray:
-    """Table interpolated log-log at ``f``; zero outside the table and on zero segments."""
-    tf, tg = table[:, 0], table[:, 1]
-    g = np.zeros(f.size)
-    inside = (f >= tf[0]) & (f <= tf[-1])
-    i = np.clip(np.searchsorted(tf, f[inside], side="right") - 1, 0, tf.size - 2)
-    g0, g1 = tg[i], tg[i + 1]
-    live = (g0 > 0) & (g1 > 0)  # a power law cannot reach zero: a zero end zeroes the segment
-    slope = np.zeros(i.size)
-    slope[live] = np.log(g1[live] / g0[live]) / np.log(tf[i + 1][live] / tf[i][live])
-    values = np.where(live, g0 * (f[inside] / tf[i]) ** slope, 0.0)
-    # a table point itself keeps its value even next to a zero segment
-    exact = np.isin(f[inside], tf)
-    values[exact] = tg[np.searchsorted(tf, f[inside][exact])]
-    g[inside] = values
-    return g
-
-
-def _gaussian_lines(
-    duration: float, band: tuple[float, float], level: Callable[[np.ndarray], np.ndarray], seed: int, field: str
-) -> tuple[np.ndarray, np.ndarray]:
-    """Frequencies and complex Gaussian phasors whose expected PSD is ``level(f)``."""
-    k = _grid_lines(duration, band)
-    f = k / duration
-    g = level(f)
-    keep = g > 0
-    if not np.any(keep):
-        raise HavSimError(
-            f"{field}: zero on every frequency line in {band[0]:g}-{band[1]:g} Hz (allowed: some G > 0 in band)"
-        )
-    f, g = f[keep], g[keep]
-    rng = np.random.default_rng(seed)
-    c = rng.standard_normal(f.size) + 1j * rng.standard_normal(f.size)  # E|c|^2 = 2
-    # E|X|^2 / 2 / df = G  with df = 1 / duration
-    return f, np.sqrt(g / duration) * c
 
 
 def random(
@@ -216,6 +127,12 @@ def random(
         ``kind = "random"``. Each line has an independent complex Gaussian phasor whose
         variance follows the PSD shape, so a(t) is Gaussian with the expected PSD shape;
         one realization scatters around it (chi-square, 2 degrees of freedom per line).
+
+    Raises
+    ------
+    HavSimError
+        A bad duration, band, seed or PSD table, not exactly one level target, a band
+        without a line k / duration_s, or a PSD that is zero on every line.
     """
     duration = _positive("duration_s", duration_s, "s")
     band = _band(band_hz)
@@ -256,6 +173,12 @@ def psd_table(
     -------
     Excitation
         ``kind = "psd_table"``.
+
+    Raises
+    ------
+    HavSimError
+        A bad duration, table or seed, two level targets, or a table that is zero on
+        every line k / duration_s.
     """
     duration = _positive("duration_s", duration_s, "s")
     t = _table(table, "table")
@@ -278,7 +201,23 @@ def psd_table(
 
 
 def schroeder_phases(n_lines: int) -> np.ndarray:
-    """Schroeder's low-crest-factor phases -pi k (k - 1) / K, k = 1..K, for flat amplitudes."""
+    """Schroeder's low-crest-factor phases -pi k (k - 1) / K, k = 1..K, for flat amplitudes.
+
+    Parameters
+    ----------
+    n_lines : int
+        Number of lines K.
+
+    Returns
+    -------
+    ndarray, shape (K,)
+        Phases, rad.
+
+    Examples
+    --------
+    >>> schroeder_phases(3).round(4).tolist()
+    [-0.0, -2.0944, -6.2832]
+    """
     k = np.arange(1, n_lines + 1)
     return -np.pi * k * (k - 1) / n_lines
 
@@ -314,6 +253,12 @@ def multisine(
     -------
     Excitation
         ``kind = "multisine"``, flat amplitudes, a(t) = sum A cos(w_k t + phi_k).
+
+    Raises
+    ------
+    HavSimError
+        A bad duration, band, resolution, phases or seed (required for random phases),
+        not exactly one level target, or a duration that is not a whole number of periods.
     """
     duration = _positive("duration_s", duration_s, "s")
     band = _band(band_hz)
@@ -324,13 +269,7 @@ def multisine(
         raise HavSimError("seed: required for phases='random' (allowed: an integer >= 0)")
     seed = None if seed is None else _seed(seed)
     target = _one_target(True, a_hw=a_hw, a_rms=a_rms)
-    period = 1.0 / resolution
-    periods = duration / period
-    if abs(periods - round(periods)) > INTEGER_PERIOD_RTOL * periods or round(periods) < 1:
-        raise HavSimError(
-            f"duration_s: {duration:g} s is {periods:.10g} periods of 1/resolution_hz = {period:g} s "
-            f"(allowed: an integer number of periods)"
-        )
+    period = _multisine_period(duration, resolution)
     f = _grid_lines(period, band) * resolution
     if phases == "schroeder":
         phi = schroeder_phases(f.size)
@@ -347,6 +286,18 @@ def multisine(
         **_target_description(target),
     }
     return Excitation("multisine", f, x, period, duration, description)
+
+
+def _multisine_period(duration: float, resolution: float) -> float:
+    """The period 1 / resolution, s, of which the duration must be a whole number."""
+    period = 1.0 / resolution
+    periods = duration / period
+    if abs(periods - round(periods)) > INTEGER_PERIOD_RTOL * periods or round(periods) < 1:
+        raise HavSimError(
+            f"duration_s: {duration:g} s is {periods:.10g} periods of 1/resolution_hz = {period:g} s "
+            f"(allowed: an integer number of periods)"
+        )
+    return period
 
 
 # --------------------------------------------------------------------------- sine
@@ -377,6 +328,11 @@ def sine(
     Excitation
         ``kind = "sine"``, one phasor X = -j A, no period (direct summation). The motion
         is the steady state: z = -a / w^2, v = -(A / w) cos(w t).
+
+    Raises
+    ------
+    HavSimError
+        A bad duration or frequency, or not exactly one level target.
     """
     duration = _positive("duration_s", duration_s, "s")
     f = _positive("frequency_hz", frequency_hz, "Hz")
@@ -398,18 +354,6 @@ def sine(
 
 
 # --------------------------------------------------------------------------- sweep
-
-
-def _raised_cosine_fade(t: np.ndarray, total: float, fade: float) -> np.ndarray:
-    """Window rising 0 -> 1 over ``fade`` at the start and falling back over the end."""
-    w = np.ones(t.size)
-    if fade > 0:
-        head, tail = t < fade, t > total - fade
-        w[head] = 0.5 * (1.0 - np.cos(np.pi * t[head] / fade))
-        w[tail] = 0.5 * (1.0 - np.cos(np.pi * (total - t[tail]) / fade))
-    return w
-
-
 def sweep(
     duration_s: float,
     band_hz: tuple[float, float],
@@ -445,6 +389,12 @@ def sweep(
     Excitation
         ``kind = "sweep"``: the real-FFT phasors of the sampled sweep over the whole
         duration, DC and components above 0.45 sample_rate_hz dropped.
+
+    Raises
+    ------
+    HavSimError
+        A bad duration, band or fade, not exactly one level target, or a sample rate
+        below f2 / 0.45.
     """
     duration = _positive("duration_s", duration_s, "s")
     f1, f2 = _band(band_hz)
@@ -457,16 +407,7 @@ def sweep(
         raise HavSimError(
             f"sample_rate_hz: {fs:g} Hz (allowed: >= f2 / {SWEEP_KEEP_FRACTION} = {f2 / SWEEP_KEEP_FRACTION:g} Hz)"
         )
-    # a whole number of samples per period keeps the FFT lines at k / duration
-    n = max(MIN_RECORD_SAMPLES, round(duration * fs))
-    fs = n / duration
-    t = np.arange(n) / fs
-    rate = duration / math.log(f2 / f1)
-    signal = _raised_cosine_fade(t, duration, fade) * np.sin(2 * np.pi * f1 * rate * np.expm1(t / rate))
-    spectrum = np.fft.rfft(signal)
-    k = np.arange(spectrum.size)
-    keep = (k > 0) & (k < n / 2) & (k / duration <= SWEEP_KEEP_FRACTION * fs)
-    f, x = k[keep] / duration, 2.0 * spectrum[keep] / n
+    f, x, fs = _sweep_lines(duration, f1, f2, fade, fs)
     if target[0] == "amplitude":
         x = x * target[1]
     else:
@@ -483,9 +424,21 @@ def sweep(
     return Excitation("sweep", f, x, duration, duration, description)
 
 
+def _sweep_lines(duration: float, f1: float, f2: float, fade: float, fs: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """Lines of the unit-amplitude sweep sampled over one period, and the sample rate used."""
+    # a whole number of samples per period keeps the FFT lines at k / duration
+    n = max(MIN_RECORD_SAMPLES, round(duration * fs))
+    fs = n / duration
+    t = np.arange(n) / fs
+    rate = duration / math.log(f2 / f1)
+    signal = _raised_cosine_fade(t, duration, fade) * np.sin(2 * np.pi * f1 * rate * np.expm1(t / rate))
+    spectrum = np.fft.rfft(signal)
+    k = np.arange(spectrum.size)
+    keep = (k > 0) & (k < n / 2) & (k / duration <= SWEEP_KEEP_FRACTION * fs)
+    return k[keep] / duration, 2.0 * spectrum[keep] / n, fs
+
+
 # --------------------------------------------------------------------------- records
-
-
 def from_samples(
     samples: Any,
     sample_rate_hz: float,
@@ -522,17 +475,15 @@ def from_samples(
     Returns
     -------
     Excitation
+        ``kind`` as given; period and duration n / sample_rate_hz.
+
+    Raises
+    ------
+    HavSimError
+        Samples that are not a finite 1-D array of at least 16 numbers, a bad rate, band,
+        taper, kind or description, or a band with no line below the Nyquist frequency.
     """
-    try:
-        x = np.asarray(samples, dtype=float)
-    except (TypeError, ValueError):
-        raise HavSimError("samples: non-numeric data (allowed: a 1-D array of numbers, m/s^2)") from None
-    if x.ndim != 1 or x.size < MIN_RECORD_SAMPLES:
-        raise HavSimError(
-            f"samples: got shape {x.shape} (allowed: a 1-D array of at least {MIN_RECORD_SAMPLES} samples)"
-        )
-    if not np.all(np.isfinite(x)):
-        raise HavSimError("samples: non-finite values (allowed: finite numbers, m/s^2)")
+    x = _samples(samples)
     fs = _positive("sample_rate_hz", sample_rate_hz, "Hz")
     band = None if band_hz is None else _band(band_hz)
     taper = _nonnegative("taper_s", taper_s, "s")
@@ -544,7 +495,38 @@ def from_samples(
     duration = n / fs
     if taper > duration / 2:
         raise HavSimError(f"taper_s: {taper:g} s (allowed: 0 <= taper_s <= duration / 2 = {duration / 2:g} s)")
-    y = _tapered(x - x.mean(), fs, taper)
+    f, phasors = _record_lines(_tapered(x - x.mean(), fs, taper), fs, band)
+    info = {
+        "kind": kind,
+        "sample_rate_hz": fs,
+        "n_samples": n,
+        "duration_s": duration,
+        "taper_s": taper,
+        "band_hz": band,
+        **(description or {}),
+    }
+    return Excitation(kind, f, phasors, duration, duration, info)
+
+
+def _samples(samples: Any) -> np.ndarray:
+    """The samples as a finite 1-D float array of at least :data:`MIN_RECORD_SAMPLES`."""
+    try:
+        x = np.asarray(samples, dtype=float)
+    except (TypeError, ValueError):
+        raise HavSimError("samples: non-numeric data (allowed: a 1-D array of numbers, m/s^2)") from None
+    if x.ndim != 1 or x.size < MIN_RECORD_SAMPLES:
+        raise HavSimError(
+            f"samples: got shape {x.shape} (allowed: a 1-D array of at least {MIN_RECORD_SAMPLES} samples)"
+        )
+    if not np.all(np.isfinite(x)):
+        raise HavSimError("samples: non-finite values (allowed: finite numbers, m/s^2)")
+    return x
+
+
+def _record_lines(y: np.ndarray, fs: float, band: tuple[float, float] | None) -> tuple[np.ndarray, np.ndarray]:
+    """Lines of one period of ``y`` below Nyquist (and inside ``band``): frequencies and phasors."""
+    n = y.size
+    duration = n / fs
     spectrum = np.fft.rfft(y)
     k = np.arange(spectrum.size)
     keep = (k > 0) & (k < n / 2)
@@ -556,139 +538,7 @@ def from_samples(
                 f"band_hz: no line k/{duration:g} s in {band[0]:g}-{band[1]:g} Hz below the Nyquist frequency "
                 f"{fs / 2:g} Hz (allowed: a band that overlaps 0-{fs / 2:g} Hz)"
             )
-    info = {
-        "kind": kind,
-        "sample_rate_hz": fs,
-        "n_samples": n,
-        "duration_s": duration,
-        "taper_s": taper,
-        "band_hz": band,
-        **(description or {}),
-    }
-    return Excitation(kind, k[keep] / duration, 2.0 * spectrum[keep] / n, duration, duration, info)
-
-
-def _tapered(x: np.ndarray, fs: float, taper: float) -> np.ndarray:
-    """Raised-cosine end tapers whose leftover DC is taken out within the tapers."""
-    n = x.size
-    t = np.arange(n) / fs
-    w = _raised_cosine_fade(t, n / fs, taper)
-    y = w * x
-    # sin^2 bump = 4 w (1 - w): zero outside the tapers and smooth at their edges, so
-    # subtracting it zeroes the mean without shifting the record's middle
-    bump = 4.0 * w * (1.0 - w)
-    if bump.sum() > 0:
-        y -= bump * (y.sum() / bump.sum())
-    return y
-
-
-def _read_csv(path: Path, channel: Any) -> tuple[np.ndarray, float, str]:
-    """Samples, sample rate and column name of a CSV with a time column first."""
-    if channel is not None and not isinstance(channel, str):
-        raise HavSimError(f"channel: got {_show(channel)} for a CSV file (allowed: a column name)")
-    try:
-        with path.open(newline="") as fh:
-            rows = [r for r in csv.reader(fh) if r and any(c.strip() for c in r)]
-    except (OSError, UnicodeDecodeError, csv.Error) as exc:
-        reason = " ".join(str(exc).replace(str(path), path.name).split())
-        raise HavSimError(f"path: cannot read {path.name}: {reason} (allowed: a UTF-8 CSV file)") from None
-    if not rows:
-        raise HavSimError(f"path: {path.name} is empty (allowed: a header row, then time and acceleration columns)")
-    header = [h.strip() for h in rows[0]]
-    if all(_parses_as_number(h) for h in header):
-        raise HavSimError(f"path: first row of {path.name} is data (allowed: a header row of column names first)")
-    if len(header) < 2:
-        raise HavSimError(f"path: {path.name} has {len(header)} column (allowed: time, then acceleration columns)")
-    name = header[1] if channel is None else channel
-    if name not in header[1:]:
-        raise HavSimError(f"channel: no column {name!r} in {path.name} (allowed: {', '.join(header[1:])})")
-    j = header.index(name, 1)
-    time = _csv_column(rows[1:], 0, header[0], path)
-    data = _csv_column(rows[1:], j, name, path)
-    if time.size < MIN_RECORD_SAMPLES:
-        raise HavSimError(f"path: {path.name} has {time.size} samples (allowed: at least {MIN_RECORD_SAMPLES})")
-    step = (time[-1] - time[0]) / (time.size - 1)
-    if not step > 0 or np.max(np.abs(np.diff(time) - step)) > UNIFORM_TIME_RTOL * step:
-        raise HavSimError(
-            f"path: time column {header[0]!r} of {path.name} is not uniform "
-            f"(allowed: increasing, equal steps to {UNIFORM_TIME_RTOL:g} relative)"
-        )
-    return data, 1.0 / step, name
-
-
-def _parses_as_number(text: str) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
-
-
-def _csv_column(rows: list[list[str]], j: int, name: str, path: Path) -> np.ndarray:
-    values = np.empty(len(rows))
-    for i, row in enumerate(rows):
-        try:
-            values[i] = float(row[j])
-        except (IndexError, ValueError):
-            cell = row[j] if j < len(row) else "(missing)"
-            raise HavSimError(
-                f"path: non-numeric value {_show(cell)} in column {name!r}, data row {i + 1} of {path.name} "
-                f"(allowed: numbers)"
-            ) from None
-    if not np.all(np.isfinite(values)):
-        raise HavSimError(f"path: non-finite values in column {name!r} of {path.name} (allowed: finite numbers)")
-    return values
-
-
-def _read_wav(path: Path, channel: Any) -> tuple[np.ndarray, float, int]:
-    import soundfile
-
-    try:
-        data, fs = soundfile.read(str(path), dtype="float64", always_2d=True)
-    except Exception as exc:  # soundfile raises several types for unreadable files
-        reason = " ".join(str(exc).replace(str(path), path.name).split())
-        raise HavSimError(f"path: cannot read {path.name}: {reason} (allowed: a WAV file soundfile can read)") from None
-    n_channels = data.shape[1]
-    if channel is None and n_channels > 1:
-        raise HavSimError(f"channel: {path.name} has {n_channels} channels (allowed: an index 0..{n_channels - 1})")
-    index = 0 if channel is None else channel
-    if not isinstance(index, (int, np.integer)) or isinstance(index, bool) or not 0 <= index < n_channels:
-        raise HavSimError(f"channel: got {_show(channel)} for {path.name} (allowed: an index 0..{n_channels - 1})")
-    return data[:, int(index)], float(fs), int(index)
-
-
-def _read_tdms(path: Path, channel: Any) -> tuple[np.ndarray, float | None, str]:
-    from nptdms import TdmsFile
-
-    try:
-        tdms = TdmsFile.read(str(path))
-        names = {f"{g.name}/{c.name}": c for g in tdms.groups() for c in g.channels()}
-    except Exception as exc:  # npTDMS raises several types for unreadable files
-        reason = " ".join(str(exc).replace(str(path), path.name).split())
-        raise HavSimError(f"path: cannot read {path.name}: {reason} (allowed: a TDMS file npTDMS can read)") from None
-    if not names:
-        raise HavSimError(f"path: {path.name} holds no channels (allowed: a TDMS file with a numeric channel)")
-    listed = ", ".join(list(names)[:10]) + (", ..." if len(names) > 10 else "")
-    if channel is None:
-        if len(names) != 1:
-            raise HavSimError(f"channel: {path.name} has {len(names)} channels (allowed: one of {listed})")
-        channel = next(iter(names))
-    if not isinstance(channel, str) or channel not in names:
-        raise HavSimError(f"channel: got {_show(channel)} for {path.name} (allowed: 'group/channel', one of {listed})")
-    ch = names[channel]
-    try:
-        data = np.asarray(ch[:], dtype=float)
-    except (TypeError, ValueError):
-        raise HavSimError(f"path: channel {channel!r} of {path.name} is not numeric (allowed: numbers)") from None
-    if not np.all(np.isfinite(data)):
-        raise HavSimError(f"path: non-finite values in channel {channel!r} of {path.name} (allowed: finite numbers)")
-    increment = ch.properties.get("wf_increment")
-    fs = None
-    if increment is not None:
-        if not _is_real(increment) or not float(increment) > 0:
-            raise HavSimError(f"path: wf_increment {_show(increment)} of {channel!r} (allowed: a time step > 0 s)")
-        fs = 1.0 / float(increment)
-    return data, fs, channel
+    return k[keep] / duration, 2.0 * spectrum[keep] / n
 
 
 def from_record(
@@ -728,6 +578,12 @@ def from_record(
     Excitation
         ``kind = "record"``, via :func:`from_samples` with end tapers of 0.05 s (a quarter
         of the record if that is shorter).
+
+    Raises
+    ------
+    HavSimError
+        A missing, unreadable or unknown file type, a bad channel, scale, rate, band or
+        target, a sample rate that disagrees with the file's, or too few samples.
     """
     path = _record_path(path)
     suffix = path.suffix.lower()
@@ -748,25 +604,21 @@ def from_record(
     return dataclasses.replace(exc, phasors=_scaled_to_target(exc.phasors, exc.frequencies_hz, target))
 
 
-def _record_path(path: Any) -> Path:
-    if not isinstance(path, (str, Path)):
-        raise HavSimError(f"path: got {_show(path)} (allowed: a file path, {', '.join(RECORD_SUFFIXES)})")
-    path = Path(path)
-    suffix = path.suffix.lower()
-    if suffix not in RECORD_SUFFIXES:
-        raise HavSimError(
-            f"path: unknown file type {path.suffix or '(none)'!r} (allowed: {', '.join(RECORD_SUFFIXES)})"
-        )
-    if not path.is_file():
-        raise HavSimError(f"path: no such file {str(path)!r} (allowed: an existing {suffix} file)")
-    return path
-
-
 def record_channels(path: str | Path) -> list[str | int]:
     """The acceleration channels a record file holds, as :func:`from_record` names them.
 
     CSV: the column names after the time column; WAV: the channel indices; TDMS:
     ``"group/channel"``. Only the header (CSV) or the file's metadata is read.
+
+    Parameters
+    ----------
+    path : str or Path
+        A ``.csv``, ``.wav`` or ``.tdms`` file.
+
+    Returns
+    -------
+    list of str or int
+        The channel names (CSV, TDMS) or indices (WAV).
 
     Raises
     ------
@@ -790,16 +642,6 @@ def record_channels(path: str | Path) -> list[str | int]:
     except Exception as exc:  # csv, soundfile and npTDMS raise several types for unreadable files
         reason = " ".join(str(exc).replace(str(path), path.name).split())
         raise HavSimError(f"path: cannot read {path.name}: {reason} (allowed: a readable {suffix} file)") from None
-
-
-def _record_rate(file_rate: float | None, given: float | None, path: Path) -> float:
-    if file_rate is None and given is None:
-        raise HavSimError(f"sample_rate_hz: {path.name} gives no sample rate (allowed: a rate > 0 Hz)")
-    if file_rate is not None and given is not None and abs(given - file_rate) > UNIFORM_TIME_RTOL * file_rate:
-        raise HavSimError(
-            f"sample_rate_hz: got {given:g} Hz but {path.name} says {file_rate:.10g} Hz (allowed: omit it or agree)"
-        )
-    return file_rate if file_rate is not None else given
 
 
 # --------------------------------------------------------------------------- configuration

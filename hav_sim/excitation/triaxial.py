@@ -6,7 +6,7 @@ vector sums: a_rms,total = sqrt(sum a_rms,i^2) and the ISO 5349-1 vibration tota
 a_hv = sqrt(a_hwx^2 + a_hwy^2 + a_hwz^2). :func:`hav_sim.engine.simulate.run` drives each of a
 tri-axial assembly's handle slides with its axis's excitation.
 
-A scenario's ``[excitation]`` for a tri-axial model (README, "Tri-axial runs") is either
+A scenario's ``[excitation]`` for a tri-axial model (docs/explanation/triaxial.md) is either
 
 * one table per axis, ``[excitation.x]``, ``[excitation.y]``, ``[excitation.z]``, each
   any single-axis excitation (random, psd_table, multisine, sine, sweep, record, tool
@@ -32,6 +32,8 @@ import numpy as np
 from hav_sim import excitation, validate
 from hav_sim.errors import HavSimError
 from hav_sim.excitation.phasors import Excitation, jsonable
+
+__all__ = ["AXES", "RECORD_KEYS", "TriaxialExcitation", "axis_seed", "from_config"]
 
 AXES = ("x", "y", "z")
 #: Keys of a three-channel record table.
@@ -90,7 +92,23 @@ class TriaxialExcitation:
         return vibration_total_value(*(self.axes[a].a_hw for a in AXES))
 
     def scaled_to_a_hv(self, a_hv: float) -> TriaxialExcitation:
-        """Every axis scaled by one factor so that the vector total is ``a_hv`` (m/s^2)."""
+        """Every axis scaled by one factor so that the vector total is ``a_hv`` (m/s^2).
+
+        Parameters
+        ----------
+        a_hv : float
+            Target vibration total value, m/s^2.
+
+        Returns
+        -------
+        TriaxialExcitation
+            The scaled axes; the axes keep their ratios.
+
+        Raises
+        ------
+        HavSimError
+            A bad or out-of-range target, or an excitation whose a_hv is 0.
+        """
         target = validate.positive("a_hv", a_hv, "m/s^2", validate.MAX_A_HV_M_S2)
         if self.a_hv == 0.0:
             raise HavSimError("a_hv: cannot scale an excitation whose a_hv is 0 (allowed: content in the W_h band)")
@@ -100,7 +118,14 @@ class TriaxialExcitation:
         )
 
     def summary(self) -> dict:
-        """JSON-serializable per-axis levels, vector sums and provenance."""
+        """JSON-serializable per-axis levels, vector sums and provenance.
+
+        Returns
+        -------
+        dict
+            ``kind`` (``"triaxial"``), ``a_rms_m_s2``, ``a_hv_m_s2``, ``band_hz``, the
+            per-axis summaries under ``axes`` and ``description``.
+        """
         f = self.frequencies_hz
         return {
             "kind": "triaxial",
@@ -114,6 +139,23 @@ class TriaxialExcitation:
 
 def axis_seed(seed: int, axis: str) -> int:
     """The seed of one axis's excitation, derived from the run's seed (independent per axis).
+
+    Parameters
+    ----------
+    seed : int
+        The run's seed, >= 0.
+    axis : str
+        ``"x"``, ``"y"`` or ``"z"``.
+
+    Returns
+    -------
+    int
+        A seed drawn from ``numpy.random.SeedSequence([seed, axis index])``.
+
+    Raises
+    ------
+    HavSimError
+        For a bad seed.
 
     Examples
     --------
@@ -138,6 +180,11 @@ def from_config(cfg: Any, duration_s: float, seed: int, folder: Path | None = No
         The run's seed.
     folder : Path, optional
         Relative record paths are taken from here (the scenario's folder).
+
+    Returns
+    -------
+    TriaxialExcitation
+        One excitation per axis, scaled to ``a_hv`` when the table gives it.
 
     Raises
     ------

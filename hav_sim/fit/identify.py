@@ -22,9 +22,6 @@ optimizer stopped and whether the fit is usable (:class:`FitResult`).
 
 from __future__ import annotations
 
-import csv
-import dataclasses
-import io
 import math
 import warnings
 from dataclasses import dataclass, field
@@ -35,57 +32,31 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from hav_sim import validate
-from hav_sim.frequency import biodynamics
 from hav_sim.io import outputs
 from hav_sim.model import annotations, assembly, linear, modal, params, registry
 from hav_sim.errors import HavSimError, HavSimWarning
+from hav_sim.fit._evaluator import _Evaluator
+from hav_sim.fit._response_targets import MAX_TARGET_BYTES, Targets, read_targets
+
+__all__ = [
+    "VARIANTS",
+    "Targets",
+    "MAX_TARGET_BYTES",
+    "read_targets",
+    "FitResult",
+    "USABLE_RMS",
+    "DEFAULT_ETA",
+    "AT_BOUND_RTOL",
+    "default_bounds",
+    "check_options",
+    "characteristic_option",
+    "fit",
+    "write_parameter_file",
+    "fitted_responses",
+    "fitted_modes",
+]
 
 VARIANTS = ("combined", "dpmi", "transmissibility")
-
-
-@dataclass
-class Targets:
-    """Target responses at N frequencies: magnitude and optional phase (deg) per response."""
-
-    frequency_hz: np.ndarray
-    magnitude: dict[str, np.ndarray]
-    phase_deg: dict[str, np.ndarray] = field(default_factory=dict)
-    source: str = ""
-
-
-def _check(t: Targets, where: str) -> Targets:
-    f = t.frequency_hz
-    if f.size > validate.MAX_TARGET_ROWS:
-        raise validate.fail(f"{where}: frequencies", f"{f.size} rows", f"at most {validate.MAX_TARGET_ROWS}")
-    if f.size < 3 or not np.all(np.isfinite(f)) or np.any(np.diff(f) <= 0) or f[0] <= 0:
-        raise HavSimError(f"{where}: frequencies must be positive, finite and strictly increasing")
-    for kind, table in (("magnitude", t.magnitude), ("phase", t.phase_deg)):
-        for k, v in table.items():
-            if v.shape != f.shape or not np.all(np.isfinite(v)):
-                raise HavSimError(f"{where}: {k} {kind} has NaN, infinite or missing values")
-    for k, v in t.magnitude.items():
-        if np.any(v <= 0):
-            # the fit compares log magnitudes: zero or negative would be log of nothing
-            raise HavSimError(f"{where}: {k}_magnitude has a value {float(v[v <= 0][0]):g} (allowed: magnitudes > 0)")
-    if "dpmi" not in t.magnitude and not any(k != "dpmi" for k in t.magnitude):
-        raise HavSimError(f"{where}: no target responses (columns like dpmi_magnitude, wrist_z_magnitude)")
-    return t
-
-
-MAX_TARGET_BYTES = 64 * 2**20
-
-
-def _check_columns(header: list[str], where: str) -> None:
-    """Each column once, and every phase column with its magnitude (neither is dropped silently)."""
-    twice = sorted({h for h in header if header.count(h) > 1})
-    if twice:
-        raise HavSimError(f"{where}: column {twice[0]!r} appears {header.count(twice[0])} times (allowed: once)")
-    for h in header:
-        if h.endswith("_phase_deg") and h[: -len("_phase_deg")] + "_magnitude" not in header:
-            raise HavSimError(
-                f"{where}: column {h!r} has no {h[: -len('_phase_deg')]}_magnitude column "
-                "(allowed: a phase only with its magnitude)"
-            )
 
 
 def _check_weights(weights: dict[str, float], keys: list[str]) -> dict[str, float]:
@@ -98,206 +69,24 @@ def _check_weights(weights: dict[str, float], keys: list[str]) -> dict[str, floa
     return weights
 
 
-def read_targets(path: str | Path) -> Targets:
-    """Read targets from CSV (the ``hav-sim frf --csv`` layout) or UFF58 (pyuff).
-
-    CSV: a ``frequency_hz`` column and ``<response>_magnitude`` columns, optionally
-    ``<response>_phase_deg``; responses are ``dpmi`` and transmissibilities such as
-    ``wrist_z``. UFF: type-58 function records whose ``id1`` names the response; the
-    complex data gives magnitude and phase.
-
-    Raises
-    ------
-    HavSimError
-        On a missing file, missing columns, NaN values, non-increasing frequencies or a
-        UFF file without type-58 records.
-    """
-    path = Path(path)
-    if not path.is_file():
-        raise HavSimError(f"targets: {path} does not exist")
-    if path.suffix.lower() == ".csv":
-        text = validate.read_text(path, "targets", MAX_TARGET_BYTES)
-        # count before parsing: 64 MiB of short rows would be millions of Python floats
-        lines = text.count("\n")
-        if lines > validate.MAX_TARGET_ROWS + 1:
-            raise validate.fail(f"targets {path.name}", f"{lines} lines", f"at most {validate.MAX_TARGET_ROWS} rows")
-        rows = list(csv.reader(io.StringIO(text, newline="")))
-        if len(rows) < 2 or "frequency_hz" not in rows[0]:
-            raise HavSimError(f"targets {path.name}: missing column frequency_hz (and <response>_magnitude columns)")
-        header = rows[0]
-        _check_columns(header, f"targets {path.name}")
-        try:
-            data = np.array([[float(x) for x in r] for r in rows[1:] if r], dtype=float)
-        except ValueError:
-            raise HavSimError(f"targets {path.name}: non-numeric value in the table") from None
-        if data.shape[1] != len(header):
-            raise HavSimError(f"targets {path.name}: rows and header have different numbers of columns")
-        col = {h: data[:, i] for i, h in enumerate(header)}
-        mags = {h[: -len("_magnitude")]: v for h, v in col.items() if h.endswith("_magnitude")}
-        phases = {h[: -len("_phase_deg")]: v for h, v in col.items() if h.endswith("_phase_deg")}
-        keep = {k: v for k, v in mags.items() if k == "dpmi" or k.endswith(("_z", "_y"))}
-        return _check(
-            Targets(col["frequency_hz"], keep, {k: v for k, v in phases.items() if k in keep}, str(path)),
-            f"targets {path.name}",
-        )
-    if path.suffix.lower() in (".uff", ".unv"):
-        import pyuff
-
-        try:
-            sets = pyuff.UFF(str(path)).read_sets()
-        except Exception as exc:  # pyuff raises many types on a bad file
-            raise HavSimError(f"targets {path.name}: cannot read UFF ({type(exc).__name__})") from None
-        sets = [sets] if isinstance(sets, dict) else sets
-        frf = [s for s in sets if s.get("type") == 58]
-        if not frf:
-            raise HavSimError(
-                f"targets {path.name}: no type-58 (function) records; found types "
-                f"{sorted({s.get('type') for s in sets})}"
-            )
-        f = np.asarray(frf[0]["x"], dtype=float)
-        mags, phases = {}, {}
-        for s in frf:
-            if np.asarray(s["x"]).shape != f.shape or not np.allclose(s["x"], f):
-                raise HavSimError(f"targets {path.name}: records have different frequency axes")
-            name = str(s.get("id1", "")).strip()
-            z = np.asarray(s["data"], dtype=complex)
-            mags[name], phases[name] = np.abs(z), np.degrees(np.angle(z))
-        return _check(Targets(f, mags, phases, str(path)), f"targets {path.name}")
-    raise HavSimError(f"targets: unknown file type {path.suffix!r}; allowed: .csv, .uff, .unv")
-
-
-class _Evaluator:
-    """Writes parameter values into one compiled model, in place, and returns its responses.
-
-    The model is compiled once. Each trial writes the values into its fields (masses with
-    their inertias, tendon stiffness and damping), lets MuJoCo recompute its derived
-    constants and reads M, C and K back with ``mjd_inverseFD``, so the MJCF and the
-    parameter files stay the only source of the physics. What the parameters cannot
-    change (fixed geometry: the output sites' Jacobians) is read once.
-    """
-
-    def __init__(
-        self, asm: assembly.Assembly, ann: annotations.Annotations, targets: Targets, keys: set[str] | None = None
-    ):
-        m = linear.derivative_copy(asm.model)
-        self.asm, self.targets, self.keys = dataclasses.replace(asm, model=m), targets, keys
-        self._data = mujoco.MjData(m)
-        # field -> (indices into it, the symbol written there)
-        self._writes: dict[str, tuple[list[int], list[str]]] = {
-            "body": ([], []),
-            "stiffness": ([], []),
-            "damping": ([], []),
-        }
-        for s in ann.params:
-            for t in ann.params[s]:
-                obj = mujoco.mjtObj.mjOBJ_BODY if t.kind == "body" else mujoco.mjtObj.mjOBJ_TENDON
-                idx, syms = self._writes["body" if t.kind == "body" else t.attribute]
-                idx.append(mujoco.mj_name2id(m, obj, t.name)), syms.append(s)
-        bodies = self._writes["body"][0]
-        self._shape = m.body_inertia[bodies] / m.body_mass[bodies, None]
-        lin = linear.linearize(m, asm.driven)
-        self._layout = (lin.dof_names, lin.driven, lin.free)
-        axes = asm.annotations.axes
-        self._rows = {
-            name: linear.site_jacobian(m, site, axes[axis])
-            for name, (site, axis) in asm.annotations.outputs.items()
-            if axis in axes
-        }
-        self.lin = lin
-        self._reaction_is_dpmi = self._reaction_matches()
-
-    def _reaction_matches(self) -> bool:
-        # The drive's reaction equals the contacts' force (one solve instead of a sum over
-        # tendons) when the handle itself carries no mass; check it on this model.
-        if not self.asm.annotations.contacts:
-            return False
-        f = self.targets.frequency_hz
-        r = biodynamics.Response(f, linear.base_motion_response(self.lin, f), self.lin)
-        v = 1j * r.omega * biodynamics.grip_motion(self.asm, r)
-        return bool(np.allclose(linear.driven_force(self.lin, f, r.q) / v, biodynamics.dpmi(self.asm, r), rtol=1e-9))
-
-    def set(self, values: dict[str, float]) -> None:
-        m = self.asm.model
-        (bodies, masses), (ks, k_syms), (cs, c_syms) = self._writes.values()
-        mass = np.array([values[s] for s in masses])
-        m.body_mass[bodies] = mass
-        m.body_inertia[bodies] = self._shape * mass[:, None]  # fixed geometry: inertia scales with mass
-        m.tendon_stiffness[ks] = [values[s] for s in k_syms]
-        m.tendon_damping[cs] = [values[s] for s in c_syms]
-        # MuJoCo caches mass-dependent constants (e.g. the diagonal inertia of simple
-        # bodies); recompute them, or a mass written here would not reach M.
-        mujoco.mj_setConst(m, self._data)
-        self.lin = linear.LinearModel(*linear.matrices_in_place(m, self._data), *self._layout)
-
-    def responses(self, values: dict[str, float]) -> dict[str, np.ndarray]:
-        """DPMI and transmissibilities (those in ``keys``, or all) for ``values``."""
-        self.set(values)
-        f = self.targets.frequency_hz
-        r = biodynamics.Response(f, linear.base_motion_response(self.lin, f), self.lin)
-        self.last = r
-        want = self.keys
-        out = {}
-        g = biodynamics.grip_motion(self.asm, r)
-        if self.asm.annotations.contacts and (want is None or "dpmi" in want):
-            out["dpmi"] = (
-                linear.driven_force(self.lin, f, r.q) / (1j * r.omega * g)
-                if self._reaction_is_dpmi
-                else biodynamics.dpmi(self.asm, r)
-            )
-        out.update({k: (r.q @ row) / g for k, row in self._rows.items() if want is None or k in want})
-        return out
-
-    @property
-    def analytic(self) -> bool:
-        """Whether :meth:`derivatives` applies: the handle is the driven coordinate (its
-        motion is the unit reference) and the drive's reaction is the DPMI."""
-        return self._reaction_is_dpmi and self.asm.driven == self.asm.annotations.grip_joint
-
-    def sensitivities(self, values: dict[str, float], symbols: list[str]) -> np.ndarray:
-        """dM, dC, dK per unit of each symbol, shape (3, n_symbols, nv, nv).
-
-        Masses (with their inertias), stiffnesses and dampings enter M, C and K linearly, so
-        a difference over any step is exact; the compiled model computes it.
-        """
-        self.set(values)
-        ref = np.stack([self.lin.M, self.lin.C, self.lin.K])
-        out = np.empty((3, len(symbols)) + ref.shape[1:])
-        for j, s in enumerate(symbols):
-            self.set(dict(values, **{s: 2.0 * values[s]}))
-            out[:, j] = (np.stack([self.lin.M, self.lin.C, self.lin.K]) - ref) / values[s]
-        self.set(values)
-        return out
-
-    def derivatives(self, dmck: np.ndarray) -> dict[str, np.ndarray]:
-        """d(response)/d(parameter) at the last :meth:`responses` call, shape (n_freq, n_symbols).
-
-        From D(w) q = 0 on the free rows with the handle's q fixed at 1:
-        dq_f = -D_ff^-1 (dD q)_f, and the outputs are linear in q.
-        """
-        r, lin = self.last, self.lin
-        w = r.omega[:, None, None, None]
-        dD = dmck[2][None] - w**2 * dmck[0][None] + 1j * w * dmck[1][None]  # (nf, P, nv, nv)
-        dDq = np.einsum("kpij,kj->kip", dD, r.q)  # (nf, nv, P)
-        f, b = lin.free, lin.driven
-        D = lin.K[None] - r.omega[:, None, None] ** 2 * lin.M[None] + 1j * r.omega[:, None, None] * lin.C[None]
-        dq = np.zeros_like(dDq)
-        dq[:, f] = np.linalg.solve(D[:, f][:, :, f], -dDq[:, f])
-        out = {}
-        if "dpmi" in (self.keys or ("dpmi",)) and self.asm.annotations.contacts:
-            dF = dDq[:, b] + np.einsum("kj,kjp->kp", D[:, b], dq)
-            out["dpmi"] = dF / (1j * r.omega[:, None])
-        for k, row in self._rows.items():
-            if self.keys is None or k in self.keys:
-                out[k] = np.einsum("j,kjp->kp", row, dq)
-        return out
-
-
 @dataclass
 class FitResult:
     """The best of the starts: values, cost, errors and how the optimizer ended.
 
     Attributes
     ----------
+    values : dict
+        Symbol -> fitted value, SI (the fixed ones at their start values).
+    cost : float
+        Half the sum of squared residuals (``least_squares``'s cost).
+    rms_error : dict
+        Target response -> rms relative magnitude error.
+    variant : str
+        The fitted variant.
+    starts : int
+        Number of starts.
+    success : bool
+        ``least_squares``'s success flag for the best start.
     status, message : int, str
         scipy's ``least_squares`` status (0: evaluation cap reached; 1-4: a tolerance met)
         and its reason, for the best start.
@@ -368,6 +157,20 @@ def default_bounds(model: str, start: params.ParameterSet | None = None, eta: fl
 
     Segment masses: Eq. 4.24, (1 -+ eta) x Table 4.1; every other parameter: three
     decades either side of the start (default: the model's default parameter set).
+
+    Parameters
+    ----------
+    model : str
+        A hand-arm model of the registry.
+    start : hav_sim.model.params.ParameterSet, optional
+        The start values; default the model's default set.
+    eta : float
+        Eq. 4.24's relative mass limit.
+
+    Returns
+    -------
+    dict
+        Symbol -> (lower, upper), SI.
     """
     path = registry.model_file(model)
     ann = annotations.parse(mujoco.MjSpec.from_file(str(path)))
@@ -407,13 +210,48 @@ def _warn_bounds(at_bound: list[dict], start_outside: list[dict], eta: float) ->
 
 
 def check_options(starts: int, seed: int) -> None:
-    """``starts`` in 1..:data:`validate.MAX_FIT_STARTS` and ``seed`` >= 0, before anything runs."""
+    """``starts`` in 1..:data:`validate.MAX_FIT_STARTS` and ``seed`` >= 0, before anything runs.
+
+    Parameters
+    ----------
+    starts : int
+        Number of starts.
+    seed : int
+        Seed of the perturbed starts.
+
+    Raises
+    ------
+    HavSimError
+        ``--starts: ...`` or ``--seed: ...`` for a value out of range.
+    """
     validate.count("--starts", starts, 1, validate.MAX_FIT_STARTS)
     validate.count("--seed", seed, 0)
 
 
 def characteristic_option(text: str | None) -> tuple[float, ...]:
-    """``--characteristic HZ,...``: distinct positive frequencies (see :func:`validate.frequencies`)."""
+    """``--characteristic HZ,...``: distinct positive frequencies (see :func:`validate.frequencies`).
+
+    Parameters
+    ----------
+    text : str or None
+        Comma-separated frequencies in Hz; None or empty: none.
+
+    Returns
+    -------
+    tuple of float
+        The frequencies, Hz.
+
+    Raises
+    ------
+    HavSimError
+        For text that is not a list of numbers, or frequencies out of range, repeated
+        or too many.
+
+    Examples
+    --------
+    >>> characteristic_option("4.5, 30")
+    (4.5, 30.0)
+    """
     items = [x.strip() for x in (text or "").split(",") if x.strip()]
     try:
         values = [float(x) for x in items]
@@ -450,6 +288,14 @@ def fit(
 
     Parameters
     ----------
+    model : str
+        A hand-arm model of the registry.
+    targets : Targets
+        Measured responses (:func:`read_targets`).
+    start : hav_sim.model.params.ParameterSet
+        Start values of every parameter.
+    variant : str
+        ``"combined"``, ``"dpmi"`` (DPMI only) or ``"transmissibility"`` (:data:`VARIANTS`).
     eta : float
         Eq. 4.24's relative mass limit about Table 4.1 (default :data:`DEFAULT_ETA`).
     starts, seed : int
@@ -465,6 +311,18 @@ def fit(
     characteristic_hz : tuple of float, optional
         Measured characteristic (damped) frequencies, e.g. Table 3.8's; each adds the
         log ratio to the nearest damped frequency of the model to the error.
+
+    Returns
+    -------
+    FitResult
+        The best start's values, cost, errors, and how and where it ended.
+
+    Raises
+    ------
+    HavSimError
+        An unknown variant, ``eta`` outside (0, 1), bad starts, seed or characteristic
+        frequencies, a fixed name that is not a parameter, a fit too large for memory,
+        no target response the variant uses, or weights naming no target response.
     """
     if variant not in VARIANTS:
         raise HavSimError(f"--variant: {variant!r} is not allowed; choose one of {', '.join(VARIANTS)}")
@@ -474,6 +332,18 @@ def fit(
     characteristic_hz = validate.frequencies(
         "--characteristic", characteristic_hz, validate.MAX_CHARACTERISTIC_HZ, validate.MAX_CHARACTERISTIC
     )
+    problem, keys, use, lo, hi = _problem(model, targets, start, variant, eta, weights, fixed, characteristic_hz)
+    symbols = problem.symbols
+    x_start = np.log([problem.base[s] for s in symbols])
+    start_outside = _bound_report(symbols, x_start, lo, hi, inside=False)
+    best = _best_start(problem, x_start, lo, hi, starts, seed, max_nfev)
+    at_bound = _bound_report(symbols, best.x, lo, hi, inside=True)
+    _warn_bounds(at_bound, start_outside, eta)
+    return _fit_result(problem, best, keys, use, variant, starts, at_bound, start_outside)
+
+
+def _problem(model, targets, start, variant, eta, weights, fixed, characteristic_hz):
+    """The residual of a fit, the responses the targets give (``keys``) and use, and the log bounds."""
     asm = assembly.handle_driven(model, start)
     ann = annotations.parse(mujoco.MjSpec.from_file(str(registry.model_file(model))))
     base = {k: q.value for k, q in params.resolve(start, ann).items()}
@@ -497,16 +367,17 @@ def fit(
     problem = _Residual(
         ev, targets, [k for k in keys if k in use], weights, characteristic_hz, limits, eta, base, symbols
     )
-    x_start = np.log([base[s] for s in symbols])
-    start_outside = _bound_report(symbols, x_start, lo, hi, inside=False)
-    best = _best_start(problem, x_start, lo, hi, starts, seed, max_nfev)
-    at_bound = _bound_report(symbols, best.x, lo, hi, inside=True)
-    _warn_bounds(at_bound, start_outside, eta)
+    return problem, keys, use, lo, hi
+
+
+def _fit_result(problem, best, keys, use, variant, starts, at_bound, start_outside) -> FitResult:
+    """The :class:`FitResult` of the best start: every target response's rms error, the penalty, usability."""
     values = problem.unpack(best.x)
+    ev, targets = problem.ev, problem.targets
     ev.keys = set(keys)
     resp = ev.responses(values)
     rms = {k: float(np.sqrt(np.mean((np.abs(resp[k]) / targets.magnitude[k] - 1.0) ** 2))) for k in keys}
-    penalty = float(0.5 * np.sum(_penalty(values, limits, eta) ** 2))
+    penalty = float(0.5 * np.sum(_penalty(values, problem.limits, problem.eta) ** 2))
     usable = all(rms[k] <= USABLE_RMS for k in use)
     return FitResult(
         values,
@@ -623,7 +494,31 @@ def _best_start(residual, x_start, lo, hi, starts: int, seed: int, max_nfev: int
 
 
 def write_parameter_file(result: FitResult, model: str, path: Path, targets: Targets, force: bool = False) -> Path:
-    """Write the fitted set as a parameter file every other command can use."""
+    """Write the fitted set as a parameter file every other command can use.
+
+    Parameters
+    ----------
+    result : FitResult
+        The fit.
+    model : str
+        The model it was fitted on.
+    path : Path
+        The TOML file to write.
+    targets : Targets
+        The fitted targets (their source is recorded).
+    force : bool
+        Replace an existing file.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    HavSimError
+        An existing file without ``force``, or a path that cannot be written.
+    """
     outputs.check_target(path, force)
     spec = mujoco.MjSpec.from_file(str(registry.model_file(model)))
     ann = annotations.parse(spec)
@@ -664,11 +559,43 @@ def _with_values(model: str, start: params.ParameterSet, values: dict[str, float
 def fitted_responses(
     model: str, start: params.ParameterSet, values: dict[str, float], targets: Targets
 ) -> dict[str, np.ndarray]:
-    """The model's DPMI and transmissibilities at the targets' frequencies for given values."""
+    """The model's DPMI and transmissibilities at the targets' frequencies for given values.
+
+    Parameters
+    ----------
+    model : str
+        A hand-arm model of the registry.
+    start : hav_sim.model.params.ParameterSet
+        The parameter set the model is assembled with.
+    values : dict
+        Symbol -> value (SI) written into the compiled model.
+    targets : Targets
+        Their frequencies are used.
+
+    Returns
+    -------
+    dict of str to ndarray
+        Response -> complex response at each frequency.
+    """
     return _with_values(model, start, values, targets).responses(values)
 
 
 def fitted_modes(model: str, start: params.ParameterSet, values: dict[str, float]) -> list:
-    """Modes of the model with fitted values (handle clamped), for the report."""
+    """Modes of the model with fitted values (handle clamped), for the report.
+
+    Parameters
+    ----------
+    model : str
+        A hand-arm model of the registry.
+    start : hav_sim.model.params.ParameterSet
+        The parameter set the model is assembled with.
+    values : dict
+        Symbol -> value (SI) written into the compiled model.
+
+    Returns
+    -------
+    list of hav_sim.model.modal.Mode
+        The modes of the linearized model.
+    """
     asm = _with_values(model, start, values, Targets(np.array([1.0]), {})).asm
     return modal.modes(linear.linearize(asm.model, asm.driven))

@@ -37,6 +37,19 @@ from hav_sim.model import annotations, assembly, registry
 from hav_sim.errors import HavSimError
 from hav_sim.io.files import read_toml
 
+__all__ = [
+    "NAME",
+    "Reference",
+    "reference_file",
+    "reference",
+    "Comparison",
+    "check_axis",
+    "compare",
+    "compare_shipped",
+    "markdown_table",
+    "fit_targets",
+]
+
 #: The name of the reference, as ``hav-sim validate`` and ``hav-sim fit`` take it.
 NAME = "iso10068_2012"
 _COLUMNS = ("magnitude_mean_n_s_m", "magnitude_lower_n_s_m", "magnitude_upper_n_s_m")
@@ -75,6 +88,11 @@ class Reference:
 def reference_file() -> Path:
     """The data file of the reference values (in the package data, or the checkout).
 
+    Returns
+    -------
+    Path
+        ``reference/iso10068_2012.toml`` in the models folder.
+
     Examples
     --------
     >>> from hav_sim.fit import iso10068
@@ -92,6 +110,16 @@ def _axis(axis: object) -> str:
 
 def reference(axis: str = "z") -> Reference:
     """The reference values of one axis, read from :func:`reference_file`.
+
+    Parameters
+    ----------
+    axis : {'x', 'y', 'z'}
+        Basicentric axis x_h, y_h or z_h.
+
+    Returns
+    -------
+    Reference
+        The 18 bands' |Z| and phase, mean and limits.
 
     Raises
     ------
@@ -194,7 +222,13 @@ class Comparison:
         return _wrapped_deg(self.phase_deg - self.reference.phase_mean_deg)
 
     def outside_text(self) -> str | None:
-        """One line counting the bands whose |Z| lies outside the range, naming them; None if none."""
+        """One line counting the bands whose |Z| lies outside the range, naming them; None if none.
+
+        Returns
+        -------
+        str or None
+            The line, or None when every band lies inside.
+        """
         out = self.reference.frequency_hz[~self.inside]
         if not out.size:
             return None
@@ -204,7 +238,13 @@ class Comparison:
         )
 
     def text(self) -> str:
-        """The ``hav-sim validate`` text: a summary line and one row per band."""
+        """The ``hav-sim validate`` text: a summary line and one row per band.
+
+        Returns
+        -------
+        str
+            The summary line, a header and one row per band.
+        """
         ref = self.reference
         lines = [
             f"{self.model} ({self.parameters}) against ISO 10068:2012, {self.axis}_h: {self.bands_inside}/"
@@ -224,7 +264,13 @@ class Comparison:
         return "\n".join(lines)
 
     def document(self) -> dict:
-        """The ``hav-sim validate --json`` document: summary and one entry per band."""
+        """The ``hav-sim validate --json`` document: summary and one entry per band.
+
+        Returns
+        -------
+        dict
+            JSON-serializable summary, parameter sources and one entry per band.
+        """
         ref = self.reference
         bands = [
             {
@@ -266,6 +312,20 @@ def _parameters(asm: assembly.Assembly) -> str:
 def check_axis(name: str, ann: annotations.Annotations, axis: str | None) -> str:
     """The axis to compare on (default: the model's drive axis), if the model has a driving point there.
 
+    Parameters
+    ----------
+    name : str
+        The model's name, for the message.
+    ann : hav_sim.model.annotations.Annotations
+        The model's annotations (drive axis and contacts).
+    axis : {'x', 'y', 'z'} or None
+        The axis asked for; None: the drive axis.
+
+    Returns
+    -------
+    str
+        The axis.
+
     Raises
     ------
     HavSimError
@@ -302,6 +362,7 @@ def compare(asm: assembly.Assembly, axis: str | None = None) -> Comparison:
     Returns
     -------
     Comparison
+        |Z| and phase of the model at the reference bands, against the reference.
 
     Raises
     ------
@@ -333,6 +394,21 @@ def compare(asm: assembly.Assembly, axis: str | None = None) -> Comparison:
 def compare_shipped(names: tuple[str, ...] = registry.HAND_ARM_MODELS) -> list[Comparison]:
     """:func:`compare` for shipped hand-arm models, each with its default parameter set, on its own axis.
 
+    Parameters
+    ----------
+    names : tuple of str
+        Models of the registry; default every shipped hand-arm model.
+
+    Returns
+    -------
+    list of Comparison
+        One per model, in order.
+
+    Raises
+    ------
+    HavSimError
+        A model without a driving point, as :func:`compare`.
+
     Examples
     --------
     >>> from hav_sim.fit import iso10068
@@ -344,6 +420,16 @@ def compare_shipped(names: tuple[str, ...] = registry.HAND_ARM_MODELS) -> list[C
 
 def markdown_table(comparisons: list[Comparison]) -> str:
     """A Markdown table: one row per comparison, bands inside and RMS log error per axis.
+
+    Parameters
+    ----------
+    comparisons : list of Comparison
+        From :func:`compare` or :func:`compare_shipped`.
+
+    Returns
+    -------
+    str
+        The table, a header row and one row per comparison.
 
     Examples
     --------
@@ -370,6 +456,17 @@ def fit_targets(model: str | Path, axis: str | None = None) -> identify.Targets:
         The model to be fitted: the axis defaults to its drive axis, and it must have a
         driving point on the axis asked for.
     axis : {'x', 'y', 'z'}, optional
+        Default: the model's drive axis.
+
+    Returns
+    -------
+    hav_sim.fit.identify.Targets
+        The mean |Z| and phase as ``dpmi`` targets at the 18 bands.
+
+    Raises
+    ------
+    HavSimError
+        An unknown model, one MuJoCo rejects, or no driving point on the axis.
 
     Examples
     --------

@@ -49,10 +49,26 @@ def respond(asm: Assembly, freqs_hz: np.ndarray, drive: str | None = None) -> Re
 
     Parameters
     ----------
+    asm : Assembly
+        The assembled model (:mod:`hav_sim.model.assembly`).
+    freqs_hz : array_like, shape (nf,)
+        Frequencies, Hz, all positive.
     drive : str, optional
         For an assembly with several driven handle joints (``grip_x``, ``grip_y``,
         ``grip_z`` of a tri-axial handle): the one moved, the others held; the
         driving-point quantities of the response then refer to that joint.
+
+    Returns
+    -------
+    Response
+        The coordinate responses per unit driven displacement, with the linear model and the
+        handle joint they refer to.
+
+    Raises
+    ------
+    HavSimError
+        If ``freqs_hz`` is not a non-empty 1-D list of positive frequencies, or ``drive`` is
+        not a driven joint of the assembly.
     """
     freqs_hz = np.asarray(freqs_hz, dtype=float)
     if freqs_hz.ndim != 1 or freqs_hz.size == 0 or np.any(freqs_hz <= 0):
@@ -74,12 +90,45 @@ def _dof(asm: Assembly, joint: str) -> int:
 
 
 def grip_motion(asm: Assembly, r: Response) -> np.ndarray:
-    """Handle (grip) displacement per unit driven displacement."""
+    """Handle (grip) displacement per unit driven displacement.
+
+    Parameters
+    ----------
+    asm : Assembly
+        The assembled model (:mod:`hav_sim.model.assembly`).
+    r : Response
+        Its harmonic response (:func:`respond`).
+
+    Returns
+    -------
+    ndarray, complex, shape (nf,)
+        The grip coordinate's response, m/m (rad/m for a rotational joint).
+
+    Raises
+    ------
+    HavSimError
+        If the model has no joint named ``r.grip``.
+    """
     return r.q[:, _dof(asm, r.grip)]
 
 
 def tendon_force(asm: Assembly, r: Response, tendon: str) -> np.ndarray:
-    """Tension k s + c ds/dt of a tendon, per unit driven displacement (N/m)."""
+    """Tension k s + c ds/dt of a tendon, per unit driven displacement (N/m).
+
+    Parameters
+    ----------
+    asm : Assembly
+        The assembled model (:mod:`hav_sim.model.assembly`).
+    r : Response
+        Its harmonic response (:func:`respond`).
+    tendon : str
+        The tendon's name in the model.
+
+    Returns
+    -------
+    ndarray, complex, shape (nf,)
+        The tension per unit driven displacement, N/m.
+    """
     coef = linear.tendon_coefficients(asm.model, tendon)
     k, c = linear.tendon_stiffness_damping(asm.model, tendon)
     return (k + 1j * r.omega * c) * (r.q @ coef)
@@ -90,6 +139,25 @@ def contact_force(asm: Assembly, r: Response, contact: str) -> np.ndarray:
 
     f = m_t a_grip + sum over the contact's tendons of coef_grip * tension: the
     contact tissue's inertia plus the springs and dampers it loads the handle with.
+
+    Parameters
+    ----------
+    asm : Assembly
+        The assembled model (:mod:`hav_sim.model.assembly`).
+    r : Response
+        Its harmonic response (:func:`respond`).
+    contact : str
+        The driving point, a key of the model's ``hav:contact`` annotations (``fingers``).
+
+    Returns
+    -------
+    ndarray, complex, shape (nf,)
+        The force per unit driven displacement, N/m.
+
+    Raises
+    ------
+    HavSimError
+        If the model declares no such contact, or its site or the grip joint does not exist.
     """
     if contact not in asm.annotations.contacts:
         raise HavSimError(f"contact {contact!r} not in model; contacts: {', '.join(asm.annotations.contacts)}")
@@ -111,6 +179,25 @@ def dpmi(asm: Assembly, r: Response, contact: str | None = None) -> np.ndarray:
     The total is the sum over the contacts that load the response's handle joint
     (Eq. 4.20; every contact, for a handle with one axis); for a handle-driven assembly
     it equals the drive's reaction force divided by the handle velocity.
+
+    Parameters
+    ----------
+    asm : Assembly
+        The assembled model (:mod:`hav_sim.model.assembly`).
+    r : Response
+        Its harmonic response (:func:`respond`).
+    contact : str, optional
+        One driving point; None for the total.
+
+    Returns
+    -------
+    ndarray, complex, shape (nf,)
+        The DPMI, N s/m.
+
+    Raises
+    ------
+    HavSimError
+        If ``contact`` is unknown, or no contact loads the handle joint.
     """
     v = 1j * r.omega * grip_motion(asm, r)
     if contact is not None:
@@ -123,6 +210,23 @@ def dpmi(asm: Assembly, r: Response, contact: str | None = None) -> np.ndarray:
 
 def contacts_on(asm: Assembly, grip: str | None = None) -> list[str]:
     """The driving points whose tendons load a handle joint (all of them, for a one-axis handle).
+
+    Parameters
+    ----------
+    asm : Assembly
+        The assembled model (:mod:`hav_sim.model.assembly`).
+    grip : str, optional
+        The handle joint; None for the model's grip joint.
+
+    Returns
+    -------
+    list of str
+        The contacts, in the model's declaration order.
+
+    Raises
+    ------
+    HavSimError
+        If the model has no such joint.
 
     Examples
     --------
@@ -139,12 +243,51 @@ def contacts_on(asm: Assembly, grip: str | None = None) -> list[str]:
 
 
 def apparent_mass(asm: Assembly, r: Response, contact: str | None = None) -> np.ndarray:
-    """Apparent mass F / a_grip (kg) = DPMI / (j w)."""
+    """Apparent mass F / a_grip (kg) = DPMI / (j w).
+
+    Parameters
+    ----------
+    asm : Assembly
+        The assembled model (:mod:`hav_sim.model.assembly`).
+    r : Response
+        Its harmonic response (:func:`respond`).
+    contact : str, optional
+        One driving point; None for the total.
+
+    Returns
+    -------
+    ndarray, complex, shape (nf,)
+        The apparent mass, kg.
+
+    Raises
+    ------
+    HavSimError
+        As :func:`dpmi`.
+    """
     return dpmi(asm, r, contact) / (1j * r.omega)
 
 
 def transmissibility(asm: Assembly, r: Response) -> dict[str, np.ndarray]:
-    """Each declared motion output divided by the handle motion (Eqs. 4.16-4.18)."""
+    """Each declared motion output divided by the handle motion (Eqs. 4.16-4.18).
+
+    Parameters
+    ----------
+    asm : Assembly
+        The assembled model (:mod:`hav_sim.model.assembly`).
+    r : Response
+        Its harmonic response (:func:`respond`).
+
+    Returns
+    -------
+    dict of str to ndarray
+        Output name (``hav:output``) -> complex transmissibility, shape (nf,), dimensionless.
+        A model without the grip joint is referred to the driven displacement instead.
+
+    Raises
+    ------
+    HavSimError
+        If an output uses an axis the model does not declare.
+    """
     ann = asm.annotations
     g = grip_motion(asm, r) if _has_joint(asm, r.grip) else 1.0
     out = {}
@@ -165,8 +308,23 @@ def apms(asm: Assembly, r: Response, reference: str = "b") -> np.ndarray:
 
     Parameters
     ----------
+    asm : Assembly
+        The assembled model (:mod:`hav_sim.model.assembly`).
+    r : Response
+        Its harmonic response (:func:`respond`).
     reference : {'b', 'h'}
         Divide by the fixture ('b') or the cap ('h') acceleration.
+
+    Returns
+    -------
+    ndarray, complex, shape (nf,)
+        The APMS, kg.
+
+    Raises
+    ------
+    HavSimError
+        If the model declares no ``hav:force:support`` link, or ``reference`` is neither
+        'b' nor 'h'.
     """
     if "support" not in asm.annotations.forces:
         raise HavSimError("model declares no hav:force:support link")
@@ -189,6 +347,29 @@ def limiting_frequency(
 
     The crossing is bracketed on a 1 Hz grid and then solved to 1e-6 Hz, so the
     result does not depend on a plotting resolution (f_L: the first 5 % departure from the 10 Hz value, Sec. 2.3.1).
+
+    Parameters
+    ----------
+    asm : Assembly
+        The fixture assembly (:func:`hav_sim.model.assembly.fixture_driven`).
+    reference : {'b', 'h'}
+        Fixture ('b') or cap ('h') acceleration as the APMS reference (:func:`apms`).
+    tolerance : float, optional
+        The relative departure that ends the usable band (0.05: 5 %).
+    f_ref : float, optional
+        The frequency whose |APMS| is the reference, Hz.
+    f_max : float, optional
+        The highest frequency searched, Hz.
+
+    Returns
+    -------
+    float
+        The limiting frequency f_L, Hz.
+
+    Raises
+    ------
+    HavSimError
+        If |APMS| stays within ``tolerance`` up to ``f_max``, or as :func:`apms`.
     """
     ref = abs(apms(asm, respond(asm, np.array([f_ref])), reference)[0])
 
@@ -209,7 +390,26 @@ def limiting_frequency(
 
 
 def mag_phase(x: np.ndarray, coherence: np.ndarray | None = None) -> dict:
-    """A complex response as JSON lists: ``magnitude``, ``phase_deg`` (and ``coherence``)."""
+    """A complex response as JSON lists: ``magnitude``, ``phase_deg`` (and ``coherence``).
+
+    Parameters
+    ----------
+    x : ndarray, complex
+        The response.
+    coherence : ndarray, optional
+        Its coherence, listed beside it when given.
+
+    Returns
+    -------
+    dict
+        ``magnitude`` (in the unit of ``x``), ``phase_deg`` (degrees) and, when given,
+        ``coherence``, each a list.
+
+    Examples
+    --------
+    >>> mag_phase(np.array([1j]), np.array([0.5]))
+    {'magnitude': [1.0], 'phase_deg': [90.0], 'coherence': [0.5]}
+    """
     out = {"magnitude": np.abs(x).tolist(), "phase_deg": np.degrees(np.angle(x)).tolist()}
     if coherence is not None:
         out["coherence"] = np.asarray(coherence).tolist()

@@ -14,7 +14,29 @@ from hav_sim.errors import HavSimError
 
 
 def handle_document(fn_hz: float | None = None, preset: str | None = None) -> dict:
-    """The ``hav-sim handle --json`` document: link parameters, modes and f_L."""
+    """The ``hav-sim handle --json`` document: link parameters, modes and f_L.
+
+    Parameters
+    ----------
+    fn_hz : float, optional
+        The handle's natural frequency f_n, Hz, replacing the preset's; None keeps it.
+    preset : str, optional
+        A handle parameter file of the ``shaker_fixture`` model (its stem); None for the
+        model's default set.
+
+    Returns
+    -------
+    dict
+        ``fn_hz`` and ``second_mode_hz`` (the fixture's modes, Hz), ``k_h`` (N/m) and ``c_h``
+        (N s/m) of the handle link, ``fl_base_hz`` and ``fl_handle_hz`` (limiting frequency
+        with the fixture and with the cap accelerometer as reference, Hz) and ``preset``.
+
+    Raises
+    ------
+    HavSimError
+        If ``preset`` is not a handle of the model, ``fn_hz`` is not a positive number of at
+        most :data:`hav_sim.validate.MAX_HANDLE_FN_HZ`, or |APMS| never departs by 5 %.
+    """
     folder = registry.params_dir(registry.model_file("shaker_fixture"))
     if preset is None:
         ps = params.select(folder, "shaker_fixture")
@@ -53,6 +75,22 @@ def handle_design(f_max: float, error: float = 0.05, preset: str | None = None) 
     cap accelerometer) measurement: f_L grows in proportion to f_n, so a root search on
     f_n brackets it quickly. Table 2.4's measured guideline (f_n = 5.4 f_max and
     2.6 f_max at 5 %) is reported beside it.
+
+    Parameters
+    ----------
+    f_max : float
+        The highest frequency to be measured within ``error``, Hz, in :data:`DESIGN_FMAX_HZ`.
+    error : float, optional
+        The APMS error allowed at ``f_max`` (0.05: 5 %), in :data:`DESIGN_ERROR`.
+    preset : str, optional
+        The handle parameter file to start from (its stem); None for the model's default set.
+
+    Returns
+    -------
+    dict
+        ``fmax_hz``, ``error``, ``preset``; ``fn_base_hz`` and ``fn_handle_hz`` (the handle
+        natural frequency needed, Hz) with ``ratio_base`` and ``ratio_handle`` (f_n / f_max);
+        and ``table_2_4_measured_ratio``.
 
     Raises
     ------

@@ -39,6 +39,26 @@ def responses(model: str, ps: params.ParameterSet, freqs_hz: np.ndarray) -> dict
     Eq. 4.25 is defined on the coordinate responses (the thesis's Figs. 4.6-4.9 show the
     fingers, palm-wrist, forearm and upper arm); the DPMI and transmissibilities are
     added for the Table 4.2 columns.
+
+    Parameters
+    ----------
+    model : str
+        The registered model's name (``bent_arm``).
+    ps : params.ParameterSet
+        Its parameter set.
+    freqs_hz : ndarray, shape (nf,)
+        Frequencies, Hz, positive.
+
+    Returns
+    -------
+    dict of str to ndarray
+        Response name -> complex response, shape (nf,): each coordinate but the driven one
+        (by dof name), ``dpmi`` (N s/m) and each transmissibility output.
+
+    Raises
+    ------
+    HavSimError
+        If a frequency is not positive, or the model cannot be assembled with ``ps``.
     """
     asm = assembly.handle_driven(model, ps)
     r = biodynamics.respond(asm, freqs_hz)
@@ -49,7 +69,30 @@ def responses(model: str, ps: params.ParameterSet, freqs_hz: np.ndarray) -> dict
 def log_sensitivity(
     model: str, ps: params.ParameterSet, freqs_hz: np.ndarray, step: float = 0.2
 ) -> dict[str, dict[str, np.ndarray]]:
-    """Eq. 4.25 for every parameter of the set: ``S[symbol][response]`` over frequency."""
+    """Eq. 4.25 for every parameter of the set: ``S[symbol][response]`` over frequency.
+
+    Parameters
+    ----------
+    model : str
+        The registered model's name (``bent_arm``).
+    ps : params.ParameterSet
+        Its parameter set.
+    freqs_hz : ndarray, shape (nf,)
+        Frequencies, Hz, positive.
+    step : float, optional
+        The relative change of each parameter (0.2: +20 %, as in the thesis).
+
+    Returns
+    -------
+    dict of str to dict of str to ndarray
+        Parameter symbol -> response name (as :func:`responses`) -> the logarithmic
+        sensitivity, dimensionless, shape (nf,).
+
+    Raises
+    ------
+    HavSimError
+        As :func:`responses`.
+    """
     nominal = responses(model, ps, freqs_hz)
     out = {}
     for symbol in ps.values:
@@ -73,13 +116,26 @@ def summary(
     default threshold 0.11 means a 20 % change moves none of them by more than ~2 %.
     ``insensitive_dpmi`` and ``insensitive_transmissibility`` judge those responses.
 
+    Parameters
+    ----------
+    sens : dict of str to dict of str to ndarray
+        The sensitivities, as :func:`log_sensitivity` returns them.
+    freqs_hz : ndarray, shape (nf,)
+        The frequencies they were evaluated at, Hz.
+    threshold : float, optional
+        The |S| above which a parameter matters.
+    mass_responses : sequence of str, optional
+        The responses ``insensitive`` is judged on; models without them (ISO 10068's lumped
+        models) are judged on every coordinate they have.
+
     Returns
     -------
     dict
-        ``{"significant": {symbol: {response: [band, ...]}}, "insensitive": [...],
-        "insensitive_dpmi": [...], "insensitive_transmissibility": [...],
-        "ranking": [[symbol, max |S|], ...], "max_abs": {symbol: {response: float}}}``
-        with bands as [f_lo, f_hi] in Hz.
+        ``{"threshold": float, "significant": {symbol: {response: [band, ...]}}, "insensitive":
+        [...], "insensitive_dpmi": [...], "insensitive_transmissibility": [...] or None,
+        "mass_responses": [...], "ranking": [[symbol, max |S|], ...], "max_abs": {symbol:
+        {response: float}}}`` with bands as [f_lo, f_hi] in Hz; the ranking is in ascending
+        order of the largest |S| on the mass responses.
     """
     significant, max_abs = {}, {}
     for symbol, per in sens.items():
@@ -115,7 +171,30 @@ def summary(
 def variation_effects(
     model: str, ps: params.ParameterSet, freqs_hz: np.ndarray, changes=(-0.2, -0.15, -0.1, -0.05, 0.05, 0.1, 0.15, 0.2)
 ) -> dict:
-    """Largest relative change of each response magnitude for +-5/10/15/20 % per parameter."""
+    """Largest relative change of each response magnitude for +-5/10/15/20 % per parameter.
+
+    Parameters
+    ----------
+    model : str
+        The registered model's name (``bent_arm``).
+    ps : params.ParameterSet
+        Its parameter set.
+    freqs_hz : ndarray, shape (nf,)
+        Frequencies, Hz, positive.
+    changes : sequence of float, optional
+        The relative changes of each parameter (-0.2: -20 %).
+
+    Returns
+    -------
+    dict
+        Parameter symbol -> change label (``"+5%"``) -> response name -> the largest
+        ``| |changed| / |nominal| - 1 |`` over the frequencies, dimensionless.
+
+    Raises
+    ------
+    HavSimError
+        As :func:`responses`.
+    """
     nominal = responses(model, ps, freqs_hz)
     out = {}
     for symbol in ps.values:
@@ -129,7 +208,28 @@ def variation_effects(
 
 
 def eigen_sensitivity(model: str, ps: params.ParameterSet, step: float = 0.2) -> dict[str, list[float | None]]:
-    """Relative change of each mode's damped frequency (natural-frequency order) per parameter."""
+    """Relative change of each mode's damped frequency (natural-frequency order) per parameter.
+
+    Parameters
+    ----------
+    model : str
+        The registered model's name (``bent_arm``).
+    ps : params.ParameterSet
+        Its parameter set.
+    step : float, optional
+        The relative change of each parameter (0.2: +20 %).
+
+    Returns
+    -------
+    dict of str to list of float or None
+        Parameter symbol -> per mode, (changed - nominal) / nominal damped frequency; None for
+        a mode that is overdamped before or after the change.
+
+    Raises
+    ------
+    HavSimError
+        If the model cannot be assembled with ``ps``.
+    """
 
     def damped(p):
         asm = assembly.handle_driven(model, p)

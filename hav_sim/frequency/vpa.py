@@ -25,7 +25,18 @@ from hav_sim.errors import HavSimError
 
 
 def damper_names(asm: Assembly) -> list[str]:
-    """All tendons that dissipate (positive damping), in substructure order."""
+    """All tendons that dissipate (positive damping), in substructure order.
+
+    Parameters
+    ----------
+    asm : Assembly
+        The assembled model; its ``hav:substructure`` map lists the dampers.
+
+    Returns
+    -------
+    list of str
+        The tendon names, each once.
+    """
     names = []
     for tendons in asm.annotations.substructures.values():
         names.extend(t for t in tendons if t not in names)
@@ -52,13 +63,27 @@ def power_density(asm: Assembly, freqs_hz: np.ndarray, psd, drive: str | None = 
 
     Parameters
     ----------
+    asm : Assembly
+        The handle-driven assembly (:func:`hav_sim.model.assembly.handle_driven`).
     freqs_hz : ndarray
+        Frequencies, Hz, positive.
     psd : ndarray or float
         One-sided handle acceleration PSD at ``freqs_hz``, (m/s^2)^2/Hz. With ``psd = 1``
         the result is the power per unit mean-square handle acceleration (per line).
     drive : str, optional
         For a handle driven along several axes: the handle joint whose acceleration the
         PSD is (the others held; :func:`hav_sim.frequency.biodynamics.respond`).
+
+    Returns
+    -------
+    dict of str to ndarray
+        Damper (tendon) name -> power density, W/Hz, shaped like ``freqs_hz``.
+
+    Raises
+    ------
+    HavSimError
+        As :func:`hav_sim.frequency.biodynamics.respond`: a frequency that is not positive, or
+        an unknown ``drive``.
     """
     freqs_hz = np.asarray(freqs_hz, dtype=float)
     names, coefs, cs = _dampers(asm)
@@ -70,7 +95,20 @@ def power_density(asm: Assembly, freqs_hz: np.ndarray, psd, drive: str | None = 
 
 
 def by_substructure(asm: Assembly, per_damper: dict[str, float]) -> dict[str, float]:
-    """Sum damper values into the model's substructures, plus ``total``."""
+    """Sum damper values into the model's substructures, plus ``total``.
+
+    Parameters
+    ----------
+    asm : Assembly
+        The assembled model; its ``hav:substructure`` map groups the dampers.
+    per_damper : dict of str to float
+        A value per damper (a power, W), keyed by tendon name.
+
+    Returns
+    -------
+    dict of str to float
+        Substructure name -> the sum of its dampers' values, and ``total`` over all dampers.
+    """
     out = {name: sum(per_damper[t] for t in tendons) for name, tendons in asm.annotations.substructures.items()}
     out["total"] = sum(per_damper.values())
     return out
@@ -83,10 +121,25 @@ def absorbed_power(
 
     Parameters
     ----------
+    asm : Assembly
+        The handle-driven assembly (:func:`hav_sim.model.assembly.handle_driven`).
     psd : callable
         ``psd(f_hz) -> (m/s^2)^2/Hz``, the one-sided handle acceleration PSD.
     f_lo, f_hi : float
         Integration band, Hz.
+    epsrel : float, optional
+        Relative tolerance of the quadrature (:func:`scipy.integrate.quad_vec`) on each
+        stretch of the band between natural frequencies.
+
+    Returns
+    -------
+    dict of str to float
+        Damper (tendon) name -> mean absorbed power, W.
+
+    Raises
+    ------
+    HavSimError
+        If the band is not 0 < f_lo < f_hi.
     """
     if not 0 < f_lo < f_hi:
         raise HavSimError(f"band: need 0 < f_lo < f_hi, got {f_lo:g}-{f_hi:g} Hz")
@@ -108,7 +161,25 @@ def absorbed_power(
 
 
 def flat_psd(level: float, f_lo: float, f_hi: float) -> Callable[[np.ndarray], np.ndarray]:
-    """A flat one-sided PSD of ``level`` (m/s^2)^2/Hz inside [f_lo, f_hi], zero outside."""
+    """A flat one-sided PSD of ``level`` (m/s^2)^2/Hz inside [f_lo, f_hi], zero outside.
+
+    Parameters
+    ----------
+    level : float
+        The PSD level, (m/s^2)^2/Hz.
+    f_lo, f_hi : float
+        The band, Hz, both edges included.
+
+    Returns
+    -------
+    callable
+        ``psd(f) -> ndarray``, the PSD at the frequencies ``f``, Hz.
+
+    Examples
+    --------
+    >>> flat_psd(1.118, 2.5, 2500.0)(np.array([1.0, 100.0]))
+    array([0.   , 1.118])
+    """
 
     def psd(f: np.ndarray) -> np.ndarray:
         f = np.asarray(f, dtype=float)
@@ -123,6 +194,22 @@ def line_power(asm: Assembly, freqs_hz: np.ndarray, phasors: np.ndarray, f_lo: f
     For a periodic handle acceleration sum_k Re(A_k e^{j w_k t}) each line contributes
     its own steady-state power, c |s_k|^2 |A_k|^2 / (2 w_k^2); lines within [f_lo, f_hi]
     are summed (Eq. 5.1 line by line).
+
+    Parameters
+    ----------
+    asm : Assembly
+        The handle-driven assembly (:func:`hav_sim.model.assembly.handle_driven`).
+    freqs_hz : ndarray, shape (nf,)
+        The lines' frequencies, Hz.
+    phasors : ndarray, complex, shape (nf,)
+        The handle acceleration's phasors A_k (peak), m/s^2.
+    f_lo, f_hi : float
+        The band whose lines are summed, Hz, both edges included.
+
+    Returns
+    -------
+    dict of str to float
+        Damper (tendon) name -> mean absorbed power, W.
     """
     freqs_hz = np.asarray(freqs_hz, dtype=float)
     sel = (freqs_hz >= f_lo) & (freqs_hz <= f_hi)

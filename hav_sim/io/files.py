@@ -14,8 +14,17 @@ def read_toml(path: str | Path, what: str) -> tuple[dict, str]:
 
     Parameters
     ----------
+    path : str or Path
+        The file.
     what : str
         What the file is, for the error message (e.g. "scenario", "parameter file").
+
+    Returns
+    -------
+    table : dict
+        The parsed TOML.
+    text : str
+        The file's text, without a leading byte-order mark.
 
     Raises
     ------
@@ -28,12 +37,51 @@ def read_toml(path: str | Path, what: str) -> tuple[dict, str]:
 
 
 def without_bom(text: str) -> str:
-    """``text`` without a leading UTF-8 byte-order mark (Windows editors write one; TOML forbids it)."""
+    """``text`` without a leading UTF-8 byte-order mark (Windows editors write one; TOML forbids it).
+
+    Parameters
+    ----------
+    text : str
+        Text as read from a file.
+
+    Returns
+    -------
+    str
+        The same text, less a leading ``\\ufeff``.
+
+    Examples
+    --------
+    >>> without_bom("\\ufeffa = 1")
+    'a = 1'
+    """
     return text.removeprefix("\ufeff")
 
 
 def parse_toml(text: str, where: str) -> dict:
-    """Parse TOML text; ``where`` names it in the one-line error. A leading BOM is ignored."""
+    """Parse TOML text. A leading byte-order mark is ignored.
+
+    Parameters
+    ----------
+    text : str
+        TOML text.
+    where : str
+        What the text is (e.g. a file name), named in the error.
+
+    Returns
+    -------
+    dict
+        The parsed table.
+
+    Raises
+    ------
+    HavSimError
+        If the text is not valid TOML: one line, ``<where>: invalid TOML: ...``.
+
+    Examples
+    --------
+    >>> parse_toml("[run]\\nduration_s = 2.0", "a.toml")
+    {'run': {'duration_s': 2.0}}
+    """
     try:
         return tomllib.loads(without_bom(text))
     except tomllib.TOMLDecodeError as exc:

@@ -42,7 +42,24 @@ class OutputError(HavSimError):
 
 
 def reason(exc: OSError) -> str:
-    """An OSError in words: its strerror, without the errno and repr Python prints."""
+    """An OSError in words: its strerror, without the errno and repr Python prints.
+
+    Parameters
+    ----------
+    exc : OSError
+        The error.
+
+    Returns
+    -------
+    str
+        E.g. ``"No space left on device"``.
+
+    Examples
+    --------
+    >>> import errno
+    >>> reason(OSError(errno.ENOSPC, "No space left on device"))
+    'No space left on device'
+    """
     if exc.strerror:
         return exc.strerror
     if exc.errno:
@@ -51,7 +68,27 @@ def reason(exc: OSError) -> str:
 
 
 def cannot_write(what: str, path: str | Path, why: OSError | str) -> OutputError:
-    """The one-line error ``<what>: cannot write <path>: <reason>``."""
+    """The one-line error ``<what>: cannot write <path>: <reason>``.
+
+    Parameters
+    ----------
+    what : str
+        The option or field the output came from, e.g. ``"output"`` or ``"--report"``.
+    path : str or Path
+        The output.
+    why : OSError or str
+        The cause, as an error (put in words by :func:`reason`) or in words.
+
+    Returns
+    -------
+    OutputError
+        The error, to raise.
+
+    Examples
+    --------
+    >>> str(cannot_write("output", "a.mcap", "disk full"))
+    'output: cannot write a.mcap: disk full'
+    """
     return OutputError(f"{what}: cannot write {path}: {why if isinstance(why, str) else reason(why)}")
 
 
@@ -59,10 +96,27 @@ def check_target(path: str | Path, force: bool, what: str = "output", folder: bo
     """Refuse, before any work, an output that exists (without ``force``), has the wrong kind,
     is a dangling link, or lies where no file can be created.
 
+    Parameters
+    ----------
+    path : str or Path
+        The output file (or folder, with ``folder``).
+    force : bool
+        Whether an existing file may be replaced.
+    what : str
+        The option or field the output came from, for the error.
+    folder : bool
+        Whether the output is a folder (new or existing) rather than a file.
+
+    Returns
+    -------
+    Path
+        The checked path.
+
     Raises
     ------
     HavSimError
-        One line naming ``what`` and the path.
+        One line naming ``what`` and the path (:class:`OutputError` where no file can be
+        created there).
     """
     path = output_path(what, path)
     if path.is_symlink() and not path.exists():
@@ -91,6 +145,20 @@ def probe(path: Path, what: str, folder: Path) -> None:
     A read-only file system, ``/proc`` or ``/sys`` refuse new files even to root, for whom
     permission bits (and ``os.access``) say nothing: only trying tells, and it costs a
     file creation, not the minutes of work before the output is written.
+
+    Parameters
+    ----------
+    path : Path
+        The output, named in the error.
+    what : str
+        The option or field the output came from, for the error.
+    folder : Path
+        Where the output's first new name will be created.
+
+    Raises
+    ------
+    OutputError
+        If no file can be created there.
     """
     while not folder.is_dir() and folder != folder.parent:
         folder = folder.parent  # the first new name (a folder or the file) is made here
@@ -110,7 +178,25 @@ def probe(path: Path, what: str, folder: Path) -> None:
 
 
 class OutputLock:
-    """An exclusive, non-blocking lock on one output path, for as long as it is written."""
+    """An exclusive, non-blocking lock on one output path, for as long as it is written.
+
+    Parameters
+    ----------
+    path : str or Path
+        The output; the lock file is ``.<name>.lock`` beside it.
+    what : str
+        The option or field the output came from, for the errors.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> folder = Path(tempfile.mkdtemp())
+    >>> with OutputLock(folder / "a.txt") as lock:
+    ...     lock.lock_path.name
+    '.a.txt.lock'
+    >>> (folder / ".a.txt.lock").exists()
+    False
+    """
 
     def __init__(self, path: str | Path, what: str = "output"):
         self.path = Path(path)
@@ -121,6 +207,11 @@ class OutputLock:
 
     def acquire(self) -> OutputLock:
         """Create the folder, take the lock and remove what dead writers of this output left.
+
+        Returns
+        -------
+        OutputLock
+            The lock itself, held.
 
         Raises
         ------
@@ -193,10 +284,18 @@ class OutputLock:
             )
 
     def _error(self, why: str) -> OutputError:
+        """The one-line error of this output."""
         return cannot_write(self.what, self.path, why)
 
     def release(self, failed: bool = False) -> None:
-        """Unlock; after a failure, also remove the folders :meth:`acquire` created, if empty."""
+        """Unlock; after a failure, also remove the folders :meth:`acquire` created, if empty.
+
+        Parameters
+        ----------
+        failed : bool
+            Whether the output failed (then its new folders go too). Releasing a lock
+            that is not held does nothing.
+        """
         if self._fd is None:
             return
         with contextlib.suppress(FileNotFoundError):
@@ -207,9 +306,25 @@ class OutputLock:
             _remove_folders(self._made)
 
     def __enter__(self) -> OutputLock:
+        """Take the lock (:meth:`acquire`).
+
+        Returns
+        -------
+        OutputLock
+            The lock itself, held.
+        """
         return self.acquire()
 
     def __exit__(self, exc_type, *exc) -> None:
+        """Release the lock; on an exception, as failed.
+
+        Parameters
+        ----------
+        exc_type : type or None
+            The exception leaving the ``with`` block, if any.
+        *exc
+            Its value and traceback.
+        """
         self.release(failed=exc_type is not None)
 
 
@@ -255,6 +370,11 @@ def remove_stale(path: Path) -> list[Path]:
     after this. One whose pid is alive is kept, to be safe: a reused pid, or a writer in
     another pid namespace sharing the folder, costs a file left over, never a lost one.
 
+    Parameters
+    ----------
+    path : Path
+        The output whose temporary names are looked for.
+
     Returns
     -------
     list of Path
@@ -278,12 +398,42 @@ def remove_stale(path: Path) -> list[Path]:
 
 
 def temporary(path: Path) -> Path:
-    """The temporary name of ``path`` while it is written: same folder, so the rename is atomic."""
+    """The temporary name of ``path`` while it is written: same folder, so the rename is atomic.
+
+    Parameters
+    ----------
+    path : Path
+        The output.
+
+    Returns
+    -------
+    Path
+        ``.<name>.<pid>.tmp`` beside it.
+    """
     return path.parent / f".{path.name}.{os.getpid()}.tmp"
 
 
 def commit(tmp: Path, path: Path, force: bool, what: str = "output") -> None:
-    """Move a finished ``tmp`` onto ``path``; without ``force``, never over an existing file."""
+    """Move a finished ``tmp`` onto ``path``; without ``force``, never over an existing file.
+
+    Parameters
+    ----------
+    tmp : Path
+        The finished file, in the same folder.
+    path : Path
+        Its final name.
+    force : bool
+        Whether an existing file may be replaced.
+    what : str
+        The option or field the output came from, for the error.
+
+    Raises
+    ------
+    HavSimError
+        Without ``force``, if ``path`` exists (``tmp`` is removed).
+    OSError
+        If the file system refuses the rename.
+    """
     if force:
         os.replace(tmp, path)
         return
@@ -306,6 +456,18 @@ def claim(tmp: Path, names: Iterable[Path]) -> Path:
 
     A hard link claims a name atomically and never replaces anything, so a file that
     appears under a name meanwhile is not overwritten either.
+
+    Parameters
+    ----------
+    tmp : Path
+        The finished file.
+    names : iterable of Path
+        The names to try, in order, in the same file system.
+
+    Returns
+    -------
+    Path
+        The name claimed.
 
     Raises
     ------
@@ -331,8 +493,25 @@ def claim(tmp: Path, names: Iterable[Path]) -> Path:
 def atomic(path: str | Path, force: bool, what: str = "output"):
     """Yield a temporary path to write; on success it replaces ``path``, on failure it is removed.
 
+    Parameters
+    ----------
+    path : str or Path
+        The output.
+    force : bool
+        Whether an existing file may be replaced.
+    what : str
+        The option or field the output came from, for the errors.
+
+    Yields
+    ------
+    Path
+        The temporary file to write, in the output's folder.
+
     Raises
     ------
+    HavSimError
+        If the output is refused (:func:`check_target`), is locked by another process,
+        or exists without ``force`` when it is committed.
     OutputError
         If writing fails (a full disk, an I/O error): one line; the temporary file and
         the lock are gone.
@@ -359,8 +538,19 @@ def publish(folder: Path, write: Callable[[Path], object], what: str = "--report
     previous report's files whole, and a second writer of the same folder is refused.
     The hidden folder is ``.report.<pid>.tmp``: a killed run's is removed by the next.
 
+    Parameters
+    ----------
+    folder : Path
+        The report folder (it exists).
+    write : callable
+        ``write(tmp)`` writes the report's files into the folder ``tmp``.
+    what : str
+        The option the folder came from, for the errors.
+
     Raises
     ------
+    HavSimError
+        If another process is writing a report into ``folder``.
     OutputError
         If a file cannot be written or moved in; the hidden folder is removed.
     """
@@ -378,12 +568,49 @@ def publish(folder: Path, write: Callable[[Path], object], what: str = "--report
 
 
 def write_text(path: str | Path, text: str, force: bool, what: str = "output") -> Path:
-    """Write a text file atomically (UTF-8)."""
+    """Write a text file atomically (UTF-8).
+
+    Parameters
+    ----------
+    path : str or Path
+        The output.
+    text : str
+        Its contents.
+    force : bool
+        Whether an existing file may be replaced.
+    what : str
+        The option or field the output came from, for the errors.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    HavSimError
+        If the output is refused (:func:`check_target`) or locked by another process.
+    OutputError
+        If it cannot be written.
+    """
     with atomic(path, force, what) as tmp:
         tmp.write_text(text, encoding="utf-8")
     return Path(path)
 
 
 def existing_outputs(folder: Path, names: tuple[str, ...]) -> list[str]:
-    """Which of ``names`` already exist in ``folder``."""
+    """Which of ``names`` already exist in ``folder``.
+
+    Parameters
+    ----------
+    folder : Path
+        Where to look.
+    names : tuple of str
+        File names.
+
+    Returns
+    -------
+    list of str
+        The names that exist, in the order given.
+    """
     return [n for n in names if (folder / n).exists()]

@@ -1,7 +1,7 @@
 """The ``hav:`` annotations that make an MJCF file a hav-sim model.
 
 MJCF has no notion of a driving point, a transmissibility output or an anatomical
-substructure, so a model declares them in its ``<custom>`` section (README, "Adding
+substructure, so a model declares them in its ``<custom>`` section (docs/explanation/models.md, "Adding
 your own model"):
 
 ``<numeric name="hav:axis:z" data="1 0 0"/>``
@@ -122,6 +122,16 @@ def _drive(data: str) -> str:
 def parse(spec: mujoco.MjSpec) -> Annotations:
     """Read the ``hav:`` annotations of a model specification.
 
+    Parameters
+    ----------
+    spec : mujoco.MjSpec
+        The model specification.
+
+    Returns
+    -------
+    Annotations
+        Its drive, axes, contacts, forces, substructures, outputs and parameter map.
+
     Raises
     ------
     HavSimError
@@ -196,7 +206,20 @@ def parse(spec: mujoco.MjSpec) -> Annotations:
 
 
 def model_text(model: mujoco.MjModel, name: str) -> str | None:
-    """The data of custom text ``name`` of a compiled model, or None."""
+    """The data of custom text ``name`` of a compiled model, or None.
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        A compiled model.
+    name : str
+        The custom text's full name (``"hav:drive"``).
+
+    Returns
+    -------
+    str or None
+        Its data.
+    """
     tid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TEXT, name)
     if tid < 0:
         return None
@@ -205,7 +228,20 @@ def model_text(model: mujoco.MjModel, name: str) -> str | None:
 
 
 def model_numeric(model: mujoco.MjModel, name: str) -> tuple[float, ...] | None:
-    """The values of custom numeric ``name`` of a compiled model, or None."""
+    """The values of custom numeric ``name`` of a compiled model, or None.
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        A compiled model.
+    name : str
+        The custom numeric's full name.
+
+    Returns
+    -------
+    tuple of float or None
+        Its values.
+    """
     nid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, name)
     if nid < 0:
         return None
@@ -214,14 +250,40 @@ def model_numeric(model: mujoco.MjModel, name: str) -> tuple[float, ...] | None:
 
 
 def model_numerics(model: mujoco.MjModel, kind: str) -> dict[str, tuple[float, ...]]:
-    """Every ``hav:KIND:NAME`` numeric of a compiled model: NAME -> values, in model order."""
+    """Every ``hav:KIND:NAME`` numeric of a compiled model: NAME -> values, in model order.
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        A compiled model.
+    kind : str
+        The KIND of ``hav:KIND:NAME`` (``"restitution"``).
+
+    Returns
+    -------
+    dict
+        NAME -> values.
+    """
     prefix = f"hav:{kind}:"
     names = (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_NUMERIC, i) for i in range(model.nnumeric))
     return {n[len(prefix) :]: model_numeric(model, n) for n in names if n.startswith(prefix)}
 
 
 def model_texts(model: mujoco.MjModel, kind: str) -> dict[str, str]:
-    """Every ``hav:KIND:NAME`` text of a compiled model: NAME -> data, in model order."""
+    """Every ``hav:KIND:NAME`` text of a compiled model: NAME -> data, in model order.
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        A compiled model.
+    kind : str
+        The KIND of ``hav:KIND:NAME``.
+
+    Returns
+    -------
+    dict
+        NAME -> data.
+    """
     prefix = f"hav:{kind}:"
     names = (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_TEXT, i) for i in range(model.ntext))
     return {n[len(prefix) :]: model_text(model, n) for n in names if n.startswith(prefix)}

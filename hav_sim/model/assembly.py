@@ -1,6 +1,6 @@
 """Assembly of MJCF models: a hand-arm model on a prescribed handle or on the shaker fixture.
 
-Three ways to hold a handle (README, "Assemblies"):
+Three ways to hold a handle (docs/explanation/models.md):
 
 * :func:`handle_driven` — the hand-arm model alone; its ``grip_z`` joint is the handle
   displacement and is the driven coordinate (the thesis's Ch. 4-5 analyses).
@@ -10,7 +10,7 @@ Three ways to hold a handle (README, "Assemblies"):
 * :func:`tool_held` — a free-running tool (``chipping_hammer``) whose handle the hand-arm
   model holds; nothing is driven (:mod:`hav_sim.engine.coupled` steps it).
 * :func:`triaxial_driven` — one handle prescribed along x_h, y_h and z_h at once, each
-  basicentric axis with its own hand-arm model (README, "Tri-axial runs").
+  basicentric axis with its own hand-arm model (docs/explanation/triaxial.md).
 
 Coupling merges the hand-arm's ``grip`` placeholder into the holder's ``grip`` body:
 the contact-tissue bodies and sites move onto the holder's grip, every other body of the
@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import copy
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import mujoco
@@ -35,9 +35,38 @@ import numpy as np
 from hav_sim import validate
 from hav_sim.model import annotations, linear, modal, params, registry
 from hav_sim.errors import HavSimError
+from hav_sim.model._mjcf import (
+    _annotations,
+    _compile,
+    _find_grip,
+    _read_xml,
+    _spec_from_tree,
+    _strip_params,
+    _tendon_names,
+    couple_xml,
+)
+from hav_sim.model._triaxial_tree import (
+    TRIAXIAL_AXES,
+    TRIAXIAL_DIRECTIONS,
+    _handle_body,
+    _place_axis,
+    _prefixed_params,
+    axis_map,
+)
 
-_ORIENTATION_ATTRS = ("quat", "euler", "axisangle", "xyaxes", "zaxis")
-_MERGED_SECTIONS = ("asset", "tendon", "sensor", "equality", "actuator", "contact", "custom")
+__all__ = [
+    "Assembly",
+    "parameter_sources",
+    "couple_xml",
+    "handle_driven",
+    "fixture_driven",
+    "tool_held",
+    "TRIAXIAL_AXES",
+    "TRIAXIAL_DIRECTIONS",
+    "triaxial_driven",
+    "axis_map",
+    "check_stable",
+]
 
 
 @dataclass
@@ -80,7 +109,13 @@ class Assembly:
         _check_values(self)
 
     def xml(self) -> str:
-        """The assembled model as MJCF (MuJoCo's writer; numbers to 6 digits)."""
+        """The assembled model as MJCF (MuJoCo's writer; numbers to 6 digits).
+
+        Returns
+        -------
+        str
+            The MJCF text.
+        """
         return self.spec.to_xml()
 
 
@@ -140,7 +175,18 @@ def _check_drive_direction(asm: Assembly, jid: int) -> None:
 
 
 def parameter_sources(asm: Assembly) -> dict[str, dict]:
-    """Role -> the file, thesis table and column of each parameter set applied."""
+    """Role -> the file, thesis table and column of each parameter set applied.
+
+    Parameters
+    ----------
+    asm : Assembly
+        An assembly.
+
+    Returns
+    -------
+    dict
+        Role -> ``{"file", "table", "column"}``.
+    """
     return {
         role: {"file": ps.path.name, "table": ps.source.get("table"), "column": ps.source.get("column")}
         for role, ps in asm.parameter_sets.items()
@@ -153,133 +199,9 @@ def _with_axis(asm: Assembly) -> Assembly:
     if axis not in asm.annotations.axes:
         raise HavSimError(
             f'model {asm.name}: no hav:axis:{axis} (allowed: a model with <numeric name="hav:axis:{axis}" '
-            'data="X Y Z"/> in <custom>; see README, Model conventions)'
+            'data="X Y Z"/> in <custom>; see docs/explanation/models.md)'
         )
     return asm
-
-
-def _read_xml(path: Path) -> ET.Element:
-    try:
-        return ET.parse(path).getroot()
-    except ET.ParseError as exc:
-        raise HavSimError(f"model {path.name}: invalid XML: {exc}") from None
-    except OSError as exc:
-        raise HavSimError(f"model {path}: cannot read: {exc.strerror}") from None
-
-
-def _vec(el: ET.Element, attr: str = "pos") -> np.ndarray:
-    return np.array([float(x) for x in el.get(attr, "0 0 0").split()])
-
-
-def _find_grip(
-    root: ET.Element, where: str, joint: str = annotations.GRIP_JOINT
-) -> tuple[ET.Element, ET.Element, np.ndarray]:
-    """The ``grip`` body, its parent and its world position (translations only); ``joint`` is its one joint."""
-    world = root.find("worldbody")
-    if world is None:
-        raise HavSimError(f"model {where}: has no <worldbody>")
-    parents = {child: parent for parent in world.iter() for child in parent}
-    for body in world.iter("body"):
-        if body.get("name") == annotations.GRIP_BODY:
-            pos = np.zeros(3)
-            node = body
-            while node is not world:
-                if any(node.get(a) for a in _ORIENTATION_ATTRS):
-                    raise HavSimError(f"model {where}: the grip body and its parents must not be rotated")
-                pos += _vec(node)
-                node = parents[node]
-            joints = [j.get("name") for j in body.findall("joint")]
-            if joints != [joint]:
-                raise HavSimError(f"model {where}: body 'grip' must have exactly one joint, {joint!r}")
-            return body, parents[body], pos
-    raise HavSimError(f"model {where}: no body named 'grip' (the driving point; see README conventions)")
-
-
-def couple_xml(holder: ET.Element, hand: ET.Element, holder_name: str, hand_name: str) -> ET.Element:
-    """Merge a hand-arm MJCF tree into a holder's, uniting their ``grip`` bodies.
-
-    Parameters
-    ----------
-    holder, hand : xml.etree.ElementTree.Element
-        Root ``<mujoco>`` elements; neither is modified.
-    holder_name, hand_name : str
-        Names for error messages.
-
-    Returns
-    -------
-    xml.etree.ElementTree.Element
-        The merged tree. The hand-arm's ``hav:param`` entries are dropped (parameters
-        are applied per source model); its light and its placeholder grip's geoms too.
-    """
-    out = copy.deepcopy(holder)
-    hand = copy.deepcopy(hand)
-    out.set("model", f"{hand.get('model', hand_name)}+{holder.get('model', holder_name)}")
-    for tag in ("compiler",):
-        a, b = out.find(tag), hand.find(tag)
-        if a is not None and b is not None and a.get("angle") != b.get("angle"):
-            raise HavSimError(f"model {hand_name}: compiler angle units differ from {holder_name}'s")
-
-    h_grip, h_parent, h_pos = _find_grip(out, holder_name)
-    g_grip, g_parent, g_pos = _find_grip(hand, hand_name)
-    if g_parent is not hand.find("worldbody"):
-        raise HavSimError(f"model {hand_name}: the grip placeholder must be a child of <worldbody>")
-
-    for child in list(g_grip):
-        if child.tag in ("body", "site"):
-            h_grip.append(child)
-    frame = ET.SubElement(
-        out.find("worldbody"), "frame", name="hand_arm", pos=" ".join(f"{x:.17g}" for x in h_pos - g_pos)
-    )
-    for child in list(hand.find("worldbody")):
-        if child is not g_grip and child.tag != "light":
-            frame.append(child)
-
-    hand_default = hand.find("default")
-    if hand_default is not None:
-        out_default = out.find("default")
-        if out_default is None:
-            out_default = ET.SubElement(out, "default")
-        for cls in hand_default.findall("default"):
-            out_default.append(cls)
-
-    for tag in _MERGED_SECTIONS:
-        src = hand.find(tag)
-        if src is None:
-            continue
-        dst = out.find(tag)
-        if dst is None:
-            dst = ET.SubElement(out, tag)
-        have = {(el.tag, el.get("name")): el for el in dst}
-        for el in src:
-            if tag == "custom" and el.get("name", "").startswith("hav:param:"):
-                continue
-            key = (el.tag, el.get("name"))
-            if key in have:
-                if tag == "custom" and el.get("data") == have[key].get("data"):
-                    continue
-                raise HavSimError(f"model {hand_name}: {el.tag} {el.get('name')!r} also exists in {holder_name}")
-            dst.append(el)
-    return out
-
-
-def _strip_params(root: ET.Element) -> None:
-    custom = root.find("custom")
-    if custom is not None:
-        for el in list(custom):
-            if el.get("name", "").startswith("hav:param:"):
-                custom.remove(el)
-
-
-def _spec_from_tree(root: ET.Element, where: str) -> mujoco.MjSpec:
-    try:
-        return mujoco.MjSpec.from_string(ET.tostring(root, encoding="unicode"))
-    except ValueError as exc:
-        raise HavSimError(f"model {where}: MuJoCo rejected it: {_mujoco_message(exc)}") from None
-
-
-def _annotations(root: ET.Element, where: str) -> annotations.Annotations:
-    """The annotations of a model file, from the tree already read (each file is read once)."""
-    return annotations.parse(_spec_from_tree(root, where))
 
 
 def _default_params(path: Path, model_name: str, chosen: params.ParameterSet | None):
@@ -292,18 +214,6 @@ def _default_params(path: Path, model_name: str, chosen: params.ParameterSet | N
             )
         return chosen
     return params.select(registry.params_dir(path), model_name)
-
-
-def _compile(spec: mujoco.MjSpec, where: str) -> mujoco.MjModel:
-    try:
-        return spec.compile()
-    except ValueError as exc:
-        raise HavSimError(f"model {where}: MuJoCo rejected it: {_mujoco_message(exc)}") from None
-
-
-def _mujoco_message(exc: ValueError) -> str:
-    """MuJoCo's error on one line, with the element it names (its second line)."""
-    return " ".join(str(exc).split())
 
 
 def _apply(spec, ps, ann, role, sets, values, targets):
@@ -323,6 +233,17 @@ def handle_driven(hand_arm: str | Path, parameters: params.ParameterSet | None =
         A shipped model name (``iso10068``, ``bent_arm``, ``extended_arm``) or an MJCF path.
     parameters : params.ParameterSet, optional
         Defaults to the model's default parameter file (the reference condition).
+
+    Returns
+    -------
+    Assembly
+        The compiled model, driven by ``grip_z``.
+
+    Raises
+    ------
+    HavSimError
+        For an unknown model, a parameter set that does not fit it, or an extrapolated set
+        whose model is not stable.
     """
     path = registry.model_file(hand_arm)
     asm, ps = _handle_driven(path, _read_xml(path), parameters)
@@ -365,6 +286,16 @@ def fixture_driven(
         Hand-arm parameters (default: the model's default file).
     fixture_parameters : params.ParameterSet, optional
         Handle preset (default: the instrumented 40 mm handle, 1305 Hz).
+
+    Returns
+    -------
+    Assembly
+        The compiled model, driven by ``fixture_z``.
+
+    Raises
+    ------
+    HavSimError
+        For an unknown model, a grip that cannot be coupled, or a parameter set that does not fit.
     """
     return _held("shaker_fixture", "fixture", fixture_parameters, hand_arm, parameters, "fixture_z")
 
@@ -385,6 +316,16 @@ def tool_held(
         Hand-arm model; its finger and palm contacts attach to the tool's handle.
     parameters, tool_parameters : params.ParameterSet, optional
         Hand-arm and tool parameters (defaults: each model's default file).
+
+    Returns
+    -------
+    Assembly
+        The compiled model; nothing is driven.
+
+    Raises
+    ------
+    HavSimError
+        For an unknown model, a grip that cannot be coupled, or a parameter set that does not fit.
     """
     return _held(tool, "tool", tool_parameters, hand_arm, parameters, None)
 
@@ -424,21 +365,6 @@ def _held(holder: str | Path, role: str, holder_parameters, hand_arm, parameters
     return _with_axis(asm)
 
 
-def _tendon_names(root: ET.Element) -> tuple[str, ...]:
-    section = root.find("tendon")
-    return () if section is None else tuple(el.get("name") for el in section if el.get("name"))
-
-
-# ---------------------------------------------------------------- tri-axial handle
-
-#: The basicentric axes of a tri-axial handle.
-TRIAXIAL_AXES = ("x", "y", "z")
-#: Their world directions (hav-sim's frame: z_h = +X along the forearm, y_h = -Z along the
-#: handle, x_h = y_h x z_h = -Y), so that (x_h, y_h, z_h) is right-handed.
-TRIAXIAL_DIRECTIONS = {"x": (0.0, -1.0, 0.0), "y": (0.0, 0.0, -1.0), "z": (1.0, 0.0, 0.0)}
-_AXIS_SECTIONS = ("compiler", "option", "size", "visual", "statistic", "default", "worldbody", "tendon", "custom")
-
-
 def triaxial_driven(axes: dict, parameters: dict | None = None) -> Assembly:
     """One handle prescribed along x_h, y_h and z_h, each axis with its own hand-arm model.
 
@@ -453,7 +379,7 @@ def triaxial_driven(axes: dict, parameters: dict | None = None) -> Assembly:
     block-diagonal: each axis answers only its own drive, with its model's own matrices.
     A coupled model (cross-axis terms) is one MJCF file whose ``grip`` body already has
     the three slides and whose tendons span several axes; it would be given for all
-    three axes and compiled as it is (README, "Tri-axial runs").
+    three axes and compiled as it is (docs/explanation/triaxial.md).
 
     Parameters
     ----------
@@ -461,6 +387,11 @@ def triaxial_driven(axes: dict, parameters: dict | None = None) -> Assembly:
         ``{"x": model, "y": model, "z": model}``: shipped names or MJCF paths.
     parameters : dict, optional
         Axis -> :class:`params.ParameterSet` (default: each model's default file).
+
+    Returns
+    -------
+    Assembly
+        The compiled model, driven by ``grip_x``, ``grip_y`` and ``grip_z``.
 
     Raises
     ------
@@ -505,141 +436,6 @@ def triaxial_driven(axes: dict, parameters: dict | None = None) -> Assembly:
     model = _compile(spec, name)
     driven = tuple(annotations.GRIP_JOINTS[a] for a in TRIAXIAL_AXES)
     return Assembly(name, model, spec, annotations.parse(spec), driven, sets, values, _tendon_names(root), targets)
-
-
-def _handle_body(world: ET.Element, pos: np.ndarray, custom: ET.Element) -> ET.Element:
-    """The tri-axial handle: body ``grip`` with one slide per basicentric axis, and the axes' annotations."""
-    body = ET.SubElement(world, "body", name=annotations.GRIP_BODY, pos=" ".join(f"{x:.17g}" for x in pos))
-    for a in TRIAXIAL_AXES:
-        direction = " ".join(f"{x:g}" for x in TRIAXIAL_DIRECTIONS[a])
-        ET.SubElement(body, "joint", name=annotations.GRIP_JOINTS[a], type="slide", axis=direction)
-        ET.SubElement(custom, "numeric", name=f"hav:axis:{a}", data=direction)
-    ET.SubElement(
-        body, "geom", name="handle_visual", type="cylinder", size="0.02 0.06", contype="0", conaffinity="0",
-        group="1", rgba="0.5 0.5 0.55 1",
-    )  # fmt: skip
-    return body
-
-
-def axis_map(drive: str, a: str) -> dict[str, str]:
-    """Where a model's own axes go when a model that drives ``drive`` is set on axis ``a``.
-
-    Its drive axis goes onto a and the other two follow in cyclic order (x -> y -> z -> x),
-    so that the placement is a rotation.
-
-    Examples
-    --------
-    >>> axis_map("z", "x")
-    {'x': 'y', 'y': 'z', 'z': 'x'}
-    >>> axis_map("x", "x")
-    {'x': 'x', 'y': 'y', 'z': 'z'}
-    """
-    shift = TRIAXIAL_AXES.index(a) - TRIAXIAL_AXES.index(drive)
-    return {k: TRIAXIAL_AXES[(i + shift) % 3] for i, k in enumerate(TRIAXIAL_AXES)}
-
-
-def _rotation(a: str, ann: annotations.Annotations, where: str) -> np.ndarray:
-    """R taking an axis model's own (x_h, y_h, z_h) onto the handle's axes for axis a."""
-    z = ann.axes.get("z", np.array(TRIAXIAL_DIRECTIONS["z"]))
-    y = ann.axes.get("y", np.array(TRIAXIAL_DIRECTIONS["y"]))
-    if abs(float(y @ z)) > 1e-9 or ann.drive not in ann.axes:
-        raise HavSimError(
-            f"model {where}: needs hav:axis:{ann.drive} (its drive axis) and perpendicular hav:axis:y and z "
-            "to be set on a tri-axial axis"
-        )
-    source = np.column_stack([np.cross(y, z), y, z])
-    turn = axis_map(ann.drive, a)
-    target = np.column_stack([TRIAXIAL_DIRECTIONS[turn[k]] for k in TRIAXIAL_AXES])
-    return target @ source.T
-
-
-def _place_axis(a, hand, where, ann, handle, world, default, tendon, custom) -> None:
-    """Copy an axis model into the tri-axial tree: renamed, rotated onto axis a, its grip merged into the handle."""
-    extra = sorted({el.tag for el in hand} - set(_AXIS_SECTIONS))
-    if extra:
-        raise HavSimError(f"model {where}: <{extra[0]}> is not supported in a tri-axial axis model")
-    g_grip, g_parent, g_pos = _find_grip(hand, where, ann.grip_joint)
-    if g_parent is not hand.find("worldbody"):
-        raise HavSimError(f"model {where}: the grip placeholder must be a child of <worldbody>")
-    R = _rotation(a, ann, where)
-    quat = np.zeros(4)
-    mujoco.mju_mat2Quat(quat, R.ravel())
-    q = " ".join(f"{x:.17g}" for x in quat)
-    rename = _renamer(hand, f"{a}_", ann.grip_joint, annotations.GRIP_JOINTS[a])
-    on_grip = ET.SubElement(handle, "frame", quat=q)
-    for child in g_grip:
-        if child.tag in ("body", "site", "frame"):
-            on_grip.append(_renamed(child, rename))
-    pos = _vec(handle) - R @ g_pos
-    frame = ET.SubElement(world, "frame", name=f"{a}_hand_arm", pos=" ".join(f"{x:.17g}" for x in pos), quat=q)
-    for child in hand.find("worldbody"):
-        if child is not g_grip and child.tag != "light":
-            frame.append(_renamed(child, rename))
-    for cls in hand.find("default") if hand.find("default") is not None else ():
-        if cls.tag == "default":
-            default.append(_renamed(cls, rename))
-    for el in hand.find("tendon") if hand.find("tendon") is not None else ():
-        if el.tag != "fixed":
-            raise HavSimError(f"model {where}: tendon {el.get('name')!r} must be a fixed tendon")
-        tendon.append(_renamed(el, rename))
-    _axis_annotations(a, hand, where, rename, custom, axis_map(ann.drive, a))
-
-
-def _renamer(hand: ET.Element, prefix: str, own_grip: str, grip_joint: str):
-    """old name -> new name for every named element and default class of an axis model."""
-    names = {el.get("name") for el in hand.iter() if el.get("name") and el is not hand}
-    names |= {el.get("class") for el in hand.iter("default") if el.get("class")}
-    table = {n: prefix + n for n in names}
-    table[own_grip] = grip_joint
-    return table
-
-
-_REFERENCES = ("name", "class", "childclass", "joint", "site", "body", "tendon", "material", "mesh")
-
-
-def _renamed(el: ET.Element, rename: dict) -> ET.Element:
-    out = copy.deepcopy(el)
-    for node in out.iter():
-        for attr in _REFERENCES:
-            value = node.get(attr)
-            if value is not None and value in rename:
-                node.set(attr, rename[value])
-    return out
-
-
-def _axis_annotations(a: str, hand: ET.Element, where: str, rename: dict, custom: ET.Element, turn: dict) -> None:
-    """The axis model's hav: annotations, renamed, with its output axes turned with it."""
-    section = hand.find("custom")
-    for el in section if section is not None else ():
-        name, data = el.get("name", ""), el.get("data", "")
-        skip = name.startswith("hav:param:") or name == "hav:drive" or not name.startswith("hav:")
-        if el.tag == "numeric" or skip:
-            if el.tag == "numeric" and not name.startswith("hav:axis:"):
-                raise HavSimError(f"model {where}: custom numeric {name!r} is not supported in a tri-axial axis model")
-            continue
-        kind, key = (name.split(":", 2) + [""])[1:3]
-        words = [rename.get(w, w) for w in data.split()]
-        if kind == "output" and len(words) == 2:
-            own = data.split()[1]
-            axis = turn.get(own, own)
-            base = key[: -len(own) - 1] if key.endswith("_" + own) else key
-            ET.SubElement(custom, "text", name=f"hav:output:{a}_{base}_{axis}", data=f"{words[0]} {axis}")
-        elif kind in ("contact", "force", "substructure"):
-            ET.SubElement(custom, "text", name=f"hav:{kind}:{a}_{key}", data=" ".join(words))
-        elif name in ("hav:negative", "hav:moving_frame"):
-            # one entry of each for the whole assembly: the axes' lists joined
-            joined = next((e for e in custom if e.get("name") == name), None)
-            if joined is None:
-                joined = ET.SubElement(custom, "text", name=name, data="")
-            joined.set("data", " ".join(joined.get("data").split() + words))
-        else:
-            raise HavSimError(f"model {where}: custom text {name!r} is not supported in a tri-axial axis model")
-
-
-def _prefixed_params(ann: annotations.Annotations, prefix: str) -> annotations.Annotations:
-    """The parameter map of an axis model, pointed at its renamed copy."""
-    targets = {s: tuple(replace(t, name=prefix + t.name) for t in ts) for s, ts in ann.params.items()}
-    return annotations.Annotations(params=targets)
 
 
 def check_stable(hand_arm: str | Path, ps: params.ParameterSet | None, root: ET.Element | None = None) -> None:

@@ -21,6 +21,11 @@ def link_stiffness(m_u: float, m_L: float, f_n: float) -> float:
     f_n : float
         First natural frequency of the chain with the fixture clamped, Hz.
 
+    Returns
+    -------
+    float
+        k_h, N/m.
+
     Notes
     -----
     Corrected Eq. 2.7: ``k_h = 2 m_u m_L w^2 / ((m_u + 2 m_L) - sqrt((m_u + 2 m_L)^2 - 4 m_u m_L))``.
@@ -31,5 +36,20 @@ def link_stiffness(m_u: float, m_L: float, f_n: float) -> float:
 
 
 def link_damping(m_u: float, m_L: float, f_n: float, zeta: float) -> float:
-    """Link damping c_h = 2 (m_L + m_u) w_n zeta (Ns/m), Eq. 2.8."""
+    """Link damping c_h = 2 (m_L + m_u) w_n zeta (Ns/m), Eq. 2.8.
+
+    Parameters
+    ----------
+    m_u, m_L : float
+        Upper and lower handle masses, kg.
+    f_n : float
+        Natural frequency, Hz.
+    zeta : float
+        Damping ratio.
+
+    Returns
+    -------
+    float
+        c_h, Ns/m.
+    """
     return 2.0 * (m_L + m_u) * 2.0 * math.pi * f_n * zeta

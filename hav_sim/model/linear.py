@@ -66,12 +66,28 @@ class LinearModel:
             object.__setattr__(self, "drives", () if self.driven is None else (self.driven,))
 
     def dynamic_stiffness(self, omega: float) -> np.ndarray:
-        """K - w^2 M + j w C at one angular frequency (rad/s)."""
+        """K - w^2 M + j w C at one angular frequency (rad/s).
+
+        Parameters
+        ----------
+        omega : float
+            Angular frequency, rad/s.
+
+        Returns
+        -------
+        ndarray, complex, shape (nv, nv)
+            The dynamic stiffness matrix.
+        """
         return self.K - omega**2 * self.M + 1j * omega * self.C
 
 
 def system_matrices(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """M, C, K of a compiled model at its reference configuration ``qpos0``.
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        A compiled model.
 
     Returns
     -------
@@ -84,7 +100,18 @@ def system_matrices(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray, np.n
 
 
 def derivative_copy(model: mujoco.MjModel) -> mujoco.MjModel:
-    """A copy of ``model`` that :func:`matrices_in_place` accepts (Euler, continuous time)."""
+    """A copy of ``model`` that :func:`matrices_in_place` accepts (Euler, continuous time).
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        A compiled model (not changed).
+
+    Returns
+    -------
+    mujoco.MjModel
+        The copy.
+    """
     model = copy.deepcopy(model)
     model.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
     model.opt.enableflags &= ~int(mujoco.mjtEnableBit.mjENBL_INVDISCRETE)
@@ -96,6 +123,18 @@ def matrices_in_place(model: mujoco.MjModel, data: mujoco.MjData) -> tuple[np.nd
 
     For repeated evaluation after writing new values into the model's fields (call
     ``mj_setConst`` first when masses changed): no copy of the model is made.
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        A :func:`derivative_copy` model.
+    data : mujoco.MjData
+        Scratch data of ``model``.
+
+    Returns
+    -------
+    tuple of ndarray
+        M, C, K.
     """
     mujoco.mj_resetData(model, data)
     mujoco.mj_forward(model, data)
@@ -109,7 +148,23 @@ def matrices_in_place(model: mujoco.MjModel, data: mujoco.MjData) -> tuple[np.nd
 
 
 def dof_names(model: mujoco.MjModel) -> tuple[str, ...]:
-    """Joint name of each generalized coordinate (slide and hinge joints only)."""
+    """Joint name of each generalized coordinate (slide and hinge joints only).
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        A compiled model.
+
+    Returns
+    -------
+    tuple of str
+        One name per coordinate.
+
+    Raises
+    ------
+    HavSimError
+        If the model has a joint other than slide or hinge.
+    """
     names = []
     for i in range(model.nv):
         j = model.dof_jntid[i]
@@ -129,6 +184,16 @@ def linearize(model: mujoco.MjModel, driven: str | tuple[str, ...] | None) -> Li
         Name of the slide joint whose motion is prescribed, or the names of several
         (a tri-axial handle); None leaves every coordinate free (e.g. the
         force-excited ISO 10068 model).
+
+    Returns
+    -------
+    LinearModel
+        M, C, K about ``qpos0``, the coordinate names and the driven and free indices.
+
+    Raises
+    ------
+    HavSimError
+        If a driven joint does not exist, or the model has a joint other than slide or hinge.
     """
     names = dof_names(model)
     drives = () if driven is None else (driven,) if isinstance(driven, str) else tuple(driven)
@@ -154,6 +219,11 @@ def base_motion_response(lin: LinearModel, freqs_hz: np.ndarray) -> np.ndarray:
     -------
     ndarray, complex, shape (nf, nv)
         q[k] with q[k, driven] = 1.
+
+    Raises
+    ------
+    HavSimError
+        If the model has not exactly one driven coordinate.
     """
     if lin.driven is None:
         raise HavSimError(
@@ -178,6 +248,11 @@ def base_motion_responses(lin: LinearModel, freqs_hz: np.ndarray) -> np.ndarray:
         ``q[k, :, j]``: the response to a unit motion of ``lin.drives[j]`` with the other
         driven coordinates at rest (Eq. 4.15 with one column of base motion per drive);
         ``q[k, lin.drives[i], j] = (i == j)``.
+
+    Raises
+    ------
+    HavSimError
+        If the model has no driven coordinate.
 
     Examples
     --------
@@ -207,6 +282,20 @@ def driven_force(lin: LinearModel, freqs_hz: np.ndarray, q: np.ndarray) -> np.nd
 
     This is the total driving-point force: for a hand-arm model on a prescribed handle
     it is F in DPMI = F / v (Eq. 4.20); on the fixture it includes the fixture's inertia.
+
+    Parameters
+    ----------
+    lin : LinearModel
+        The linear model.
+    freqs_hz : ndarray
+        Frequencies, Hz.
+    q : ndarray
+        Coordinate responses (:func:`base_motion_response`).
+
+    Returns
+    -------
+    ndarray, complex
+        The force per unit driven displacement at each frequency.
     """
     w = 2.0 * np.pi * np.atleast_1d(np.asarray(freqs_hz, dtype=float))[:, None]
     b = lin.driven
@@ -218,6 +307,25 @@ def site_jacobian(model: mujoco.MjModel, site: str, axis: np.ndarray) -> np.ndar
 
     The site's translational Jacobian at ``qpos0``, projected on the unit axis: exact
     for the small-motion (linear) model, e.g. z_ua + l_us theta_ua at the shoulder.
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        A compiled model.
+    site : str
+        The output site.
+    axis : ndarray
+        Unit direction, world frame.
+
+    Returns
+    -------
+    ndarray, shape (nv,)
+        The row vector.
+
+    Raises
+    ------
+    HavSimError
+        If the site does not exist.
     """
     sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, site)
     if sid < 0:
@@ -230,7 +338,25 @@ def site_jacobian(model: mujoco.MjModel, site: str, axis: np.ndarray) -> np.ndar
 
 
 def tendon_coefficients(model: mujoco.MjModel, tendon: str) -> np.ndarray:
-    """Row vector of a fixed tendon's length in coordinates: stretch = coef @ q."""
+    """Row vector of a fixed tendon's length in coordinates: stretch = coef @ q.
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        A compiled model.
+    tendon : str
+        A fixed tendon.
+
+    Returns
+    -------
+    ndarray, shape (nv,)
+        The coefficients.
+
+    Raises
+    ------
+    HavSimError
+        If the tendon does not exist or is not a fixed tendon.
+    """
     tid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TENDON, tendon)
     if tid < 0:
         raise HavSimError(f"model: tendon {tendon!r} does not exist")
@@ -243,6 +369,19 @@ def tendon_coefficients(model: mujoco.MjModel, tendon: str) -> np.ndarray:
 
 
 def tendon_stiffness_damping(model: mujoco.MjModel, tendon: str) -> tuple[float, float]:
-    """Linear stiffness and damping of a tendon (the first polynomial coefficients)."""
+    """Linear stiffness and damping of a tendon (the first polynomial coefficients).
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        A compiled model.
+    tendon : str
+        A tendon.
+
+    Returns
+    -------
+    (float, float)
+        Stiffness and damping.
+    """
     tid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TENDON, tendon)
     return float(np.ravel(model.tendon_stiffness[tid])[0]), float(np.ravel(model.tendon_damping[tid])[0])

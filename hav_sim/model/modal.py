@@ -51,13 +51,35 @@ def _mac(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def free_matrices(lin: LinearModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """M, C, K of the free coordinates (driven coordinate clamped)."""
+    """M, C, K of the free coordinates (driven coordinate clamped).
+
+    Parameters
+    ----------
+    lin : LinearModel
+        The linear model.
+
+    Returns
+    -------
+    tuple of ndarray
+        M, C, K of the free coordinates.
+    """
     ix = np.ix_(lin.free, lin.free)
     return lin.M[ix], lin.C[ix], lin.K[ix]
 
 
 def modes(lin: LinearModel) -> list[Mode]:
-    """Modes of the model with the driven coordinate clamped, by natural frequency, high to low."""
+    """Modes of the model with the driven coordinate clamped, by natural frequency, high to low.
+
+    Parameters
+    ----------
+    lin : LinearModel
+        The linear model.
+
+    Returns
+    -------
+    list of Mode
+        Natural frequency, damping ratio and shape of each mode.
+    """
     M, C, K = free_matrices(lin)
     n = M.shape[0]
     names = [lin.dof_names[i] for i in lin.free]
@@ -115,6 +137,16 @@ def instability(lin: LinearModel) -> str | None:
     Stable means finite matrices, every root of M q'' + C q' + K q = 0 in the left
     half-plane (by more than :data:`STABILITY_RTOL` of the largest root) and every mode's
     damping ratio finite and positive.
+
+    Parameters
+    ----------
+    lin : LinearModel
+        The linear model.
+
+    Returns
+    -------
+    str or None
+        The reason, or None for a stable model.
     """
     M, C, K = free_matrices(lin)
     if not all(np.all(np.isfinite(x)) for x in (M, C, K)):

@@ -2,7 +2,7 @@
 
 A model is a folder ``models_mjcf/<name>/`` holding ``<name>.xml`` and a ``params/``
 folder of parameter files (see :mod:`hav_sim.model.params`). A user model is any MJCF file
-that follows the conventions in the README ("Adding your own model"); its parameter
+that follows the conventions in the docs/explanation/models.md; its parameter
 files, if any, sit in a ``params/`` folder beside it.
 
 ``models_mjcf/`` is the top-level folder of the checkout; an installed wheel carries it
@@ -29,7 +29,13 @@ TOOL_MODELS = ("chipping_hammer",)
 
 
 def models_dir() -> Path:
-    """Folder of the shipped models (``$HAV_SIM_MODELS`` overrides it)."""
+    """Folder of the shipped models (``$HAV_SIM_MODELS`` overrides it).
+
+    Returns
+    -------
+    Path
+        The folder.
+    """
     env = os.environ.get("HAV_SIM_MODELS")
     if env:
         return Path(env)
@@ -42,6 +48,16 @@ def models_dir() -> Path:
 
 def model_file(name_or_path: str | os.PathLike) -> Path:
     """Resolve a shipped model name or a path to an MJCF file.
+
+    Parameters
+    ----------
+    name_or_path : str or path-like
+        A shipped model name or the path of an MJCF file.
+
+    Returns
+    -------
+    Path
+        The MJCF file.
 
     Raises
     ------
@@ -87,10 +103,27 @@ def _check_mjcf(path: Path) -> None:
 
 
 def params_dir(model_xml: Path) -> Path:
-    """The ``params/`` folder that belongs to a model file."""
+    """The ``params/`` folder that belongs to a model file.
+
+    Parameters
+    ----------
+    model_xml : Path
+        The model's MJCF file.
+
+    Returns
+    -------
+    Path
+        Its ``params/`` folder (which may not exist).
+    """
     return model_xml.parent / "params"
 
 
 def anthropometry_file() -> Path:
-    """Table 4.1 anthropometry (segment masses and lengths)."""
+    """Table 4.1 anthropometry (segment masses and lengths).
+
+    Returns
+    -------
+    Path
+        The file.
+    """
     return models_dir() / "anthropometry" / "table_4_1.toml"

@@ -22,31 +22,93 @@ import numpy as np
 import scipy
 
 from hav_sim import __version__, excitation
-from hav_sim.engine import coupled, simulate
+from hav_sim.engine import simulate
 from hav_sim.excitation import triaxial
 from hav_sim.frequency import biodynamics
 from hav_sim.model import assembly, params, registry
-from hav_sim.spectral import metrics
 from hav_sim.errors import HavSimError
 from hav_sim.io.mcap_log import Group, LogWriter
 from hav_sim.io.outputs import OutputError
 from hav_sim.scenario import Scenario
+from hav_sim.runner._tool_log import BLOW_SCHEMA, _ToolLog, blow_statistics
+
+__all__ = [
+    "BLOW_SCHEMA",
+    "PREVIEW_TOPICS",
+    "Prepared",
+    "RunSummary",
+    "analysis_assembly",
+    "assemble",
+    "blow_statistics",
+    "build",
+    "default_output",
+    "equalize",
+    "hand_parameters",
+    "hand_push_n",
+    "output_grid",
+    "run_scenario",
+    "tool_parameters",
+    "versions",
+]
 
 
 @dataclass
 class Prepared:
-    """Everything a run needs, resolved from a scenario."""
+    """Everything a run needs, resolved from a scenario.
+
+    Attributes
+    ----------
+    scenario : Scenario
+        The scenario it is resolved from.
+    assembly : Assembly
+        The assembled model.
+    driven : simulate.DrivenModel
+        The stepped model, its timestep set.
+    excitation : Excitation, TriaxialExcitation or None
+        The prescribed motion (one per axis for a tri-axial handle); None for a
+        free-running tool, where nothing is prescribed.
+    timestep : simulate.Timestep
+        The timestep and the rule that chose it (:func:`hav_sim.engine.simulate.choose_timestep`).
+    grid : simulate.OutputGrid
+        The output grid: the log's rate and the preview and pose decimations.
+    """
 
     scenario: Scenario
     assembly: assembly.Assembly
     driven: simulate.DrivenModel
-    # None: a free-running tool, nothing prescribed; one per axis for a tri-axial handle
     excitation: excitation.Excitation | triaxial.TriaxialExcitation | None
-    timestep_rule: str = ""  # how the timestep was chosen (simulation.timestep_s = "auto")
+    timestep: simulate.Timestep
+    grid: simulate.OutputGrid
+
+    @property
+    def timestep_rule(self) -> str:
+        """How the timestep was chosen (the log's ``timestep_rule``)."""
+        return self.timestep.rule
 
 
 @dataclass
 class RunSummary:
+    """What a run reports: its log, whether it completed, its levels and its energy closure.
+
+    Attributes
+    ----------
+    path : Path
+        The log written.
+    complete : bool
+        True when the run reached its end.
+    a_rms, a_hw : float
+        Unweighted and W_h-weighted acceleration of the driving point, m/s^2 (the
+        prescribed motion's; a tool's handle after the settle time; a_hv for a tri-axial handle).
+    duration_s, wall_s : float
+        Simulated and wall-clock time, s.
+    energy_closure : float or None
+        Energy-ledger residual over the energy put in, at the last sample (None: none put in).
+    reason : str
+        Why an incomplete run stopped.
+    lines : list of str
+        Further lines for the command line (blow statistics and warnings of a tool run).
+    """
+
     path: Path
     complete: bool
     a_rms: float
@@ -59,7 +121,23 @@ class RunSummary:
 
 
 def hand_parameters(scn: Scenario) -> params.ParameterSet | None:
-    """The hand-arm parameter set of a scenario: a file, or the set at its hand forces (:func:`params.at_force`)."""
+    """The hand-arm parameter set of a scenario: a file, or the set at its hand forces (:func:`params.at_force`).
+
+    Parameters
+    ----------
+    scn : Scenario
+        A validated scenario.
+
+    Returns
+    -------
+    ParameterSet or None
+        None when the scenario has no hand-arm.
+
+    Raises
+    ------
+    HavSimError
+        If the parameter file or the forces are refused.
+    """
     mc = scn.model
     if mc.hand_arm is None:
         return None
@@ -76,6 +154,16 @@ def hand_push_n(scn: Scenario) -> float | None:
     in its 118 N state (the identified sets change with push, Tables 4.10-4.13). That
     applies to models whose sets are tabulated over push (bent_arm, extended_arm); a
     model with one set (ISO 10068) keeps it. ``model.push_n = 50.0`` pins the reference set.
+
+    Parameters
+    ----------
+    scn : Scenario
+        A validated scenario.
+
+    Returns
+    -------
+    float or None
+        The push force, N (None: the model's reference set).
     """
     mc = scn.model
     if mc.push_n is not None or scn.tool is None:
@@ -85,7 +173,22 @@ def hand_push_n(scn: Scenario) -> float | None:
 
 
 def tool_parameters(scn: Scenario) -> params.ParameterSet | None:
-    """A tool scenario's tool parameter set: ``tool.params`` (or the default) with the ``[tool]`` replacements."""
+    """A tool scenario's tool parameter set: ``tool.params`` (or the default) with the ``[tool]`` replacements.
+
+    Parameters
+    ----------
+    scn : Scenario
+        A validated scenario.
+
+    Returns
+    -------
+    ParameterSet
+
+    Raises
+    ------
+    HavSimError
+        If the file or a replacement is refused.
+    """
     t = scn.tool
     base = params.load(t.params) if t.params else params.default_set(t.model)
     return params.with_values(base, t.parameters, "tool") if t.parameters else base
@@ -100,6 +203,7 @@ def _axis_parameters(scn: Scenario, axis: str) -> params.ParameterSet | None:
 
 
 def _fixture_params(scn: Scenario) -> params.ParameterSet:
+    """The shaker fixture's parameter set: the named handle's, with ``model.handle_fn_hz`` if given."""
     folder = registry.params_dir(registry.model_file("shaker_fixture"))
     if scn.model.handle is None:
         ps = params.select(folder, "shaker_fixture")
@@ -119,6 +223,18 @@ def equalize(asm: assembly.Assembly, target: excitation.Excitation) -> excitatio
     A random-vibration controller iterates the drive spectrum until the control
     accelerometer meets the reference; for a linear model one division by the
     fixture-to-cap transmissibility of the same compiled model does it exactly.
+
+    Parameters
+    ----------
+    asm : Assembly
+        The fixture-driven assembly.
+    target : Excitation
+        The acceleration wanted at the cap.
+
+    Returns
+    -------
+    Excitation
+        The fixture's drive.
     """
     r = biodynamics.respond(asm, target.frequencies_hz)
     to_cap = biodynamics.grip_motion(asm, r)
@@ -128,7 +244,22 @@ def equalize(asm: assembly.Assembly, target: excitation.Excitation) -> excitatio
 
 
 def assemble(scn: Scenario) -> assembly.Assembly:
-    """The assembled model a scenario describes."""
+    """The assembled model a scenario describes.
+
+    Parameters
+    ----------
+    scn : Scenario
+        A validated scenario.
+
+    Returns
+    -------
+    Assembly
+
+    Raises
+    ------
+    HavSimError
+        If a model or parameter set is refused.
+    """
     mc = scn.model
     if mc.axes:
         return assembly.triaxial_driven(
@@ -149,6 +280,20 @@ def analysis_assembly(scn: Scenario) -> assembly.Assembly:
     For a free-running tool that is the hand-arm alone on the handle motion the log
     holds (the thesis's Ch. 5 method): the hand-arm is linear, so the logged handle
     acceleration determines its response, whatever the tool did to produce it.
+
+    Parameters
+    ----------
+    scn : Scenario
+        A validated scenario.
+
+    Returns
+    -------
+    Assembly
+
+    Raises
+    ------
+    HavSimError
+        If a model or parameter set is refused.
     """
     if scn.model.drive == "tool":
         return assembly.handle_driven(scn.model.hand_arm, hand_parameters(scn))
@@ -156,32 +301,53 @@ def analysis_assembly(scn: Scenario) -> assembly.Assembly:
 
 
 def build(scn: Scenario) -> Prepared:
-    """Resolve a scenario into the models and the excitation (no stepping)."""
+    """Resolve a scenario into the models, the excitation, the timestep and the output grid (no stepping).
+
+    Parameters
+    ----------
+    scn : Scenario
+        A validated scenario.
+
+    Returns
+    -------
+    Prepared
+
+    Raises
+    ------
+    HavSimError
+        If a parameter, the excitation or the tool's operating point is refused, or the
+        timestep is unstable or makes the run exceed its bounds
+        (:func:`hav_sim.engine.simulate.choose_timestep`).
+    """
     mc, sim = scn.model, scn.simulation
     asm = assemble(scn)
+    point, exc = None, None
     if mc.drive == "tool":
         point = simulate.ToolPoint(scn.tool.blows_per_min, scn.tool.push_n)
-        if sim.timestep_s == "auto":
-            dm = simulate.prepare(asm, sim.integrator, None, point)
-            h, reason = simulate.tool_timestep(dm, sim.output_rate_hz)
-            simulate.set_timestep(dm, h)
-        else:
-            dm = simulate.prepare(asm, sim.integrator, sim.timestep_s, point)
-            reason = "given as simulation.timestep_s"
-        simulate.check_run_size(dm, None, sim.duration_s, sim.output_rate_hz, scn.log.block_s, reason)
-        return Prepared(scn, asm, dm, None, reason)
-    exc = _excitation(scn)
-    if mc.equalize:
-        exc = equalize(asm, exc)
-    if sim.timestep_s == "auto":
-        dm = simulate.prepare(asm, sim.integrator, None)
-        h, reason = simulate.auto_timestep(dm, float(exc.frequencies_hz.max()), sim.output_rate_hz)
-        simulate.set_timestep(dm, h)
     else:
-        dm = simulate.prepare(asm, sim.integrator, sim.timestep_s)
-        reason = "given as simulation.timestep_s"
-    simulate.check_run_size(dm, exc, sim.duration_s, sim.output_rate_hz, scn.log.block_s, reason)
-    return Prepared(scn, asm, dm, exc, reason)
+        exc = _excitation(scn)
+        if mc.equalize:
+            exc = equalize(asm, exc)
+    dm = simulate.prepare(asm, sim.integrator, None, point)
+    grid = output_grid(scn)
+    step = simulate.choose_timestep(dm, sim.timestep_s, exc, grid, sim.duration_s, scn.log.block_s)
+    return Prepared(scn, asm, dm, exc, step, grid)
+
+
+def output_grid(scn: Scenario) -> simulate.OutputGrid:
+    """The output grid of a scenario: ``simulation.output_rate_hz`` with the log's preview and pose rates.
+
+    Parameters
+    ----------
+    scn : Scenario
+        A validated scenario (its rates divide the output rate).
+
+    Returns
+    -------
+    simulate.OutputGrid
+    """
+    lc = scn.log
+    return simulate.OutputGrid.at(scn.simulation.output_rate_hz, lc.preview_rate_hz, lc.pose_rate_hz)
 
 
 def _excitation(scn: Scenario) -> excitation.Excitation | triaxial.TriaxialExcitation:
@@ -211,6 +377,12 @@ def _excitation(scn: Scenario) -> excitation.Excitation | triaxial.TriaxialExcit
 
 
 def versions() -> dict[str, str]:
+    """The versions a log records: hav-sim, MuJoCo, numpy, scipy, mcap, Python, the platform.
+
+    Returns
+    -------
+    dict of str to str
+    """
     return {
         "hav_sim": __version__,
         "mujoco": mujoco.__version__,
@@ -223,6 +395,7 @@ def versions() -> dict[str, str]:
 
 
 def _metadata(prep: Prepared) -> dict[str, str]:
+    """The run's configuration as the log's ``hav_sim.run`` metadata."""
     scn, asm, dm = prep.scenario, prep.assembly, prep.driven
     param_info = {
         role: {"file": str(ps.path), "source": ps.source, "values_si": asm.values[role]}
@@ -241,7 +414,7 @@ def _metadata(prep: Prepared) -> dict[str, str]:
         "integrator": scn.simulation.integrator,
         "timestep_s": repr(dm.timestep),
         "timestep_rule": prep.timestep_rule,
-        "output_rate_hz": repr(scn.simulation.output_rate_hz),
+        "output_rate_hz": repr(prep.grid.rate_hz),
         "duration_s": repr(scn.simulation.duration_s),
         "settle_s": repr(scn.simulation.settle_s),
         "substructures": json.dumps(asm.annotations.substructures),
@@ -277,6 +450,7 @@ def _axes_metadata(prep: Prepared) -> dict:
 
 
 def _tool_summary(prep: Prepared) -> dict:
+    """A tool run's ``excitation`` metadata: the tool and its operating point."""
     ts = prep.driven.tool
     return {
         "kind": "tool",
@@ -288,6 +462,7 @@ def _tool_summary(prep: Prepared) -> dict:
 
 
 def _attachments(prep: Prepared) -> list[tuple[str, str, bytes]]:
+    """The files a log carries: the assembled model, its sources, parameter sets and the scenario."""
     asm = prep.assembly
     out = [("model.xml", "application/xml", asm.xml().encode())]
     sources = {registry.model_file("shaker_fixture")} if asm.driven == "fixture_z" else set()
@@ -366,6 +541,7 @@ def _poses(dm: simulate.DrivenModel, q: np.ndarray, amplification: float):
 
 
 def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product of quaternions (w, x, y, z), row by row."""
     w1, x1, y1, z1 = a.T
     w2, x2, y2, z2 = b.T
     return np.column_stack(
@@ -379,6 +555,17 @@ def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def default_output(scn: Scenario) -> Path:
+    """The log a run writes when no output is given: ``logs/NAME-TIMESTAMP.mcap``.
+
+    Parameters
+    ----------
+    scn : Scenario
+        A validated scenario.
+
+    Returns
+    -------
+    Path
+    """
     stamp = _dt.datetime.now(_dt.UTC).strftime("%Y%m%dT%H%M%SZ")
     return Path("logs") / f"{scn.name}-{stamp}.mcap"
 
@@ -391,8 +578,18 @@ def run_scenario(scn: Scenario, out: Path, force: bool = False, progress=None) -
 
     Parameters
     ----------
+    scn : Scenario
+        A validated scenario.
+    out : Path
+        The log to write.
+    force : bool, optional
+        Replace an existing log.
     progress : callable, optional
         ``progress(simulated_seconds)`` after each block.
+
+    Returns
+    -------
+    RunSummary
 
     Raises
     ------
@@ -401,46 +598,14 @@ def run_scenario(scn: Scenario, out: Path, force: bool = False, progress=None) -
         (the partial log is then closed and marked incomplete; the message says so).
     """
     prep = build(scn)
-    dm, sim, lc = prep.driven, scn.simulation, scn.log
-    groups = simulate.channel_groups(dm)
-    topics = PREVIEW_TOPICS + (("/hav/tool",) if dm.tool is not None else ())
-    preview = [(topic, c.name) for topic in topics for c in groups[topic]]
-    pose_every = int(round(sim.output_rate_hz / lc.pose_rate_hz))
+    dm, sim = prep.driven, scn.simulation
     t_wall = time.perf_counter()
-    writer = LogWriter(
-        out,
-        [Group(topic, tuple(chans)) for topic, chans in groups.items()],
-        sample_rate_hz=sim.output_rate_hz,
-        precision=lc.precision,
-        metadata=_metadata(prep),
-        attachments=_attachments(prep),
-        preview=preview,
-        preview_decimation=int(round(sim.output_rate_hz / lc.preview_rate_hz)),
-        frames=[b["name"] for b in dm.bodies],
-        force=force,
-        compression=lc.compression,
-    )
-    tool_log = _ToolLog(prep, writer) if dm.tool is not None else None
-    energy = None
+    writer = _writer(prep, out, force)
+    tool_log = _ToolLog(writer, dm.tool, sim.settle_s, prep.grid.rate_hz) if dm.tool is not None else None
     with writer:
         writer.set_scene(_scene(dm))
         try:
-            for block in simulate.run(
-                dm,
-                prep.excitation,
-                sim.duration_s,
-                sim.output_rate_hz,
-                lc.block_s,
-                progress,
-                tool_log.state if tool_log else None,
-            ):
-                writer.write_block(block.t0, block.data)
-                idx = np.arange(0, block.q.shape[0], pose_every)
-                pos, quat = _poses(dm, block.q[idx], lc.pose_amplification)
-                writer.write_poses(block.t0 + idx / sim.output_rate_hz, pos, quat)
-                energy = block.data["/hav/energy"][-1]
-                if tool_log:
-                    tool_log.block(block)
+            energy = _write_blocks(prep, writer, tool_log, progress)
         except OutputError:
             raise  # the log could not be written: it is removed, there is none to point to
         except HavSimError as exc:
@@ -457,6 +622,42 @@ def run_scenario(scn: Scenario, out: Path, force: bool = False, progress=None) -
     return RunSummary(Path(out), True, a_rms, a_hw, sim.duration_s, time.perf_counter() - t_wall, closure, lines=lines)
 
 
+def _writer(prep: Prepared, out: Path, force: bool) -> LogWriter:
+    """The run's log writer on the output grid: every group, the preview, the frames, the metadata."""
+    dm, lc, grid = prep.driven, prep.scenario.log, prep.grid
+    groups = simulate.channel_groups(dm)
+    topics = PREVIEW_TOPICS + (("/hav/tool",) if dm.tool is not None else ())
+    return LogWriter(
+        out,
+        [Group(topic, tuple(chans)) for topic, chans in groups.items()],
+        sample_rate_hz=grid.rate_hz,
+        precision=lc.precision,
+        metadata=_metadata(prep),
+        attachments=_attachments(prep),
+        preview=[(topic, c.name) for topic in topics for c in groups[topic]],
+        preview_decimation=grid.preview_decimation,
+        frames=[b["name"] for b in dm.bodies],
+        force=force,
+        compression=lc.compression,
+    )
+
+
+def _write_blocks(prep: Prepared, writer: LogWriter, tool_log: _ToolLog | None, progress) -> np.ndarray | None:
+    """Step the run and write each block with its poses; the last energy sample (None: no block)."""
+    dm, sim, lc, grid = prep.driven, prep.scenario.simulation, prep.scenario.log, prep.grid
+    energy = None
+    state = tool_log.state if tool_log else None
+    for block in simulate.run(dm, prep.excitation, sim.duration_s, grid, lc.block_s, progress, state):
+        writer.write_block(block.t0, block.data)
+        idx = np.arange(0, block.q.shape[0], grid.pose_decimation)
+        pos, quat = _poses(dm, block.q[idx], lc.pose_amplification)
+        writer.write_poses(block.t0 + idx / grid.rate_hz, pos, quat)
+        energy = block.data["/hav/energy"][-1]
+        if tool_log:
+            tool_log.block(block)
+    return energy
+
+
 def _applied_levels(exc, lines: list[str]) -> tuple[float, float]:
     """a_rms and a_hw of the prescribed motion; for a tri-axial handle the vector sums (a_hv),
     with the per-axis values on a line of their own."""
@@ -465,129 +666,3 @@ def _applied_levels(exc, lines: list[str]) -> tuple[float, float]:
     per_axis = ", ".join(f"{a} {e.a_hw:.4g}" for a, e in exc.axes.items())
     lines.append(f"per axis a_hw = {per_axis} m/s^2; vibration total value a_hv = {exc.a_hv:.4g} m/s^2")
     return exc.a_rms, exc.a_hv
-
-
-# ---------------------------------------------------------------- free-running tools
-
-#: JSON schema of the per-blow messages on ``/hav/blows`` (Foxglove-readable).
-BLOW_SCHEMA = {
-    "title": "hav_sim.Blow",
-    "type": "object",
-    "properties": {
-        "time_s": {"type": "number", "description": "contact onset, s"},
-        "impact_velocity_m_s": {"type": "number", "description": "striker velocity at impact, m/s"},
-        "energy_j": {"type": "number", "description": "blow energy (striker kinetic energy at impact), J"},
-        "peak_force_n": {"type": "number", "description": "peak striker-chisel contact force, N"},
-        "duration_s": {"type": "number", "description": "contact duration, s"},
-        "contact_step_energy_j": {
-            "type": "number",
-            "description": "striker kinetic energy at the first step inside the contact, J",
-        },
-        "interval_s": {"type": "number", "description": "time since the previous blow, s"},
-    },
-}
-
-
-class _ToolLog:
-    """What a tool run logs besides its blocks: one event per blow, statistics, warnings."""
-
-    def __init__(self, prep: Prepared, writer: LogWriter):
-        self.prep, self.writer = prep, writer
-        self.state = coupled.RunState()
-        self.handle: list[np.ndarray] = []
-        self.written = 0
-
-    def block(self, block: simulate.Block) -> None:
-        self.handle.append(block.data["/hav/drive"][:, 2])
-        blows = self.state.blows
-        for i, b in enumerate(blows[self.written :], start=self.written):
-            interval = b.time_s - blows[i - 1].time_s if i > 0 else 0.0
-            self.writer.write_event("/hav/blows", BLOW_SCHEMA, b.time_s, {**b.__dict__, "interval_s": interval})
-        self.written = len(blows)
-
-    def finish(self) -> list[str]:
-        sim, ts, state = self.prep.scenario.simulation, self.prep.driven.tool, self.state
-        stats = blow_statistics(state.blows, sim.settle_s, ts.crank_hz)
-        warnings = _tool_warnings(stats, state, ts)
-        self.writer.add_metadata(
-            "hav_sim.tool",
-            {
-                "blow_statistics": json.dumps(stats),
-                "warnings": json.dumps(warnings),
-                "energy_ledger_j": json.dumps(
-                    {
-                        "motor_work": state.energy_in_j,
-                        "stored_change": state.stored_change_j,
-                        "dissipated": state.dissipated_j,
-                        "residual": state.residual_j,
-                    }
-                ),
-                "vent_open_fraction": repr(state.vent_open_fraction),
-                "retainer_fraction": repr(state.retainer_fraction),
-                "buffer_open_fraction": repr(state.buffer_open_fraction),
-            },
-        )
-        lines = [
-            f"blows: {stats['blows']} after the settle time, "
-            f"{stats.get('blow_rate_hz', 0):.3f} Hz at a crank frequency of {ts.crank_hz:.3f} Hz; "
-            f"blow energy {stats.get('energy_j_mean', 0):.2f} J, impact velocity "
-            f"{stats.get('impact_velocity_m_s_mean', 0):.2f} m/s, "
-            f"peak force {stats.get('peak_force_n_mean', 0) / 1e3:.1f} kN"
-        ]
-        return lines + [f"warning: {w}" for w in warnings]
-
-    def handle_vibration(self) -> tuple[float, float]:
-        """a_rms and a_hw (m/s^2) of the handle after the settle time."""
-        from hav_sim.spectral import weighting
-
-        sim = self.prep.scenario.simulation
-        acc = np.concatenate(self.handle)[int(round(sim.settle_s * sim.output_rate_hz)) :]
-        return weighting.a_hw_of_lines(*metrics.line_spectrum(acc, sim.output_rate_hz))
-
-
-def blow_statistics(blows: list, t_from: float, crank_hz: float) -> dict:
-    """Blow rate, energy, impact velocity and peak force over the blows after ``t_from``."""
-    sel = [b for b in blows if b.time_s >= t_from]
-    if len(sel) < 2:
-        return {"blows": len(sel), "crank_hz": crank_hz}
-    times = np.array([b.time_s for b in sel])
-    energy = np.array([b.energy_j for b in sel])
-    first_step = np.array([b.contact_step_energy_j for b in sel])
-    vel = np.array([b.impact_velocity_m_s for b in sel])
-    peak = np.array([b.peak_force_n for b in sel])
-    rate = (len(sel) - 1) / (times[-1] - times[0])
-    return {
-        "blows": len(sel),
-        "crank_hz": crank_hz,
-        "blow_rate_hz": float(rate),
-        "blows_per_revolution": float(rate / crank_hz),
-        "energy_j_mean": float(energy.mean()),
-        "energy_j_std": float(energy.std()),
-        "contact_step_energy_j_mean": float(first_step.mean()),
-        "impact_velocity_m_s_mean": float(vel.mean()),
-        "peak_force_n_mean": float(peak.mean()),
-        "interval_s_cv": float(np.std(np.diff(times)) / np.mean(np.diff(times))),
-        "on_workpiece_fraction": float(np.mean([b.on_workpiece for b in sel])),
-    }
-
-
-def _tool_warnings(stats: dict, state, ts) -> list[str]:
-    """Operating problems worth a line in the log and on the command line."""
-    out = []
-    if state.vent_open_fraction > 0.05:
-        out.append(
-            f"the idle port was open {100 * state.vent_open_fraction:.0f} % of the time: the push force "
-            f"{ts.push_n:g} N is too small to keep the tool on the workpiece (it lifts off and idles)"
-        )
-    if state.retainer_fraction > 0.0:
-        out.append(
-            f"the chisel hung on its retainer {100 * state.retainer_fraction:.1f} % of the time: "
-            f"the tool jumps off the workpiece at {ts.push_n:g} N push"
-        )
-    bpr = stats.get("blows_per_revolution")
-    if bpr is None or abs(bpr - 1.0) > 0.01:
-        out.append(
-            f"irregular operation: {stats['blows']} blows, "
-            f"{bpr if bpr is not None else 0:.3g} blows per crank revolution (a working hammer strikes once)"
-        )
-    return out

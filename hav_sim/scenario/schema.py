@@ -1,6 +1,6 @@
 """Scenario files (TOML): what to simulate, validated strictly before anything runs.
 
-A scenario has four tables (README, "Scenario format"): ``[model]`` (hand-arm model,
+A scenario has four tables (docs/explanation/scenario-format.md): ``[model]`` (hand-arm model,
 parameter set, how it is driven), ``[excitation]`` (passed to
 :func:`hav_sim.excitation.from_config`), ``[simulation]`` (duration, seed, integrator,
 timestep, output rate) and ``[log]`` (MCAP layout); a free-running tool
@@ -46,7 +46,7 @@ class ModelConfig:
     handle: str | None = None
     handle_fn_hz: float | None = None
     equalize: bool = False
-    #: A tri-axial handle: axis ("x", "y", "z") -> that axis's hand-arm model (README, "Tri-axial runs").
+    #: A tri-axial handle: axis ("x", "y", "z") -> that axis's hand-arm model (docs/explanation/triaxial.md).
     axes: dict[str, ModelConfig] | None = None
 
 
@@ -98,7 +98,41 @@ class Scenario:
     overrides: dict = field(default_factory=dict)
 
     def with_overrides(self, **changes: Any) -> Scenario:
-        """Apply command-line overrides (duration_s, settle_s, seed, integrator, timestep_s)."""
+        """Apply command-line overrides (duration_s, settle_s, seed, integrator, timestep_s).
+
+        Parameters
+        ----------
+        **changes : Any
+            ``[simulation]`` keys and their new values (``duration_s`` and ``settle_s`` in s,
+            ``seed``, ``integrator``, ``timestep_s`` in s or ``"auto"``); a value of None is not
+            an override.
+
+        Returns
+        -------
+        Scenario
+            A copy with the new simulation settings, the overrides recorded in ``overrides``;
+            the scenario itself when nothing is overridden.
+
+        Raises
+        ------
+        HavSimError
+            If a value is invalid, or ``seed`` differs from an ``excitation.seed`` the scenario
+            fixes.
+
+        Examples
+        --------
+        >>> s = parse('''
+        ... [model]
+        ... hand_arm = "bent_arm"
+        ... [excitation]
+        ... type = "sine"
+        ... frequency_hz = 80.0
+        ... a_hw = 5.0
+        ... ''')
+        >>> t = s.with_overrides(duration_s=2.0, seed=None)
+        >>> t.simulation.duration_s, t.overrides
+        (2.0, {'duration_s': 2.0})
+        """
         given = {k: validate.plain(v) for k, v in changes.items() if v is not None}
         if not given:
             return self
@@ -472,10 +506,37 @@ def _seed_in_one_place(doc: dict, sim: SimulationConfig) -> SimulationConfig:
 def parse(text: str, path: Path | None = None) -> Scenario:
     """Parse and validate scenario text.
 
+    Parameters
+    ----------
+    text : str
+        The scenario as TOML.
+    path : pathlib.Path, optional
+        The file it was read from: names the scenario when it has no ``name`` and resolves
+        relative file paths (``model.file``, parameter files); None for text from elsewhere.
+
+    Returns
+    -------
+    Scenario
+        The validated scenario, defaults filled in.
+
     Raises
     ------
     HavSimError
         On invalid TOML or any invalid key (the message names it).
+
+    Examples
+    --------
+    >>> s = parse('''
+    ... name = "demo"
+    ... [model]
+    ... hand_arm = "bent_arm"
+    ... [excitation]
+    ... type = "sine"
+    ... frequency_hz = 80.0
+    ... a_hw = 5.0
+    ... ''')
+    >>> s.name, s.model.hand_arm, s.simulation.duration_s, s.simulation.timestep_s
+    ('demo', 'bent_arm', 10.0, 'auto')
     """
     where = path.name if path else "scenario"
     doc = parse_toml(text, where)
@@ -518,7 +579,23 @@ def parse(text: str, path: Path | None = None) -> Scenario:
 
 
 def load(path: str | Path) -> Scenario:
-    """Read and validate a scenario file."""
+    """Read and validate a scenario file.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The scenario file (TOML, at most :data:`hav_sim.validate.MAX_TEXT_FILE_BYTES`).
+
+    Returns
+    -------
+    Scenario
+        The validated scenario, with ``path`` resolved and the file's text as ``source_text``.
+
+    Raises
+    ------
+    HavSimError
+        If the file cannot be read, is not TOML, or holds an invalid key.
+    """
     path = Path(path)
     _, text = read_toml(path, "scenario")
     return parse(text, path.resolve())

@@ -25,10 +25,29 @@ from hav_sim.errors import HavSimError
 def segment_length(fs: float, resolution_hz: float, n: int) -> int:
     """Samples per segment of a frequency resolution, which an ``n``-sample window must hold.
 
+    Parameters
+    ----------
+    fs : float
+        Sample rate, Hz.
+    resolution_hz : float
+        Frequency resolution wanted, Hz.
+    n : int
+        Samples in the analysed window.
+
+    Returns
+    -------
+    int
+        ``round(fs / resolution_hz)``, the samples per segment.
+
     Raises
     ------
     HavSimError
         If the window is shorter than one segment (or a segment shorter than 8 samples).
+
+    Examples
+    --------
+    >>> segment_length(10000.0, 2.0, 20000)
+    5000
     """
     nperseg = int(round(fs / resolution_hz))
     if nperseg < 8 or nperseg > n:
@@ -44,6 +63,18 @@ def segment_length(fs: float, resolution_hz: float, n: int) -> int:
 def round3(x: float, up: bool) -> float:
     """``x`` (> 0) to 3 significant digits, rounded up or down: a bound that is itself inside.
 
+    Parameters
+    ----------
+    x : float
+        The value, > 0.
+    up : bool
+        Round up (True) or down (False).
+
+    Returns
+    -------
+    float
+        ``x`` rounded to 3 significant digits in that direction.
+
     Examples
     --------
     >>> round3(0.666667, up=True), round3(1250.0, up=False)
@@ -55,6 +86,27 @@ def round3(x: float, up: bool) -> float:
 
 def welch_segments(n: int, fs: float, resolution_hz: float, overlap: float = 0.5) -> int:
     """How many segments :func:`cross_spectra` averages over an ``n``-sample window.
+
+    Parameters
+    ----------
+    n : int
+        Samples in the window.
+    fs : float
+        Sample rate, Hz.
+    resolution_hz : float
+        Frequency resolution, Hz; the segment length is ``round(fs / resolution_hz)``.
+    overlap : float, optional
+        Fraction of a segment that successive segments share.
+
+    Returns
+    -------
+    int
+        The number of segments.
+
+    Raises
+    ------
+    HavSimError
+        If the window is shorter than one segment (see :func:`segment_length`).
 
     Examples
     --------
@@ -78,19 +130,29 @@ def cross_spectra(
     Parameters
     ----------
     reference : ndarray, shape (n,)
+        The reference signal x (the excitation), in its unit.
     outputs : ndarray, shape (n, m)
+        The output signals y, one per column, sampled with the reference.
     fs : float
         Sample rate, Hz.
     resolution_hz : float
         Frequency resolution; the segment length is ``round(fs / resolution_hz)``.
+    overlap : float, optional
+        Fraction of a segment that successive segments share (0.5: 50 %).
 
     Returns
     -------
     f : ndarray, shape (nf,)
+        Frequencies, Hz.
     gxx : ndarray, shape (nf,)
     gxy : ndarray, complex, shape (nf, m)
     gyy : ndarray, shape (nf, m)
         Densities per Hz, scaled like ``scipy.signal.csd(x, y)`` (conj(X) Y).
+
+    Raises
+    ------
+    HavSimError
+        If the window is shorter than one segment (see :func:`segment_length`).
     """
     nperseg = segment_length(fs, resolution_hz, reference.shape[0])
     step = _step(nperseg, overlap)
@@ -130,7 +192,30 @@ def cross_spectra(
 
 
 def h1(gxx: np.ndarray, gxy: np.ndarray, gyy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """H1 = G_xy / G_xx and coherence |G_xy|^2 / (G_xx G_yy), per output column."""
+    """H1 = G_xy / G_xx and coherence |G_xy|^2 / (G_xx G_yy), per output column.
+
+    Parameters
+    ----------
+    gxx : ndarray, shape (nf,)
+        Auto spectrum of the reference.
+    gxy : ndarray, complex, shape (nf, m)
+        Cross spectra of the reference with each output.
+    gyy : ndarray, shape (nf, m)
+        Auto spectra of the outputs.
+
+    Returns
+    -------
+    H : ndarray, complex, shape (nf, m)
+        The H1 estimate, output unit per reference unit (inf or NaN where G_xx is 0).
+    coherence : ndarray, shape (nf, m)
+        The ordinary coherence, 0 to 1 (0 where it is undefined).
+
+    Examples
+    --------
+    >>> H, coh = h1(np.array([2.0]), np.array([[4.0 + 0j]]), np.array([[8.0]]))
+    >>> H.tolist(), coh.tolist()
+    ([[(2+0j)]], [[1.0]])
+    """
     with np.errstate(divide="ignore", invalid="ignore"):
         H = gxy / gxx[:, None]
         coh = np.abs(gxy) ** 2 / (gxx[:, None] * gyy)
@@ -157,7 +242,9 @@ def periodic_h1(
     Parameters
     ----------
     reference : ndarray, shape (n,)
+        The reference signal x (the excitation).
     outputs : ndarray, shape (n, m)
+        The output signals y, one per column.
     fs : float
         Sample rate, Hz.
     period_samples : int
@@ -169,8 +256,14 @@ def periodic_h1(
         The excited lines, Hz: multiples of fs / period_samples (DC excluded) whose
         reference amplitude exceeds ``EXCITED_LINE_FLOOR`` of the largest.
     H : ndarray, complex, shape (nf, m)
+        The H1 estimate, output unit per reference unit.
     coherence : ndarray, shape (nf, m), or None
         None for a window of one period (one DFT holds no estimate of its scatter).
+
+    Raises
+    ------
+    HavSimError
+        If a period is shorter than 2 samples or the window is not a whole number of periods.
 
     Examples
     --------
@@ -208,6 +301,13 @@ def periodic_h1(
 def line_spectrum(x: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray]:
     """Complex line amplitudes of a window, as phasors: x(t) = sum Re(X_k e^{j w_k t}).
 
+    Parameters
+    ----------
+    x : ndarray, shape (..., n)
+        The window, samples along the last axis (channels as rows).
+    fs : float
+        Sample rate, Hz.
+
     Returns
     -------
     f : ndarray
@@ -216,6 +316,12 @@ def line_spectrum(x: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray]:
         Phasors (lines along the last axis; pass channels as rows); |X_k|^2 / 2 is the
         mean square of line k. Exact for a window that holds whole periods of a
         periodic signal.
+
+    Examples
+    --------
+    >>> f, X = line_spectrum(3.0 * np.cos(2 * np.pi * 50.0 * np.arange(100) / 1000.0), 1000.0)
+    >>> float(f[np.argmax(abs(X))]), round(float(abs(X).max()), 12)
+    (50.0, 3.0)
     """
     n = x.shape[-1]
     X = np.fft.rfft(x, axis=-1) * (2.0 / n)
@@ -226,30 +332,123 @@ def line_spectrum(x: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def band_sum(f: np.ndarray, per_line: np.ndarray, f_lo: float, f_hi: float) -> np.ndarray:
-    """Sum of per-line values (e.g. mean squares) with f_lo <= f <= f_hi."""
+    """Sum of per-line values (e.g. mean squares) with f_lo <= f <= f_hi.
+
+    Parameters
+    ----------
+    f : ndarray, shape (nf,)
+        Line frequencies, Hz.
+    per_line : ndarray, shape (nf, ...)
+        A value per line (a mean square, a power), lines along the first axis.
+    f_lo, f_hi : float
+        The band's edges, Hz, both included.
+
+    Returns
+    -------
+    ndarray
+        The sum over the band's lines, shaped like one line of ``per_line``.
+
+    Examples
+    --------
+    >>> float(band_sum(np.array([1.0, 2.0, 3.0]), np.array([10.0, 20.0, 30.0]), 2.0, 3.0))
+    50.0
+    """
     sel = (f >= f_lo) & (f <= f_hi)
     return per_line[sel].sum(axis=0)
 
 
 def band_sums(f: np.ndarray, per_line: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """:func:`band_sum` for many bands [lo_i, hi_i) at once (f ascending), one pass."""
+    """:func:`band_sum` for many bands [lo_i, hi_i) at once (f ascending), one pass.
+
+    Parameters
+    ----------
+    f : ndarray, shape (nf,)
+        Line frequencies, Hz, ascending.
+    per_line : ndarray, shape (nf,)
+        A value per line.
+    lo, hi : ndarray, shape (nb,)
+        The bands' lower (included) and upper (excluded) edges, Hz.
+
+    Returns
+    -------
+    ndarray, shape (nb,)
+        The sum over each band's lines.
+
+    Examples
+    --------
+    >>> band_sums(np.array([1.0, 2.0, 3.0]), np.array([10.0, 20.0, 30.0]), np.array([1.0, 2.0]), np.array([2.0, 4.0]))
+    array([10., 50.])
+    """
     csum = np.concatenate([[0.0], np.cumsum(per_line)])
     return csum[np.searchsorted(f, hi, side="left")] - csum[np.searchsorted(f, lo, side="left")]
 
 
 def third_octave_centers(f_lo: float, f_hi: float) -> np.ndarray:
-    """Exact base-10 one-third-octave centre frequencies 10^(n/10) within [f_lo, f_hi]."""
+    """Exact base-10 one-third-octave centre frequencies 10^(n/10) within [f_lo, f_hi].
+
+    Parameters
+    ----------
+    f_lo, f_hi : float
+        The range, Hz, both included.
+
+    Returns
+    -------
+    ndarray
+        The centre frequencies, Hz, ascending.
+
+    Examples
+    --------
+    >>> np.round(third_octave_centers(6.3, 12.6), 2)
+    array([ 6.31,  7.94, 10.  , 12.59])
+    """
     n = np.arange(np.ceil(10 * np.log10(f_lo) - 1e-9), np.floor(10 * np.log10(f_hi) + 1e-9) + 1)
     return 10.0 ** (n / 10.0)
 
 
 def third_octave_edges(centers: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Lower and upper band edges f_c 10^(-1/20), f_c 10^(1/20)."""
+    """Lower and upper band edges f_c 10^(-1/20), f_c 10^(1/20).
+
+    Parameters
+    ----------
+    centers : ndarray
+        One-third-octave centre frequencies, Hz.
+
+    Returns
+    -------
+    lo, hi : ndarray
+        The bands' lower and upper edges, Hz, shaped like ``centers``.
+    """
     return centers * 10**-0.05, centers * 10**0.05
 
 
 def mean_power(x: np.ndarray, n_batches: int = 10) -> tuple[float, float]:
-    """Mean of a steady-state signal and its standard error by batch means."""
+    """Mean of a steady-state signal and its standard error by batch means.
+
+    Parameters
+    ----------
+    x : ndarray, shape (n,)
+        The signal (a power, W), over the steady-state window.
+    n_batches : int, optional
+        Batches of equal length the window is cut into (a remainder at the end is left out
+        of the batches, not of the mean).
+
+    Returns
+    -------
+    mean : float
+        The mean of ``x``, in its unit.
+    stderr : float
+        The standard error of the mean from the batch means, in its unit.
+
+    Raises
+    ------
+    HavSimError
+        If the window holds fewer samples than batches.
+
+    Examples
+    --------
+    >>> mean_power(np.arange(20.0), n_batches=2)
+    (9.5, 5.0)
+    """
     n = x.shape[0] // n_batches * n_batches
     if n == 0:
         raise HavSimError("analysis window is too short to estimate a mean")
@@ -262,8 +461,32 @@ def bin_lines(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Narrow-band density from a line spectrum: per-line values summed in bins of ``width_hz``.
 
-    Returns bin centres and density (value per Hz); the bins tile [f_lo, f_hi], so the
-    density integrates back to the band sum exactly.
+    The bins tile [f_lo, f_hi] (the last one cut at f_hi), so the density integrates back to
+    the band sum exactly.
+
+    Parameters
+    ----------
+    f : ndarray, shape (nf,)
+        Line frequencies, Hz.
+    per_line : ndarray, shape (nf, ...)
+        A value per line (a mean square), lines along the first axis.
+    width_hz : float
+        Bin width, Hz.
+    f_lo, f_hi : float
+        The band, Hz.
+
+    Returns
+    -------
+    centres : ndarray, shape (nb,)
+        The bins' centre frequencies, Hz.
+    density : ndarray, shape (nb, ...)
+        The summed values per Hz of bin width.
+
+    Examples
+    --------
+    >>> c, d = bin_lines(np.array([1.0, 1.5, 2.5]), np.array([1.0, 1.0, 4.0]), 1.0, 1.0, 3.0)
+    >>> c.tolist(), d.tolist()
+    ([1.5, 2.5], [2.0, 4.0])
     """
     edges = np.arange(f_lo, f_hi + width_hz, width_hz)
     edges[-1] = min(edges[-1], f_hi) if edges.size > 1 else f_hi

@@ -55,6 +55,23 @@ from hav_sim.model import registry
 from hav_sim import scenario as scenario_mod
 from hav_sim.errors import HavSimError, HavSimWarning
 from hav_sim.io.files import read_toml
+from hav_sim.studies._case_files import MAX_MODEL_FILES, _file_digest, case_files
+
+__all__ = [
+    "EXECUTORS",
+    "RESULT_FILES",
+    "SCHEDULER_TIMEOUT_S",
+    "MAX_MODEL_FILES",
+    "load",
+    "resolved_parameters",
+    "case_identity",
+    "case_files",
+    "scenario_for",
+    "run_case",
+    "run",
+    "write_summary",
+    "write_table",
+]
 
 _SECTIONS = ("model", "excitation", "simulation", "log", "tool")
 EXECUTORS = ("processes", "dask")
@@ -64,6 +81,17 @@ SCHEDULER_TIMEOUT_S = 10.0
 
 def load(path: str | Path) -> tuple[Path, dict, list[dict[str, object]]]:
     """Read a sweep file: the base scenario path, its parsed table, and the cases.
+
+    Parameters
+    ----------
+    path : str or Path
+        The sweep file.
+
+    Returns
+    -------
+    tuple
+        ``(base, base_doc, cases)``: the base scenario's path and parsed TOML, and each
+        case as ``{"table.key": value}``.
 
     Raises
     ------
@@ -201,7 +229,23 @@ def _with_tool_keys(message: str, scn: scenario_mod.Scenario) -> str:
 
 
 def resolved_parameters(scn: scenario_mod.Scenario) -> dict[str, dict[str, float]]:
-    """The parameter values (SI) a case runs with, per role (``hand_arm``, ``tool``)."""
+    """The parameter values (SI) a case runs with, per role (``hand_arm``, ``tool``).
+
+    Parameters
+    ----------
+    scn : Scenario
+        The case's scenario.
+
+    Returns
+    -------
+    dict
+        Role -> symbol -> SI value.
+
+    Raises
+    ------
+    HavSimError
+        If a parameter set cannot be chosen or read.
+    """
     from hav_sim.runner import pipeline
 
     sets = {"hand_arm": pipeline.hand_parameters(scn)}
@@ -218,6 +262,22 @@ def case_identity(base_doc: dict, case: dict, parameters: dict | None = None, fi
     ``files`` (:func:`case_files`) adds the content of every file the case reads, so an
     edited MJCF, include, record or parameter file does too. Stored with each row, so a
     rerun into the same folder can tell its own finished cases from another sweep's.
+
+    Parameters
+    ----------
+    base_doc : dict
+        The base scenario's parsed TOML.
+    case : dict
+        The case's replaced keys.
+    parameters : dict, optional
+        The resolved parameter values.
+    files : dict, optional
+        The digests of the files the case reads.
+
+    Returns
+    -------
+    str
+        16 hexadecimal digits of a SHA-256.
     """
     doc = {"base": base_doc, "case": case, "hav_sim": __version__}
     if parameters is not None:
@@ -230,130 +290,6 @@ def case_identity(base_doc: dict, case: dict, parameters: dict | None = None, fi
 def _identity(base: Path, base_doc: dict, case: dict, index: int, cache: dict | None = None) -> str:
     scn = scenario_for(base, base_doc, case, _case_name(index))
     return case_identity(base_doc, case, resolved_parameters(scn), case_files(scn, cache))
-
-
-#: Files of one model (an MJCF, its includes and assets) whose content a case identity covers.
-MAX_MODEL_FILES = 1000
-_CHUNK = 2**20
-
-
-def case_files(scn: scenario_mod.Scenario, cache: dict | None = None) -> dict[str, str]:
-    """The content (SHA-256) of every file a case reads that hav-sim does not ship.
-
-    By role: ``model.hand_arm`` and ``tool.model`` (a user MJCF with its ``<include>``
-    files, recursively, the other files its elements name, and its ``params/`` folder),
-    ``model.params``, ``tool.params``, and each ``[excitation]`` value naming a file (a
-    ``record``'s ``path``, a PSD file). Shipped models are covered by the hav-sim
-    version. ``cache`` (a dict) saves re-reading a file many cases share.
-    """
-    cache = {} if cache is None else cache
-    mc, files = scn.model, {}
-    if mc.hand_arm is not None and mc.hand_arm not in registry.HAND_ARM_MODELS:
-        files["model.hand_arm"] = _model_digest(Path(mc.hand_arm), cache)
-    if mc.params:
-        files["model.params"] = _params_digest(Path(mc.params), cache)
-    if scn.tool is not None:
-        if scn.tool.model not in registry.TOOL_MODELS:
-            files["tool.model"] = _model_digest(Path(scn.tool.model), cache)
-        if scn.tool.params:
-            files["tool.params"] = _params_digest(Path(scn.tool.params), cache)
-    folder = scn.path.parent if scn.path is not None else Path.cwd()
-    for key, value in sorted(scn.excitation.items()):
-        if key != "type" and isinstance(value, str) and value:
-            path = Path(value) if Path(value).is_absolute() else folder / value
-            if path.is_file():
-                files[f"excitation.{key}"] = _file_digest(path, cache)
-    return files
-
-
-def _file_digest(path: Path, cache: dict) -> str:
-    """SHA-256 of a regular file's content ("missing" if there is none), read in chunks."""
-    try:
-        info = path.stat()
-    except OSError:
-        return "missing"
-    if not path.is_file():
-        return "not a file"
-    key = (str(path.resolve()), info.st_size, info.st_mtime_ns, info.st_ino)
-    if key not in cache:
-        h = hashlib.sha256()
-        try:
-            with open(path, "rb") as f:
-                while chunk := f.read(_CHUNK):
-                    h.update(chunk)
-            cache[key] = h.hexdigest()
-        except OSError as exc:
-            cache[key] = f"unreadable: {exc.strerror}"
-    return cache[key]
-
-
-def _params_digest(path: Path, cache: dict) -> str:
-    """One digest of a parameter file and the files it inherits from (``selection.inherits``)."""
-    h, seen, here = hashlib.sha256(), set(), path.resolve()
-    while here is not None and here not in seen and len(seen) < MAX_MODEL_FILES:
-        seen.add(here)
-        h.update(f"{here.name}\0{_file_digest(here, cache)}\n".encode())
-        here = _inherited(here)
-    return h.hexdigest()
-
-
-def _inherited(path: Path) -> Path | None:
-    """The file a parameter file inherits from, or None (also if it cannot be read)."""
-    import tomllib
-
-    try:
-        selection = tomllib.loads(validate.read_text(path, "parameter file")).get("selection", {})
-    except (HavSimError, ValueError):
-        return None
-    name = selection.get("inherits") if isinstance(selection, dict) else None
-    return (path.parent / name).resolve() if isinstance(name, str) and name else None
-
-
-def _model_digest(path: Path, cache: dict) -> str:
-    """One digest of a model file, the files it names and its ``params/`` folder."""
-    h = hashlib.sha256()
-    for tag, file in _model_files(path):
-        h.update(f"{tag}\0{_file_digest(file, cache)}\n".encode())
-    folder = registry.params_dir(path)
-    for file in sorted(folder.glob("*.toml"))[:MAX_MODEL_FILES] if folder.is_dir() else []:
-        h.update(f"params/{file.name}\0{_params_digest(file, cache)}\n".encode())
-    return h.hexdigest()
-
-
-def _model_files(main: Path) -> list[tuple[str, Path]]:
-    """(tag, path) of an MJCF and of every file its ``file`` attributes name, includes recursively.
-
-    A name is looked up where MuJoCo may resolve it (the including file's folder, the main
-    file's folder, the compiler's assetdir, meshdir, texturedir, and the working folder, as
-    the model is compiled from its text): each existing candidate counts, so whichever
-    MuJoCo reads is covered.
-    """
-    import xml.etree.ElementTree as ET
-
-    out, seen, todo = [("", main)], {main.resolve()}, [main]
-    dirs: list[Path] = []
-    while todo and len(out) < MAX_MODEL_FILES:
-        current = todo.pop(0)
-        try:
-            root = ET.parse(current).getroot()
-        except (ET.ParseError, OSError, ValueError):
-            continue  # hashed as bytes; MuJoCo will report what is wrong with it
-        if current == main:
-            compiler = root.find("compiler")
-            extra = [compiler.get(a) for a in ("assetdir", "meshdir", "texturedir")] if compiler is not None else []
-            dirs = [main.parent / d for d in extra if d]
-        for el in root.iter():
-            name = el.get("file")
-            if not name:
-                continue
-            for k, folder in enumerate(dict.fromkeys([current.parent, main.parent, *dirs, Path.cwd()])):
-                file = (folder / name).resolve()
-                if file.is_file() and file not in seen:
-                    seen.add(file)
-                    out.append((f"{el.tag}:{name}:{k}", file))
-                    if el.tag == "include":
-                        todo.append(file)
-    return out
 
 
 #: Row keys that describe the case's log (so a resume can check it), not results: kept out of results.csv.
@@ -431,7 +367,29 @@ def _case_name(i: int) -> str:
 
 
 def scenario_for(base: Path, base_doc: dict, case: dict, name: str) -> scenario_mod.Scenario:
-    """The base scenario with a case's keys replaced, validated."""
+    """The base scenario with a case's keys replaced, validated.
+
+    Parameters
+    ----------
+    base : Path
+        The base scenario file (relative paths are resolved against it).
+    base_doc : dict
+        Its parsed TOML.
+    case : dict
+        ``{"table.key": value}`` to replace.
+    name : str
+        The case's name, appended to the scenario's.
+
+    Returns
+    -------
+    Scenario
+        The case's scenario.
+
+    Raises
+    ------
+    HavSimError
+        If the case's scenario is invalid; the message names the case and its values.
+    """
     doc = json.loads(json.dumps(base_doc))  # deep copy of plain TOML data
     for key, value in case.items():
         section, _, name_ = key.partition(".")
@@ -450,6 +408,26 @@ def run_case(base: Path, base_doc: dict, case: dict, index: int, out_dir: Path, 
     given): the row keeps the identity of the files as they were checked, so a file
     edited while the sweep ran makes its cases new ones at the next run. The row also
     records the log's size and SHA-256, by which a resume tells a damaged log.
+
+    Parameters
+    ----------
+    base : Path
+        The base scenario file.
+    base_doc : dict
+        Its parsed TOML.
+    case : dict
+        The case's replaced keys.
+    index : int
+        The case's number (its files are ``case_<index>.*``).
+    out_dir : Path
+        The sweep's output folder.
+    case_id : str, optional
+        The identity the sweep planned the case with.
+
+    Returns
+    -------
+    dict
+        The row: case, identity, swept keys, a_rms, a_hw, VPA, DPMI features, log size and digest.
     """
     from hav_sim import analysis  # heavy: loaded in the worker
     from hav_sim.runner import pipeline
@@ -530,12 +508,7 @@ def run(
         On an invalid sweep file, bad options, or an unreachable scheduler.
     """
     # The options first: a bad one is reported before 10,000 cases are validated.
-    workers = validate.workers("--workers", workers)
-    if executor not in EXECUTORS:
-        raise HavSimError(f"--executor: {executor!r} is not allowed; choose one of {', '.join(EXECUTORS)}")
-    scheduler_timeout_s = validate.scheduler_timeout(scheduler_timeout_s)
-    if scheduler is not None:
-        executor = "dask"
+    workers, executor, scheduler_timeout_s = _options(workers, executor, scheduler, scheduler_timeout_s)
     base, base_doc, cases = load(sweep_path)
     out = outputs.check_target(out_dir, force, "sweep -o", folder=True)
     cache: dict = {}  # file digests, shared by the cases
@@ -557,6 +530,15 @@ def run(
         table = write_table(out, ids)
         write_summary(out, table)
     return table
+
+
+def _options(workers: int, executor: str, scheduler: str | None, timeout_s: float) -> tuple[int, str, float]:
+    """The executor options, checked: workers, executor (``dask`` when a scheduler is named), timeout."""
+    workers = validate.workers("--workers", workers)
+    if executor not in EXECUTORS:
+        raise HavSimError(f"--executor: {executor!r} is not allowed; choose one of {', '.join(EXECUTORS)}")
+    timeout_s = validate.scheduler_timeout(timeout_s)
+    return workers, "dask" if scheduler is not None else executor, timeout_s
 
 
 def _run_cases(
@@ -709,6 +691,18 @@ def write_summary(out: Path, table: Path) -> Path:
     The fit (:func:`hav_sim.spectral.metrics.power_law_fit`) uses the time-domain total VPA; it
     is ``null`` in the summary, with the reason, when the cases do not span at least
     two distinct a_hw values.
+
+    Parameters
+    ----------
+    out : Path
+        The sweep's output folder.
+    table : Path
+        Its ``results.csv``.
+
+    Returns
+    -------
+    Path
+        ``summary.json``.
     """
     from hav_sim.analysis import plots
     from hav_sim.spectral import metrics
@@ -758,6 +752,18 @@ def write_table(out: Path, ids: list[str]) -> Path:
     ``ids`` are the cases' identities (:func:`case_identity`): a row stored with another
     identity is another sweep's and is never listed. The log's size and digest, which a
     row keeps for the resume, are not results and are left out.
+
+    Parameters
+    ----------
+    out : Path
+        The sweep's output folder.
+    ids : list of str
+        The identity of each case, in case order.
+
+    Returns
+    -------
+    Path
+        ``results.csv``.
     """
     rows = [{k: v for k, v in row.items() if k not in _LOG_KEYS} for row in _rows(out, ids)]
     columns = list(dict.fromkeys(k for row in rows for k in row))

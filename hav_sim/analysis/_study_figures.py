@@ -1,0 +1,152 @@
+"""Figures of many runs and of identifications: a fit against its target, total VPA against
+a_hw with the thesis's power laws, the ISO 10068 reference curves.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from hav_sim.analysis._figure_style import _ISO, FREQ_LABEL, _array, _label, _legend, _require
+
+
+def fit_figure(
+    frequency_hz,
+    targets: dict,
+    fitted: dict,
+    title: str,
+    target_phase: dict | None = None,
+    fitted_phase: dict | None = None,
+) -> Figure:
+    """Target vs fitted responses (hav-sim fit): magnitude, and phase where the target has one.
+
+    One row per response; a second column shows the phase (deg) of the responses whose
+    phase was fitted, as ``target_phase`` and ``fitted_phase`` give it.
+
+    Parameters
+    ----------
+    frequency_hz : array_like
+        Frequencies, Hz.
+    targets, fitted : dict
+        Response name -> magnitude, target and fitted.
+    title : str
+        Figure title.
+    target_phase, fitted_phase : dict, optional
+        Response name -> phase (deg) of the responses whose phase was fitted.
+
+    Returns
+    -------
+    Figure
+        The figure.
+    """
+    keys = list(targets)
+    target_phase, fitted_phase = target_phase or {}, fitted_phase or {}
+    cols = 2 if target_phase else 1
+    fig = Figure(figsize=(9 if cols == 1 else 13, 2.4 * len(keys)), constrained_layout=True)
+    axes = fig.subplots(len(keys), cols, squeeze=False)
+    for row, k in zip(axes, keys):
+        ax = row[0]
+        ax.loglog(frequency_hz, targets[k], "o", ms=3, label=f"{k}, target")
+        ax.loglog(frequency_hz, fitted[k], "-", label=f"{k}, fitted model")
+        ax.set_ylabel("DPMI (N s/m)" if k == "dpmi" else "transmissibility (-)")
+        if cols == 2:
+            _phase_panel(row[1], frequency_hz, k, target_phase.get(k), fitted_phase.get(k))
+        for a in (a for a in row if a.axison):
+            a.set_xlabel("Frequency (Hz)")
+            a.grid(True, which="both", alpha=0.3)
+            a.legend(fontsize=8)
+    fig.suptitle(title)
+    return fig
+
+
+def _phase_panel(ax, frequency_hz, key: str, target, fitted) -> None:
+    if target is None:
+        ax.set_axis_off()  # this response's phase was not a target
+        return
+    ax.semilogx(frequency_hz, target, "o", ms=3, label=f"{key}, target")
+    if fitted is not None:
+        ax.semilogx(frequency_hz, fitted, "-", label=f"{key}, fitted model")
+    ax.set_ylabel("phase (deg)")
+
+
+# Adewusi (2009) Sec. 5.4, Fig. 5.17: total VPA against a_hw (m/s^2). The thesis gives the
+# laws in WATTS (0.0144 a_hw^2.12 W is 0.359 W at a_hw 4.56, against Table 5.6's 341.6 mW);
+# the coefficients here are in mW, the unit of every VPA in hav-sim and of the axis.
+THESIS_VPA_LAWS_W = {"chipping hammer (thesis)": (0.0144, 2.12), "across tools (thesis)": (0.057, 1.50)}
+THESIS_VPA_LAWS = {name: (1e3 * a, b) for name, (a, b) in THESIS_VPA_LAWS_W.items()}  # mW
+
+
+def vpa_vs_ahw_figure(a_hw, vpa_mw, fit: tuple[float, float, float] | None, title: str = "") -> Figure:
+    """Total VPA against a_hw on log-log axes with the fitted power law (cf. Fig. 5.17).
+
+    Parameters
+    ----------
+    a_hw, vpa_mw : array_like
+        One point per sweep case: frequency-weighted acceleration (m/s^2) and total VPA (mW).
+    fit : (a, b, r2) or None
+        The power law VPA = a a_hw^b (:func:`hav_sim.spectral.metrics.power_law_fit`); None when
+        the sweep does not vary a_hw enough to fit one (points only).
+    title : str, optional
+
+    Returns
+    -------
+    Figure
+        The figure, with the thesis's laws (:data:`THESIS_VPA_LAWS`) for comparison.
+    """
+    x, y = _array(a_hw), _array(vpa_mw)
+    fig = Figure(figsize=(6.0, 4.5), layout="constrained")
+    ax = fig.add_subplot()
+    ax.loglog(x, y, "o", color="C0", label="sweep cases")
+    lo, hi = float(x.min()) / 1.5, float(x.max()) * 1.5
+    grid = np.geomspace(lo, hi, 50)
+    if fit is not None:
+        a, b, r2 = fit
+        ax.loglog(
+            grid, a * grid**b, "-", color="C0", label=f"fit: VPA = {a:.4g} $a_{{hw}}^{{{b:.3g}}}$, $R^2$ = {r2:.3f}"
+        )
+    for (name, (a, b)), colour in zip(THESIS_VPA_LAWS.items(), ("C1", "C2")):
+        ax.loglog(grid, a * grid**b, "--", color=colour, label=f"{name}: {a:g} $a_{{hw}}^{{{b:g}}}$ mW")
+    _label(ax, "$a_{hw}$ (m/s²)", "total VPA (mW)")
+    ax.set_title(title or "VPA vs frequency-weighted acceleration")
+    _legend(ax)
+    return fig
+
+
+def iso_reference_figure(doc: dict[str, Any]) -> Figure:
+    """A model's DPMI against the ISO 10068:2012 reference range (``hav-sim validate --plot``).
+
+    Parameters
+    ----------
+    doc : dict
+        :meth:`hav_sim.fit.iso10068.Comparison.document`.
+
+    Returns
+    -------
+    Figure
+        Magnitude (log-log) and phase: the reference range shaded, its mean black dotted,
+        the model solid with markers.
+    """
+    bands = _require(doc, "per_band")
+    f = np.array([b["frequency_hz"] for b in bands])
+    fig = Figure(figsize=(8.0, 6.5), layout="constrained")
+    mag_ax, phase_ax = fig.subplots(2, 1, sharex=True)
+    for ax, key, unit in ((mag_ax, "magnitude", "N s/m"), (phase_ax, "phase", "deg")):
+        col = "" if key == "magnitude" else "_deg"
+        lo, hi, mean, model = (
+            np.array([b[f"{key}{part}{col}"] for b in bands]) for part in ("_lower", "_upper", "_mean", "")
+        )
+        ax.fill_between(f, lo, hi, color="0.8", label="ISO 10068:2012 range")
+        ax.plot(f, mean, label="ISO 10068:2012 mean", **_ISO)
+        ax.plot(f, model, "o-", ms=4, color="C0", label=doc.get("model", "model"))
+        ax.set_xscale("log")
+        _label(ax, FREQ_LABEL if ax is phase_ax else "", f"DPMI {key} ({unit})")
+        _legend(ax)
+    mag_ax.set_yscale("log")
+    fig.suptitle(
+        f"{doc.get('model', '')} on the {doc.get('axis', '')}_h reference: {doc['bands_inside']}/{doc['bands']} "
+        f"bands inside, RMS log error {doc['rms_log_error']:.3f}",
+        fontsize=10,
+    )
+    return fig

@@ -1,0 +1,139 @@
+"""The ``hav-sim`` command: its parser, its commands by name, and the one place errors become exit codes."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import sys
+import threading
+import traceback
+import warnings
+
+from hav_sim import __version__
+from hav_sim.cli import _models, _runs, _studies, _tools
+from hav_sim.cli._output import _WARNED, _one_line_warning
+from hav_sim.cli._parser import _Parser
+from hav_sim.cli._signals import _SIGNALS, Terminated, _on_signal
+from hav_sim.errors import HavSimError
+from hav_sim.io import outputs
+
+_SUBCOMMANDS = _models.SUBCOMMANDS | _runs.SUBCOMMANDS | _tools.SUBCOMMANDS | _studies.SUBCOMMANDS
+#: The order of the commands in ``hav-sim --help``: by use, not by family.
+_ORDER = (
+    "modes",
+    "frf",
+    "validate",
+    "run",
+    "analyze",
+    "vpa",
+    "exposure",
+    "sensitivity",
+    "fit",
+    "fit-tool",
+    "sweep",
+    "handle",
+    "tool-spectrum",
+)
+COMMANDS = {name: _SUBCOMMANDS[name][1] for name in _ORDER}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``hav-sim``, with one subcommand per command.
+
+    Usage errors raise :class:`~hav_sim.errors.HavSimError` (one line, exit status 2 from
+    :func:`main`) instead of argparse's usage text, and every ``type=float`` option takes
+    finite numbers only.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The parser; ``parse_args`` gives a namespace whose ``command`` names the command.
+
+    Examples
+    --------
+    >>> args = build_parser().parse_args(["exposure", "4.6:2", "--json"])
+    >>> args.command, args.tasks, args.json
+    ('exposure', ['4.6:2'], True)
+    """
+    parser = _Parser(prog="hav-sim", description="Hand-arm vibration simulator (MuJoCo).")
+    parser.add_argument("--version", action="version", version=f"hav-sim {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    for name in _ORDER:
+        add_parser, _ = _SUBCOMMANDS[name]
+        add_parser(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``hav-sim`` console script.
+
+    Runs one command. Bad input prints one line, ``hav-sim: error: ...``, on stderr; library
+    warnings print once each, as ``hav-sim: warning: ...``. SIGTERM and SIGHUP stop a run as
+    Ctrl-C does, so that an open log is closed and marked incomplete.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments after ``hav-sim``; default ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        The exit status: 0 on success; 1 for an internal error (a bug); 2 for bad input or a
+        file system that refused; 3 when ``run``'s energy ledger does not close or
+        ``validate --strict`` finds a band outside the ISO range
+        (``validate.EXIT_OUTSIDE_RANGE``); 130 after Ctrl-C and 128 + the signal number
+        after SIGTERM or SIGHUP.
+
+    Raises
+    ------
+    SystemExit
+        For ``--help`` and ``--version`` (status 0), as argparse does.
+
+    Examples
+    --------
+    >>> main(["exposure", "4:8", "--json"])
+    {"tasks": [{"a_hv_m_s2": 4.0, "hours": 8.0, "a8_m_s2": 4.0}], "a8_m_s2": 4.0, "verdict": ...}
+    0
+    """
+    # Signal handlers can only be set from the main thread (an embedding caller may not be).
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = {sig: signal.signal(sig, _on_signal) for sig in _SIGNALS} if main_thread else {}
+    _WARNED.clear()
+    try:
+        with warnings.catch_warnings():
+            warnings.showwarning = _one_line_warning
+            return _main(argv)
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def _main(argv: list[str] | None) -> int:
+    try:
+        args = build_parser().parse_args(argv)
+        return COMMANDS[args.command](args)
+    except HavSimError as exc:
+        print(f"hav-sim: error: {exc}", file=sys.stderr)
+        return 2
+    except Terminated as exc:
+        print(f"hav-sim: {exc}", file=sys.stderr)
+        return 128 + exc.signum
+    except KeyboardInterrupt:
+        print("hav-sim: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return 0
+    except OSError as exc:  # the file system refused (full, read-only, gone): not a bug; its words, one line
+        where = exc.filename if exc.filename is not None else "the file system"
+        print(f"hav-sim: error: {where}: {outputs.reason(exc)}", file=sys.stderr)
+        return 2
+    except Exception as exc:  # a bug, not bad input: still one line unless asked
+        if os.environ.get("HAV_SIM_DEBUG"):
+            traceback.print_exc()
+        print(
+            f"hav-sim: internal error: {type(exc).__name__}: {exc} (set HAV_SIM_DEBUG=1 for a traceback)",
+            file=sys.stderr,
+        )
+        return 1

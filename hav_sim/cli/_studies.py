@@ -1,0 +1,88 @@
+"""The command of many runs: ``sweep``."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from hav_sim import validate
+
+
+def add_sweep(sub) -> None:
+    p = sub.add_parser("sweep", help="run a grid or list of scenario variants and tabulate the results")
+    p.add_argument("sweep", help="sweep file (TOML): base scenario and [grid] or [[cases]]")
+    p.add_argument("-o", "--output", metavar="DIR", default=None, help="output folder (default logs/<sweep name>)")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        help="worker processes: the local pool's, or the Dask LocalCluster's (default 1; at most "
+        "min(64, 4 per core, available memory / 512 MiB), never more than the cases)",
+    )
+    p.add_argument(
+        "--executor",
+        choices=("processes", "dask"),
+        default="processes",
+        help="processes: a local process pool (default); dask: Dask distributed, a LocalCluster "
+        "unless --scheduler names a running scheduler",
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="address of a running Dask scheduler, e.g. tcp://host:8786 (implies --executor dask; "
+        "its workers must see the output folder)",
+    )
+    p.add_argument(
+        "--scheduler-timeout",
+        type=float,
+        default=10.0,
+        metavar="S",
+        help="how long to try to reach --scheduler, s (default 10, at most 3600)",
+    )
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="rerun, in the output folder, the cases whose stored results belong to a different sweep",
+    )
+
+
+def cmd_sweep(args) -> int:
+    """``hav-sim sweep``: run every case of a sweep file and tabulate the results."""
+    from tqdm import tqdm
+
+    from hav_sim.studies import sweep
+
+    out = (
+        validate.output_path("sweep -o", args.output)
+        if args.output is not None
+        else Path("logs") / Path(args.sweep).stem
+    )
+    bars = []  # made at the first progress report, once the sweep is valid: a bad one stays one line
+
+    def progress(done, total):
+        if not bars:
+            bars.append(tqdm(desc="cases", unit="case", file=sys.stderr, total=total))
+        bars[0].update(done if done is not None else 1)
+
+    try:
+        table = sweep.run(
+            args.sweep,
+            out,
+            args.workers,
+            progress,
+            executor=args.executor,
+            scheduler=args.scheduler,
+            scheduler_timeout_s=args.scheduler_timeout,
+            force=args.force,
+        )
+    finally:
+        for bar in bars:
+            bar.close()
+    print(f"wrote {table}, {table.parent / 'summary.json'}")
+    return 0
+
+
+#: Each command's parser and function, by name.
+SUBCOMMANDS = {
+    "sweep": (add_sweep, cmd_sweep),
+}
