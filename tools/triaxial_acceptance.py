@@ -7,31 +7,30 @@ against the sum of the axes' and the logged dissipation. ``.venv/bin/python tool
 
 from __future__ import annotations
 
-import sys
 import tempfile
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
-
-import reference_equations as ref  # noqa: E402  the tests' own W_h
-from test_triaxial import MULTISINE, RES_HZ, SETTLE_S  # noqa: E402
-
-from hav_sim import analysis, scenario  # noqa: E402
+from hav_sim import analysis, scenario
 from hav_sim.frequency import biodynamics
 from hav_sim.io import mcap_log
 from hav_sim.runner import pipeline
+from hav_sim.spectral import weighting
+
+SCENARIO = Path(__file__).resolve().parent.parent / "scenarios" / "triaxial_multisine.toml"
 
 
 def main() -> None:
-    scn = scenario.parse(MULTISINE)
+    scn = scenario.load(SCENARIO)
+    settle_s = scn.simulation.settle_s
+    res_hz = 1.0 / (scn.simulation.duration_s - settle_s)  # one period is logged after the settle
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "run.mcap"
         pipeline.run_scenario(scn, out)
         log, result, prep = mcap_log.read_log(out), analysis.analyze(out), pipeline.build(scn)
     fs = scn.simulation.output_rate_hz
-    n = int(round(fs / RES_HZ))
+    n = int(round(fs / res_hz))
     a_hw = {}
     for a in "xyz":
         f = prep.excitation.axes[a].frequencies_hz
@@ -42,17 +41,17 @@ def main() -> None:
         err = np.abs(got / want - 1)
         phase = np.abs(np.degrees(np.angle(got / want)))
         g = np.fft.rfft(log.channels[f"grip_acc_{a}"][-n:]) * 2 / n
-        a_hw[a] = np.sqrt(np.sum(np.abs(ref.iso5349_wh(np.fft.rfftfreq(n, 1 / fs)[1:]) * g[1:]) ** 2) / 2)
+        a_hw[a] = np.sqrt(np.sum(np.abs(weighting.w_h(np.fft.rfftfreq(n, 1 / fs)[1:]) * g[1:]) ** 2) / 2)
         print(
             f"{a}_h ({prep.scenario.model.axes[a].hand_arm}): DPMI error <= 500 Hz {err[f <= 500].max():.2e} "
             f"({phase[f <= 500].max():.2e} deg), <= 1 kHz {err.max():.2e}; a_hw {result['a_hw'][a]:.6f} m/s^2 "
-            f"(independent: {a_hw[a]:.6f}); VPA {result['vpa_time_mw'][a]:.4f} mW time, "
+            f"(from the raw accelerations: {a_hw[a]:.6f}); VPA {result['vpa_time_mw'][a]:.4f} mW time, "
             f"{result['vpa_frequency_mw'][a]:.4f} mW frequency"
         )
     independent = np.sqrt(sum(v * v for v in a_hw.values()))
-    window = log.time_s["dissipation_w"] >= SETTLE_S - 1e-9
+    window = log.time_s["dissipation_w"] >= settle_s - 1e-9
     print(
-        f"a_hv {result['a_hv']:.9f} m/s^2, independent {independent:.9f} "
+        f"a_hv {result['a_hv']:.9f} m/s^2, from the raw accelerations {independent:.9f} "
         f"(relative {result['a_hv'] / independent - 1:.1e}); "
         f"total VPA {result['vpa_time_mw']['total']:.6f} mW = sum of the axes "
         f"{sum(result['vpa_time_mw'][a] for a in 'xyz'):.6f} mW; mean logged dissipation "

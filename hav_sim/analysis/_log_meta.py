@@ -12,11 +12,12 @@ from pathlib import Path
 import numpy as np
 
 from hav_sim import validate
+from hav_sim.analysis.report import SUBSTRUCTURES
 from hav_sim.errors import HavSimError
 from hav_sim.io import mcap_log
 from hav_sim.spectral import weighting
 
-SUBSTRUCTURE_ORDER = ("fingers", "palm", "hand_back", "wrist", "elbow", "shoulder", "trunk")
+SUBSTRUCTURE_ORDER = SUBSTRUCTURES  # one list, anatomical order (report.SUBSTRUCTURES)
 RANDOM_KINDS = ("random", "psd_table")
 
 

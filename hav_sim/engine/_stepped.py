@@ -12,17 +12,13 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from hav_sim import validate
+from hav_sim import scenario, validate
 from hav_sim.engine import coupled
 from hav_sim.model import linear
 from hav_sim.model.assembly import Assembly
 
-INTEGRATORS = {
-    "RK4": mujoco.mjtIntegrator.mjINT_RK4,
-    "Euler": mujoco.mjtIntegrator.mjINT_EULER,
-    "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
-    "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
-}
+#: The scenario's integrator names (scenario.INTEGRATORS, the one list) -> MuJoCo's enum.
+INTEGRATORS = {name: getattr(mujoco.mjtIntegrator, f"mjINT_{name.upper()}") for name in scenario.INTEGRATORS}
 
 
 @dataclass

@@ -32,10 +32,11 @@ import numpy as np
 from hav_sim import excitation, validate
 from hav_sim.errors import HavSimError
 from hav_sim.excitation.phasors import Excitation, jsonable
+from hav_sim.model import annotations
 
 __all__ = ["AXES", "RECORD_KEYS", "TriaxialExcitation", "axis_seed", "from_config"]
 
-AXES = ("x", "y", "z")
+AXES = annotations.AXES
 #: Keys of a three-channel record table.
 RECORD_KEYS = ("type", "path", "channels", "scale", "sample_rate_hz", "band_hz", "a_hv")
 

@@ -18,7 +18,7 @@ from hav_sim.model._mjcf import _find_grip, _renamed, _renamer, _vec
 # ---------------------------------------------------------------- tri-axial handle
 
 #: The basicentric axes of a tri-axial handle.
-TRIAXIAL_AXES = ("x", "y", "z")
+TRIAXIAL_AXES = annotations.AXES
 #: Their world directions (hav-sim's frame: z_h = +X along the forearm, y_h = -Z along the
 #: handle, x_h = y_h x z_h = -Y), so that (x_h, y_h, z_h) is right-handed.
 TRIAXIAL_DIRECTIONS = {"x": (0.0, -1.0, 0.0), "y": (0.0, 0.0, -1.0), "z": (1.0, 0.0, 0.0)}

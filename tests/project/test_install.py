@@ -1,0 +1,120 @@
+"""A built wheel, installed into a fresh venv outside the checkout, runs from another folder.
+
+This is the user's path (``pip install`` of a wheel), which an editable install in the
+checkout cannot show: the models must travel inside the wheel. It builds and installs
+the whole dependency set, so it runs only when ``HAV_SIM_WHEEL_TEST=1`` (``.ci/run``
+sets it as its own step). uv installs the wheel: the same wheel and pins as pip, in a
+tenth of the time (pip spends a minute unpacking some 700 MB of dependencies).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+
+pytestmark = pytest.mark.skipif(
+    os.environ.get("HAV_SIM_WHEEL_TEST") != "1", reason="wheel install check: set HAV_SIM_WHEEL_TEST=1 (.ci/run does)"
+)
+
+
+def _run(cmd: list[str], cwd: Path, env: dict) -> str:
+    done = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, f"{' '.join(map(str, cmd))} failed:\n{done.stdout}\n{done.stderr}"
+    return done.stdout
+
+
+def _clean_env() -> dict:
+    # nothing may point back at the checkout: no model override, no import path
+    env = {k: v for k, v in os.environ.items() if k not in ("HAV_SIM_MODELS", "PYTHONPATH", "VIRTUAL_ENV")}
+    env["PIP_DISABLE_PIP_VERSION_CHECK"] = "1"
+    return env
+
+
+@pytest.fixture(scope="module")
+def installed():
+    """(venv bin folder, work folder, env) of a wheel installed outside the checkout."""
+    tmp = Path(tempfile.mkdtemp(prefix="hav-sim-wheel-"))
+    assert ROOT not in tmp.parents
+    env = _clean_env()
+    start = time.monotonic()
+    _run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "-w", str(tmp / "dist"), str(ROOT)], tmp, env)
+    (wheel,) = (tmp / "dist").glob("hav_sim-*.whl")
+    _run([sys.executable, "-m", "venv", "--without-pip", str(tmp / "venv")], tmp, env)
+    bin_ = tmp / "venv" / "bin"
+    uv = Path(sys.executable).with_name("uv")
+    _run(
+        [
+            str(uv),
+            "pip",
+            "install",
+            "-q",
+            "--python",
+            str(bin_ / "python"),
+            "-c",
+            str(ROOT / "requirements" / "lock.txt"),
+            str(wheel),
+        ],
+        tmp,
+        env,
+    )
+    work = tmp / "work"
+    work.mkdir()
+    shutil.copy(ROOT / "scenarios" / "shaker_bent_arm.toml", work)
+    print(f"wheel built and installed in {time.monotonic() - start:.0f} s")
+    yield bin_, work, env
+    shutil.rmtree(tmp, ignore_errors=True)
+
+
+def test_models_come_from_the_installed_package(installed):
+    bin_, work, env = installed
+    code = "from hav_sim.model import registry; print(registry.models_dir())"
+    where = _run([str(bin_ / "python"), "-c", code], work, env)
+    folder = Path(where.strip())
+    assert bin_.parent in folder.parents and folder.name == "models_mjcf"
+    assert (folder / "bent_arm" / "bent_arm.xml").is_file()
+
+
+def test_modes_match_the_checkout(installed):
+    from hav_sim import api
+
+    bin_, work, env = installed
+    doc = json.loads(_run([str(bin_ / "hav-sim"), "modes", "bent_arm", "--json"], work, env))
+    got = [m["natural_hz"] for m in doc["modes"]]
+    want = [m.natural_hz for m in api.load_model("bent_arm").modes()]
+    assert got == pytest.approx(want, rel=1e-9)
+
+
+def test_run_and_analyze_from_another_folder(installed):
+    bin_, work, env = installed
+    out = _run(
+        [
+            str(bin_ / "hav-sim"),
+            "run",
+            "shaker_bent_arm.toml",
+            "--duration",
+            "2",
+            "--settle",
+            "1",
+            "-o",
+            "run.mcap",
+            "--no-progress",
+        ],
+        work,
+        env,
+    )
+    assert "wrote" in out and (work / "run.mcap").is_file()
+    summary = json.loads(_run([str(bin_ / "hav-sim"), "analyze", "run.mcap", "--json"], work, env))
+    # the scenario sets a_hw = 5.25 m/s^2 over 2.5-2500 Hz; the 2.5-1000 Hz analysis band
+    # holds nearly all of the W_h-weighted energy
+    assert summary["a_hw"] == pytest.approx(5.25, rel=0.05)
+    assert summary["vpa_time_mw"]["total"] > 0
