@@ -109,6 +109,8 @@ nav:
       - "Percussion tools: impact trajectories and handle spectra": explanation/percussion-trajectories.md
       - "Percussion tools: coupled model": explanation/coupled-hammer.md
       - "The tool engine across MuJoCo releases": explanation/tool-engine.md
+      - "Stress waves: striker and chisel as elastic rods": explanation/stress-waves.md
+      - "Feed path: elastomer stops and a frozen calibration spec": explanation/feed-path.md
       - "Percussion calibration report": explanation/percussion-calibration.md
       - "Sensitivity and model identification": explanation/identification.md
       - "Parameter sweeps": explanation/sweeps.md

@@ -1,11 +1,16 @@
 """hav-sim: multibody time- and frequency-domain simulation of the human hand-arm system.
 
 Python API (:mod:`hav_sim.api`): ``import hav_sim as hs``, then :func:`hs.load_model`,
-:func:`hs.run`, :func:`hs.read_log` and :func:`hs.analyze`.
+:func:`hs.run`, :func:`hs.read_log`, :func:`hs.analyze`, :func:`hs.exposure`,
+:func:`hs.validate_model`, :func:`hs.identify`, :func:`hs.sensitivity` and :func:`hs.sweep`
+(``dir(hs)`` lists them, and ``hs.__all__``). Two of them are not named after their
+commands (``hav-sim validate``, ``hav-sim fit``) because ``hav_sim.validate`` and
+``hav_sim.fit`` are subpackages: importing one sets the attribute of its name here, which
+would replace a function of that name (``hav_sim.runner``, not ``run``, for ``hs.run``).
 
 Data flow: scenario -> assembled model -> excitation -> simulation -> log -> analysis ->
 report. The subpackages are its rooms, lowest first (``[tool.hav_sim] layers`` in
-``pyproject.toml``; ``tests/test_hygiene.py`` keeps every import going down):
+``pyproject.toml``; ``tests/project/test_hygiene.py`` keeps every import going down):
 
 - :mod:`hav_sim.errors`, :mod:`hav_sim.validate`: the one error type, the one validation layer
 - :mod:`hav_sim.io`: channels, TOML files, safe outputs, MCAP logs
@@ -26,7 +31,23 @@ __version__ = "0.1.0"
 
 from hav_sim.errors import HavSimError  # noqa: E402
 
-_API = ("Matrices", "Model", "analyze", "load_model", "read_log", "run")
+#: The API's public names, loaded on first use (:mod:`hav_sim.api`); none is a subpackage's name.
+_API = (
+    "Log",
+    "Matrices",
+    "Model",
+    "Modes",
+    "Result",
+    "analyze",
+    "exposure",
+    "identify",
+    "load_model",
+    "read_log",
+    "run",
+    "sensitivity",
+    "sweep",
+    "validate_model",
+)
 
 __all__ = ["HavSimError", "__version__", *_API]
 
@@ -39,3 +60,8 @@ def __getattr__(name: str):
 
         return getattr(api, name)
     raise AttributeError(f"module 'hav_sim' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    # tab completion and dir(hs) see the lazy API names, not only what is loaded yet
+    return sorted(set(globals()) | set(__all__))

@@ -240,6 +240,7 @@ def _tool_and_exposure(result: dict, tool: dict | None, exposure_hours: float | 
         result["tool"] = {
             "blow_statistics": _meta_json(tool, "blow_statistics", "{}"),
             "energy_ledger_j": _meta_json(tool, "energy_ledger_j", "{}"),
+            "invariants": _meta_json(tool, "invariants", "{}"),
         }
         warnings.extend(_meta_json(tool, "warnings", "[]"))
     if exposure_hours is not None:

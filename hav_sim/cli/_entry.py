@@ -11,19 +11,22 @@ import traceback
 import warnings
 
 from hav_sim import __version__
-from hav_sim.cli import _models, _runs, _studies, _tools
+from hav_sim.cli import _examples, _models, _runs, _studies, _tools
 from hav_sim.cli._output import _WARNED, _one_line_warning
 from hav_sim.cli._parser import _Parser
 from hav_sim.cli._signals import _SIGNALS, Terminated, _on_signal
 from hav_sim.errors import HavSimError
 from hav_sim.io import outputs
 
-_SUBCOMMANDS = _models.SUBCOMMANDS | _runs.SUBCOMMANDS | _tools.SUBCOMMANDS | _studies.SUBCOMMANDS
+_SUBCOMMANDS = (
+    _models.SUBCOMMANDS | _runs.SUBCOMMANDS | _tools.SUBCOMMANDS | _studies.SUBCOMMANDS | _examples.SUBCOMMANDS
+)
 #: The order of the commands in ``hav-sim --help``: by use, not by family.
 _ORDER = (
     "modes",
     "frf",
     "validate",
+    "examples",
     "run",
     "analyze",
     "vpa",

@@ -15,7 +15,11 @@ from hav_sim.io import outputs
 
 def add_run(sub) -> None:
     p = sub.add_parser("run", help="virtual shaker test: simulate a scenario and log it to MCAP")
-    p.add_argument("scenario", help="scenario file (TOML), e.g. scenarios/shaker_bent_arm.toml")
+    p.add_argument(
+        "scenario",
+        help="scenario file (TOML), e.g. scenarios/shaker_bent_arm.toml, or the name of a shipped scenario, "
+        "e.g. shaker_bent_arm (hav-sim examples lists them)",
+    )
     p.add_argument("-o", "--output", metavar="PATH", help="MCAP file (default logs/<scenario>-<UTC time>.mcap)")
     p.add_argument("--duration", type=float, metavar="S", help="override simulation.duration_s")
     p.add_argument("--settle", type=float, metavar="S", help="override simulation.settle_s")
@@ -99,7 +103,8 @@ def cmd_run(args) -> int:
     from hav_sim import scenario  # the simulation stack loads only when needed
     from hav_sim.runner import pipeline
 
-    scn = scenario.load(args.scenario).with_overrides(
+    # a bare name that is no file here is a shipped scenario (the wheel carries them)
+    scn = scenario.load(scenario.shipped.resolve(args.scenario)).with_overrides(
         duration_s=args.duration,
         settle_s=args.settle,
         seed=args.seed,

@@ -30,6 +30,15 @@ def add_fit_tool(sub) -> None:
         help="worker processes (default 2; at most min(64, 4 per core, memory / 512 MiB))",
     )
     p.add_argument("--no-predict", action="store_true", help="skip the prediction conditions after the fit")
+    p.add_argument(
+        "--freeze",
+        action="store_true",
+        help="freeze SPEC before its held-out runs: write <spec>.freeze.toml (hash, UTC time, selection history); "
+        "no fit (--force: freeze a changed spec anew)",
+    )
+    p.add_argument(
+        "--history", action="append", metavar="TEXT", help="with --freeze: a selection-history entry (repeatable)"
+    )
     p.add_argument("-o", "--output", metavar="PARAMS.toml", help="write the calibrated parameter file")
     p.add_argument("--default", action="store_true", help="mark the written file as the tool's default set")
     p.add_argument("--force", action="store_true", help="overwrite an existing output file")
@@ -58,6 +67,8 @@ def cmd_fit_tool(args) -> int:
     """``hav-sim fit-tool``: calibrate a free-running tool to measured handle vibration."""
     from hav_sim.studies import tool_fit
 
+    if args.freeze or args.history:
+        return _freeze(args)
     if args.output is not None:
         outputs.check_target(args.output, args.force, "--output")
     bounds = dict(tool_fit.parse_bound_option(b) for b in args.bound or [])
@@ -74,6 +85,26 @@ def cmd_fit_tool(args) -> int:
         command = "hav-sim fit-tool " + " ".join(sys.argv[2:] if sys.argv[1:2] == ["fit-tool"] else [])
         tool_fit.write_calibrated(result, args.output, command.strip(), args.default, args.force)
     print(json.dumps(tool_fit.summary(result), indent=2) if args.json else tool_fit.text(result))
+    return 0
+
+
+def _freeze(args) -> int:
+    """``hav-sim fit-tool --freeze SPEC``: freeze a calibration spec (no fit)."""
+    from hav_sim.studies import tool_fit
+
+    if not args.freeze:
+        raise HavSimError("--history: only with --freeze (a selection-history entry of the freeze)")
+    if args.spec is None:
+        raise HavSimError("--freeze: give the calibration spec to freeze (hav-sim fit-tool --freeze SPEC)")
+    given = [f for f in ("params", "start", "bound", "max_evaluations", "output") if getattr(args, f) is not None]
+    if given:
+        raise HavSimError(f"--freeze: freezes the spec as it is; --{given[0].replace('_', '-')} is not allowed with it")
+    path = tool_fit.freeze_spec(args.spec, args.history or [], args.force)
+    freeze = tool_fit.read_freeze(args.spec)
+    if args.json:
+        _print_json({"freeze_file": str(path), **freeze.provenance()})
+    else:
+        print(f"froze {args.spec} on {freeze.frozen_utc}: sha256 {freeze.spec_sha256} ({path})")
     return 0
 
 

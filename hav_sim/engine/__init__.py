@@ -4,7 +4,9 @@ rules, the free-running tool and its compiled kernel.
 
 __all__ = [
     "coupled",
+    "elastomer",
     "native",
+    "rod",
     "simulate",
     "tool",
 ]

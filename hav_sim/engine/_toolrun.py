@@ -1,4 +1,4 @@
-"""A free-running tool's run, block by block: its blows, internal channels and RK4 ledger."""
+"""A free-running tool's run, block by block: its blows, internal channels, RK4 ledger and turn rows."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ from hav_sim.engine import coupled, tool
 from hav_sim.engine._channels import _Sampled
 from hav_sim.engine._stepped import DrivenModel, _name
 from hav_sim.errors import HavSimError
+from hav_sim.model import annotations, linear
 
 
 class _ToolRun:
@@ -24,6 +25,8 @@ class _ToolRun:
         m = dm.model
         self._joint_names = [_name(m, mujoco.mjtObj.mjOBJ_JOINT, m.dof_jntid[i]) for i in range(m.nv)]
         self._parts: dict[str, np.ndarray] = {}
+        self.state.striker_mass_kg = self.tracker.m_striker
+        self.turns = _Turns(self)
 
     def block(
         self, block: dict, smp: _Sampled, before, states, decim: int, t_now: float, collapsed_at: float | None
@@ -34,6 +37,7 @@ class _ToolRun:
         starts = np.vstack([before[None], states[:-1]])  # the state at the start of every step
         act_after = states[:, 1 + nq + nv : 1 + nq + nv + na]
         self.tracker.feed(starts[:, 0], starts[:, 1 : 1 + nq], starts[:, 1 + nq : 1 + nq + nv], act_after)
+        self.turns.feed(starts, act_after)
         tool_smp = coupled.Samples(
             t=smp.state[:, 0],
             v=smp.qd,
@@ -76,6 +80,13 @@ class _ToolRun:
         self._parts = self._stored_parts(s, vented, charge, sd)
         energy = self._energy(s, contact, power_in, cd * (ds - s.rate[:, crank.tid]) ** 2)
         return tool_cols, energy, vented
+
+    def stored_at(self, s: coupled.Samples) -> np.ndarray:
+        """The stored energy (J) at samples ``s``, as the ledger column has it."""
+        gas, crank = self.ts.element("gas"), self.ts.element("crank")
+        charge = s.act[:, self.ts.act[f"charge:{gas.tendon}"]]
+        sd = tool.crank_offset(self.ts.omega * s.t, *crank.params[:2])[0]
+        return sum(self._stored_parts(s, coupled.vent_open(self.ts, s), charge, sd).values())
 
     def _stored_parts(self, s: coupled.Samples, vented: np.ndarray, charge: np.ndarray, sd: np.ndarray) -> dict:
         """The stored energy by where it sits, so that a divergence can name what grew."""
@@ -160,3 +171,101 @@ class _ToolRun:
         self.state.retainer_fraction = cnt["retainer"] / cnt["total"]
         self.state.buffer_open_fraction = cnt["buffer_open"] / cnt["total"]
         self.state.vent_open_fraction = cnt["vent"] / cnt["total"]
+
+
+class _Turns:
+    """The rows of :data:`hav_sim.engine.coupled.TURN_COLUMNS` at every crank-turn boundary.
+
+    Everything is read from the state at the start of every step, which the stepper
+    returns anyway, with numpy over a whole block (no Python per step): the work- and
+    impact-contact forces by the kernel's own law (spring k d times max(1 - chi v / v_in, 0),
+    with the closing speed v_in the step used, kept in its activation), the hand-arm's
+    axial force on the tool from its tendons (-k stretch - c rate, weighted by their
+    coefficients on the tool's coordinates), each integrated as a sum of step-start forces
+    times the step, the tool's axial momentum and the ledger. A boundary k / f_crank is
+    taken at its nearest step start, so a window between two rows spans whole turns to
+    within half a step at each end.
+
+    The tool's coordinates are those its own tendons join to the grip without passing the
+    work contact (housing, piston, striker, chisel; not the workpiece): all slides along
+    the tool axis, so their generalized forces and momenta are axial forces and momenta.
+    """
+
+    def __init__(self, run: _ToolRun):
+        dm, ts = run.dm, run.ts
+        m = dm.model
+        self.run, self.dt, self.f = run, dm.timestep, ts.crank_hz
+        self.coef = np.array([linear.tendon_coefficients(m, t["name"]) for t in dm.tendons])
+        self.k = np.array([t["k"] for t in dm.tendons])
+        self.c = np.array([t["c"] for t in dm.tendons])
+        self.lo, self.hi = m.tendon_lengthspring[:, 0].copy(), m.tendon_lengthspring[:, 1].copy()
+        names = [t["name"] for t in dm.tendons]
+        hand = np.isin(names, ts.hand_tendons)
+        dofs = self._tool_dofs(m, names, hand, ts.tip)
+        # The hand-arm's springs are two-sided about their preloaded rest length (coupled.preload),
+        # so their axial force on the tool is linear in the state: q @ hand_q + v @ hand_v + hand_0.
+        w = np.where(hand, self.coef[:, dofs].sum(axis=1), 0.0)  # axial force on the tool per tendon force
+        if np.any(hand & (self.lo != self.hi)):
+            raise HavSimError("model: a hand-arm tendon has a dead band; the push balance needs linear springs")
+        self.hand_q, self.hand_v = -(self.coef.T * self.k) @ w, -(self.coef.T * self.c) @ w
+        self.hand_0 = float((self.k * self.lo) @ w)
+        self.mass_row = dm.mass[dofs].sum(axis=0)  # axial momentum = mass_row @ v
+        self.contacts = [ts.element("restitution", n) if n else None for n in (ts.tip, ts.impact)]
+        self.contact_coef = [linear.tendon_coefficients(m, e.tendon) if e else None for e in self.contacts]
+        self.impulse = np.zeros(3)  # work, impact, hand: N s since the start of the run
+        self.last_turn = -1
+        self.ledger = [n for n in ts.act if n == "motor_work" or n.startswith("loss:")]
+
+    @staticmethod
+    def _tool_dofs(m, names: list[str], hand: np.ndarray, tip: str) -> list[int]:
+        """The coordinates the tool's tendons (not the hand-arm's, not the work contact) join to the grip."""
+        grip = int(m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, annotations.GRIP_JOINT)])
+        links = [
+            set(np.flatnonzero(linear.tendon_coefficients(m, n))) for n, h in zip(names, hand) if not h and n != tip
+        ]
+        dofs, grown = {grip}, True
+        while grown:
+            grown = False
+            for link in links:
+                if link & dofs and not link <= dofs:
+                    dofs |= link
+                    grown = True
+        return sorted(dofs)
+
+    def _contact_force(self, i: int, q: np.ndarray, v: np.ndarray, act_after: np.ndarray) -> np.ndarray:
+        """Force of contact ``i`` (0: work, 1: impact) at each step start, pushing apart, N."""
+        e = self.contacts[i]
+        if e is None:
+            return np.zeros(len(q))
+        _, k, chi, lo = e.params
+        depth = lo - q @ self.contact_coef[i]
+        rate = v @ self.contact_coef[i]
+        vin = act_after[:, self.run.ts.act[f"v_in:{e.tendon}"]]
+        vin = np.where(vin > 0, vin, np.maximum(-rate, tool.MIN_CLOSING_SPEED))
+        return np.where(depth > 0, k * depth * np.maximum(1.0 - chi * rate / vin, 0.0), 0.0)
+
+    def feed(self, starts: np.ndarray, act_after: np.ndarray) -> None:
+        """Integrate a block's axial forces and add a row at each crank-turn boundary in it."""
+        m = self.run.dm.model
+        nq, nv, na = m.nq, m.nv, m.na
+        t, q, v = starts[:, 0], starts[:, 1 : 1 + nq], starts[:, 1 + nq : 1 + nq + nv]
+        hand = q @ self.hand_q + v @ self.hand_v + self.hand_0
+        forces = np.column_stack(
+            [self._contact_force(0, q, v, act_after), self._contact_force(1, q, v, act_after), hand]
+        )
+        before = self.impulse + np.vstack([np.zeros(3), np.cumsum(forces, axis=0)[:-1]]) * self.dt
+        self.impulse = before[-1] + forces[-1] * self.dt
+        turn = np.floor((t + 0.5 * self.dt) * self.f).astype(int)  # the nearest step start takes the boundary
+        rows = np.flatnonzero(np.diff(turn, prepend=self.last_turn) != 0)
+        self.last_turn = int(turn[-1])
+        if rows.size == 0:
+            return
+        act = starts[rows, 1 + nq + nv : 1 + nq + nv + na]
+        smp = coupled.Samples(t[rows], v[rows], act, act_after[rows], q[rows] @ self.coef.T, v[rows] @ self.coef.T)
+        stored = self.run.stored_at(smp)
+        momentum = v[rows] @ self.mass_row
+        for j, r in enumerate(rows):
+            row = dict(zip(coupled.TURN_COLUMNS, (int(turn[r]), float(t[r]), *map(float, before[r]))))
+            row |= {"momentum_ns": float(momentum[j]), "stored_j": float(stored[j])}
+            row |= {n: float(act[j, self.run.ts.act[n]]) for n in self.ledger}
+            self.run.state.turns.append(row)

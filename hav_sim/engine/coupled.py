@@ -30,8 +30,8 @@ Blows
 A blow is a closing of the striker-chisel contact (``hav:blow``) faster than
 :data:`BLOW_MIN_SPEED`, read from the state at the start of every step. For each:
 onset time, striker impact velocity (ground frame), blow energy (the striker's kinetic
-energy at impact, as EN/ISO blow-energy tests define it), the peak contact force and
-the contact duration, sampled at the time step.
+energy at impact, as EN/ISO blow-energy tests define it), the peak contact force, the
+contact duration and the striker's rebound velocity, sampled at the time step.
 """
 
 from __future__ import annotations
@@ -61,6 +61,9 @@ class Blow:
     duration_s: float = 0.0
     on_workpiece: bool = True
     contact_step_energy_j: float = 0.0  # striker kinetic energy at the first step start inside the contact
+    # Minus the striker's velocity at the first step start after the contact opens (> 0: it flies
+    # back), so that the momentum a blow hands on is m (impact_velocity_m_s + rebound_velocity_m_s).
+    rebound_velocity_m_s: float = 0.0
 
 
 def speed_range(model: mujoco.MjModel) -> tuple[float, float]:
@@ -472,6 +475,17 @@ class RunState:
     retainer_fraction: float = 0.0
     buffer_open_fraction: float = 0.0
     vent_open_fraction: float = 0.0
+    striker_mass_kg: float = 0.0
+    #: One row per crank-turn boundary (dict, :data:`TURN_COLUMNS` plus every ledger accumulator).
+    turns: list = field(default_factory=list)
+
+
+#: What a turn row holds besides the ledger accumulators (``motor_work``, ``loss:TENDON``):
+#: the crank turn k, the time of the step start nearest k / f_crank, the time integrals from
+#: the start of the run of the work-contact force on the chisel, of the impact-contact force
+#: and of the hand-arm's axial force on the tool (N s), the tool's axial momentum (N s) and
+#: its stored energy (J), all at that step start.
+TURN_COLUMNS = ("turn", "time_s", "work_impulse_ns", "impact_impulse_ns", "hand_impulse_ns", "momentum_ns", "stored_j")
 
 
 class BlowTracker:
@@ -530,13 +544,14 @@ class BlowTracker:
         vin = act_after[:, self.vin]
         ok = vin > 0  # the closing speed is known (set at a stage of an earlier step)
         force = self.k * depth * np.maximum(1.0 + self.chi * rate / np.where(ok, vin, 1.0), 0.0)
+        vs = v[:, self.striker]
         if self.current is not None:  # a blow still in contact at the end of the last block
-            self._close_or_carry(t, force, ok, 0, ends[0] if ends.size else len(t))
+            self._close_or_carry(t, force, ok, vs, 0, ends[0] if ends.size else len(t))
         for a in starts:
             if rate[a - k0] > BLOW_MIN_SPEED:
                 self.current = self._onset(ext, a, q[a - k0])
                 later = ends[ends > a - k0]
-                self._close_or_carry(t, force, ok, a - k0, later[0] if later.size else len(t))
+                self._close_or_carry(t, force, ok, vs, a - k0, later[0] if later.size else len(t))
         self.tail = ext[-2:]
 
     def _onset(self, ext: np.ndarray, a: int, q_a: np.ndarray) -> Blow:
@@ -553,13 +568,14 @@ class BlowTracker:
             contact_step_energy_j=0.5 * self.m_striker * float(v2) ** 2,
         )
 
-    def _close_or_carry(self, t, force, ok, a: int, end: int) -> None:
-        """Update the current blow's peak force; close it if its contact ends in this block."""
+    def _close_or_carry(self, t, force, ok, vs, a: int, end: int) -> None:
+        """Update the current blow's peak force; close it (with its rebound) if its contact ends in this block."""
         seg = force[a:end][ok[a:end]]
         if seg.size:
             self.current.peak_force_n = max(self.current.peak_force_n, float(seg.max()))
         if end < len(t):
             self.current.duration_s = float(t[end]) - self.current.time_s
+            self.current.rebound_velocity_m_s = -float(vs[end])
             self.blows.append(self.current)
             self.current = None
 

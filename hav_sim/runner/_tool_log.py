@@ -1,4 +1,4 @@
-"""What a free-running tool's run logs besides its blocks: one event per blow, statistics, warnings."""
+"""What a free-running tool's run logs besides its blocks: one event per blow, statistics, invariants, warnings."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ import numpy as np
 
 from hav_sim.engine import coupled
 from hav_sim.io.mcap_log import LogWriter
+from hav_sim.runner import _tool_invariants
 from hav_sim.spectral import metrics
 
 #: JSON schema of the per-blow messages on ``/hav/blows`` (Foxglove-readable).
@@ -25,6 +26,10 @@ BLOW_SCHEMA = {
             "description": "striker kinetic energy at the first step inside the contact, J",
         },
         "interval_s": {"type": "number", "description": "time since the previous blow, s"},
+        "rebound_velocity_m_s": {
+            "type": "number",
+            "description": "minus the striker velocity when the contact opens (> 0: flying back), m/s",
+        },
     },
 }
 
@@ -53,6 +58,9 @@ class _ToolLog:
         ts, state = self.ts, self.state
         stats = blow_statistics(state.blows, self.settle_s, ts.crank_hz)
         warnings = _tool_warnings(stats, state, ts)
+        # The invariants' warnings stay with them (and on the command line), not in the run's
+        # warnings that the analysis and the tool fit carry on.
+        inv = _tool_invariants.invariants(state, ts, self.settle_s)
         self.writer.add_metadata(
             "hav_sim.tool",
             {
@@ -69,6 +77,7 @@ class _ToolLog:
                 "vent_open_fraction": repr(state.vent_open_fraction),
                 "retainer_fraction": repr(state.retainer_fraction),
                 "buffer_open_fraction": repr(state.buffer_open_fraction),
+                "invariants": json.dumps(inv),
             },
         )
         lines = [
@@ -78,7 +87,7 @@ class _ToolLog:
             f"{stats.get('impact_velocity_m_s_mean', 0):.2f} m/s, "
             f"peak force {stats.get('peak_force_n_mean', 0) / 1e3:.1f} kN"
         ]
-        return lines + [f"warning: {w}" for w in warnings]
+        return lines + [f"warning: {w}" for w in warnings] + _tool_invariants.summary_lines(inv)
 
     def handle_vibration(self) -> tuple[float, float]:
         """a_rms and a_hw (m/s^2) of the handle after the settle time."""

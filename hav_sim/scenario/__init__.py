@@ -1,6 +1,7 @@
 """Scenario files: what to simulate, validated strictly before anything runs.
 
-The public names of :mod:`hav_sim.scenario.schema` are available here.
+The public names of :mod:`hav_sim.scenario.schema` are available here;
+:mod:`hav_sim.scenario.shipped` finds the shipped example scenarios by name.
 """
 
 from hav_sim.scenario.schema import (  # noqa: F401 (the package's public surface)
@@ -17,6 +18,7 @@ from hav_sim.scenario.schema import (  # noqa: F401 (the package's public surfac
     parse,
     load,
 )
+from hav_sim.scenario import shipped  # noqa: F401
 
 __all__ = [
     "INTEGRATORS",
@@ -32,4 +34,5 @@ __all__ = [
     "parse",
     "load",
     "schema",
+    "shipped",
 ]

@@ -4,14 +4,17 @@ which bounds, at what cost (docs/explanation/percussion-calibration.md).
 
 from __future__ import annotations
 
+import datetime as _dt
+import hashlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import mujoco
+import tomli_w
 
 from hav_sim import validate
 from hav_sim.errors import HavSimError
-from hav_sim.io import files
+from hav_sim.io import files, outputs
 from hav_sim.model import annotations, params, registry
 
 SPEC_FILE = "fit_tool.toml"
@@ -60,6 +63,11 @@ class FitSpec:
     #: Where the search starts: subset symbol -> value (the start file's, or the spec's
     #: ``[optimizer.start_values]``).
     start_point: dict[str, params.Quantity] = field(default_factory=dict)
+    #: The options that replaced the spec's own choices (``--params``, ``--start``, ``--bound``,
+    #: ``--max-evaluations``): a frozen spec refuses them (:func:`check_frozen`).
+    overrides: tuple[str, ...] = ()
+    #: The spec's freeze (:func:`freeze_spec`), read when the spec was loaded; None if not frozen.
+    freeze: Freeze | None = None
 
     @property
     def start_values(self) -> dict[str, float]:
@@ -294,7 +302,10 @@ def load_spec(
     own = subset is None and start is None
     chosen, begin, table = _search(doc, opt, model, start_ps, subset, bounds, own, where)
     targets = _targets(doc, where)
+    given = {"--params": subset, "--start": start, "--max-evaluations": max_evaluations, "--bound": bounds}
     return FitSpec(
+        overrides=tuple(k for k, v in given.items() if v is not None),
+        freeze=read_freeze(path),
         path=path,
         model=model,
         start=start_ps,
@@ -379,3 +390,241 @@ def _band(value, where: str) -> tuple[float, float]:
     if not ok or not 0 < value[0] < value[1]:
         raise validate.fail(f"{where}: targets.spectrum_band_hz", value, "[f_lo, f_hi] with 0 < f_lo < f_hi, Hz")
     return float(value[0]), float(value[1])
+
+
+# ------------------------------------------------------------------ the freeze
+
+#: A spec's freeze sits beside it: ``fit_tool.toml`` -> ``fit_tool.freeze.toml``.
+FREEZE_SUFFIX = ".freeze.toml"
+
+
+@dataclass(frozen=True)
+class Freeze:
+    """A calibration spec frozen before its held-out conditions are run (:func:`freeze_spec`).
+
+    Attributes
+    ----------
+    path : Path
+        The freeze file.
+    spec_sha256, start_sha256, model_sha256 : str
+        SHA-256 of the spec's bytes, of its start parameter file and of the tool model's MJCF
+        (the structure) when frozen.
+    frozen_utc : str
+        When, ISO 8601 UTC.
+    selection_history : tuple of str
+        What was chosen before the freeze and why (free text, oldest first).
+    """
+
+    path: Path
+    spec_sha256: str
+    start_sha256: str
+    model_sha256: str
+    frozen_utc: str
+    selection_history: tuple[str, ...] = ()
+
+    def provenance(self) -> dict:
+        """The freeze as recorded in a calibrated set's ``[source.calibration.spec_freeze]``."""
+        return {
+            "frozen": True,
+            "spec_sha256": self.spec_sha256,
+            "start_sha256": self.start_sha256,
+            "model_sha256": self.model_sha256,
+            "frozen_utc": self.frozen_utc,
+            "freeze_file": self.path.name,
+            "selection_history": list(self.selection_history),
+        }
+
+
+def freeze_file(spec_path: str | Path) -> Path:
+    """Where the freeze of a spec is kept: beside it, ``<stem>.freeze.toml``.
+
+    Parameters
+    ----------
+    spec_path : str or Path
+        The calibration spec.
+
+    Returns
+    -------
+    Path
+        The freeze file (it may not exist).
+    """
+    spec_path = Path(spec_path)
+    return spec_path.with_name(spec_path.stem + FREEZE_SUFFIX)
+
+
+def sha256_of(path: str | Path) -> str:
+    """SHA-256 (hex) of a file's bytes.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+
+    Returns
+    -------
+    str
+        The hex digest.
+
+    Raises
+    ------
+    HavSimError
+        If the file cannot be read.
+    """
+    try:
+        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    except OSError as exc:
+        raise HavSimError(f"{Path(path).name}: cannot be read to hash it ({exc.strerror})") from None
+
+
+def read_freeze(spec_path: str | Path) -> Freeze | None:
+    """The freeze of a spec, or None when it has none.
+
+    Parameters
+    ----------
+    spec_path : str or Path
+        The calibration spec.
+
+    Returns
+    -------
+    Freeze or None
+        Its freeze.
+
+    Raises
+    ------
+    HavSimError
+        On a freeze file that lacks a field or is not valid TOML.
+    """
+    path = freeze_file(spec_path)
+    if not path.exists():
+        return None
+    doc, _ = files.read_toml(path, "spec freeze")
+    keys = ("spec_sha256", "start_sha256", "model_sha256", "frozen_utc")
+    missing = [k for k in keys if not isinstance(doc.get(k), str)]
+    history = doc.get("selection_history", [])
+    if missing or not isinstance(history, list) or not all(isinstance(h, str) for h in history):
+        raise HavSimError(f"{path.name}: needs {', '.join(keys)} (strings) and selection_history (a list of strings)")
+    return Freeze(path, *(doc[k] for k in keys), tuple(history))
+
+
+def check_held_out(spec: FitSpec) -> None:
+    """Refuse a spec whose held-out conditions share a push force with a calibration condition.
+
+    The held-out conditions are the predicted ones not calibrated. A push the calibration
+    sees is not held out, whatever the speed.
+
+    Parameters
+    ----------
+    spec : FitSpec
+        The spec.
+
+    Raises
+    ------
+    HavSimError
+        One line naming both conditions and the push.
+    """
+    held = [c for c in spec.predict if c not in spec.calibrate]
+    for c in spec.calibrate:
+        for p in held:
+            if spec.conditions[c].push_n == spec.conditions[p].push_n:
+                raise HavSimError(
+                    f"{spec.path.name}: targets: calibration condition {c!r} and held-out condition {p!r} share the "
+                    f"push {spec.conditions[c].push_n:g} N (allowed: held-out conditions at pushes never calibrated)"
+                )
+
+
+def _hashes(spec: FitSpec) -> dict[str, str]:
+    return {
+        "spec_sha256": sha256_of(spec.path),
+        "start_sha256": sha256_of(spec.start.path),
+        "model_sha256": sha256_of(registry.model_file(spec.model)),
+    }
+
+
+def check_frozen(spec: FitSpec) -> None:
+    """The check fit-tool makes before a calibration: held-out pushes apart, a frozen spec unchanged.
+
+    Parameters
+    ----------
+    spec : FitSpec
+        From :func:`load_spec` (its ``freeze`` read then).
+
+    Raises
+    ------
+    HavSimError
+        One line: a shared push (:func:`check_held_out`); for a frozen spec, a spec, start file
+        or model changed since the freeze, or its choices overridden on the command line.
+    """
+    check_held_out(spec)
+    freeze = spec.freeze
+    if freeze is None:
+        return
+    what = {"spec_sha256": "spec", "start_sha256": "start file", "model_sha256": "tool model (structure)"}
+    now = _hashes(spec)
+    for key, name in what.items():
+        if now[key] != getattr(freeze, key):
+            raise HavSimError(
+                f"{spec.path.name}: {name} changed after the freeze on {freeze.frozen_utc} ({freeze.path.name}); "
+                "held-out conditions are no longer held out"
+            )
+    if spec.overrides:
+        raise HavSimError(
+            f"{spec.path.name}: frozen on {freeze.frozen_utc}: {', '.join(spec.overrides)} would change its choices "
+            "(allowed: the frozen spec as it is)"
+        )
+
+
+def freeze_spec(
+    path: str | Path, history: list[str] | tuple[str, ...] = (), force: bool = False, now: str | None = None
+) -> Path:
+    """Freeze a calibration spec: write ``<stem>.freeze.toml`` with its hashes, the time and the history.
+
+    Freezing a frozen spec that has not changed adds ``history`` to its selection history.
+    A changed spec is frozen anew only with ``force``, and the history then records the freeze
+    it replaces.
+
+    Parameters
+    ----------
+    path : str or Path
+        The calibration spec (checked by :func:`load_spec` and :func:`check_held_out`).
+    history : sequence of str
+        Selection-history entries to add (what was chosen and why).
+    force : bool
+        Replace the freeze of a changed spec.
+    now : str, optional
+        The UTC time recorded (default: now), ISO 8601.
+
+    Returns
+    -------
+    Path
+        The freeze file.
+
+    Raises
+    ------
+    HavSimError
+        On a spec that does not load, held-out conditions that share a push with calibrated
+        ones, a history entry that is not text, or a changed frozen spec without ``force``.
+    """
+    spec = load_spec(path)
+    check_held_out(spec)
+    entries = list(history)
+    if not all(isinstance(h, str) and h.strip() for h in entries):
+        raise validate.fail("--history", entries, "non-empty text entries")
+    hashes, old = _hashes(spec), spec.freeze
+    stamp = now or _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
+    if old is not None:
+        same = all(hashes[k] == getattr(old, k) for k in hashes)
+        if not same and not force:
+            raise HavSimError(
+                f"{spec.path.name}: changed after the freeze on {old.frozen_utc}; freezing it again "
+                "records that its held-out conditions may have steered it (allowed: --force)"
+            )
+        if not same:
+            entries.insert(0, f"{stamp}: re-frozen; replaces the freeze of {old.frozen_utc} (spec {old.spec_sha256})")
+        else:
+            stamp = old.frozen_utc
+        entries = list(old.selection_history) + entries
+    doc = {"spec": spec.path.name, **hashes, "frozen_utc": stamp, "selection_history": entries}
+    target = freeze_file(spec.path)
+    header = "# Freeze of a calibration spec (hav-sim fit-tool --freeze): its held-out conditions stay held out.\n"
+    outputs.write_text(target, header + tomli_w.dumps(doc), True, "spec freeze")
+    return target

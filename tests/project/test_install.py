@@ -118,3 +118,26 @@ def test_run_and_analyze_from_another_folder(installed):
     # holds nearly all of the W_h-weighted energy
     assert summary["a_hw"] == pytest.approx(5.25, rel=0.05)
     assert summary["vpa_time_mw"]["total"] > 0
+
+
+def test_shipped_examples_from_another_folder(installed):
+    """The quick start after ``pip install``: list the shipped scenarios, run one by name."""
+    bin_, work, env = installed
+    listed = _run([str(bin_ / "hav-sim"), "examples"], work, env)
+    assert "shaker_bent_arm" in listed and "Bent arm, handle-driven" in listed
+    folder = json.loads(_run([str(bin_ / "hav-sim"), "examples", "--json"], work, env))["folder"]
+    assert bin_.parent in Path(folder).parents  # the installed package's copy, not the checkout's
+    out = _run(
+        [str(bin_ / "hav-sim"), "run", "shaker_bent_arm", "--duration", "2", "--settle", "1", "-o", "named.mcap"],
+        work,
+        env,
+    )
+    assert "a_hw = 5.25 m/s^2" in out and (work / "named.mcap").is_file()
+    _run([str(bin_ / "hav-sim"), "examples", "--copy", "mine"], work, env)
+    assert (work / "mine" / "sweep_tool_design.toml").is_file()
+
+
+def test_api_lists_its_names(installed):
+    bin_, work, env = installed
+    count = _run([str(bin_ / "python"), "-c", "import hav_sim as hs; print(len(dir(hs)))"], work, env)
+    assert int(count) >= 10

@@ -10,7 +10,17 @@ Import it as the package itself::
 * :func:`run` -- simulate a scenario file and log it to MCAP (``hav-sim run``);
 * :func:`read_log` -- the log's channels as numpy arrays with their units;
 * :func:`analyze` -- FRFs, VPA and ISO 5349-1 values of a log (``hav-sim analyze``), with
-  the numeric results as numpy arrays.
+  the numeric results as numpy arrays;
+* :func:`exposure`, :func:`validate_model`, :func:`identify`, :func:`sensitivity` and
+  :func:`sweep` -- ``hav-sim exposure`` / ``validate`` / ``fit`` / ``sensitivity`` / ``sweep``.
+  Two differ from their commands' names because a subpackage holds that name:
+  ``hav_sim.validate`` is the validation layer and ``hav_sim.fit`` the identification room;
+  importing a subpackage sets the attribute of its name on ``hav_sim``, which would replace a
+  function of that name (``hav_sim.runner`` is named so for ``hav_sim.run`` likewise).
+
+Results print briefly in a notebook: dicts of results are :class:`Result` (a ``dict`` with a
+few-line ``repr``, an HTML table and ``to_dict()``), :meth:`Model.modes` a :class:`Modes` list
+and :func:`read_log` a :class:`Log`. Warnings point at the line that called the API.
 
 Every function raises :class:`hav_sim.HavSimError` with a one-line message naming the
 field on bad input, as the command line does.
@@ -36,11 +46,27 @@ from collections.abc import Callable
 import numpy as np
 
 from hav_sim import validate
+from hav_sim.api._results import Log, Modes, Result, analysis_headline, caller_warnings, frf_headline
 from hav_sim.frequency import biodynamics, vpa
 from hav_sim.model import assembly, linear, modal, params, registry
 from hav_sim.errors import HavSimError
 
-__all__ = ["Matrices", "Model", "analyze", "load_model", "read_log", "run"]
+__all__ = [
+    "Log",
+    "Matrices",
+    "Model",
+    "Modes",
+    "Result",
+    "analyze",
+    "exposure",
+    "identify",
+    "load_model",
+    "read_log",
+    "run",
+    "sensitivity",
+    "sweep",
+    "validate_model",
+]
 
 #: Keyword overrides :func:`run` accepts: the ``[simulation]`` keys the CLI overrides.
 RUN_OVERRIDES = ("duration_s", "settle_s", "seed", "integrator", "timestep_s")
@@ -68,6 +94,12 @@ class Matrices:
     K: np.ndarray
     dof_names: tuple[str, ...]
     driven: int | None
+
+    def __repr__(self) -> str:
+        # the matrices themselves run to thousands of characters; say what they are
+        n = len(self.dof_names)
+        handle = self.dof_names[self.driven] if self.driven is not None else "none"
+        return f"Matrices({n}x{n}: M, C, K; coordinates {', '.join(self.dof_names)}; handle {handle})"
 
 
 class Model:
@@ -121,15 +153,16 @@ class Model:
         lin = self._linear()
         return Matrices(lin.M.copy(), lin.C.copy(), lin.K.copy(), lin.dof_names, lin.driven)
 
+    @caller_warnings
     def modes(self) -> list[modal.Mode]:
         """Natural and damped frequencies with the handle clamped (``hav-sim modes``).
 
         Returns
         -------
-        list of hav_sim.model.modal.Mode
-            ``natural_hz``, ``damped_hz`` (None when over-damped), ``damping_ratio``,
-            ``shape`` and ``dominant_dof`` of each mode, in the order of the model's
-            coordinates (hand first), as the thesis lists them.
+        Modes
+            A list of :class:`hav_sim.model.modal.Mode`: ``natural_hz``, ``damped_hz`` (None
+            when over-damped), ``damping_ratio``, ``shape`` and ``dominant_dof`` of each mode,
+            in the order of the model's coordinates (hand first), as the thesis lists them.
 
         Examples
         --------
@@ -141,8 +174,9 @@ class Model:
         >>> round(modes["finger_z"]), round(modes["forearm_z"], 1), round(modes["trunk_pitch"], 1)
         (153, 18.3, 4.1)
         """
-        return modal.modes(self._linear())
+        return Modes(modal.modes(self._linear()), f"modes of {self.name}")
 
+    @caller_warnings
     def frf(self, frequency_hz: Any) -> dict[str, Any]:
         """Complex frequency responses on the prescribed handle (``hav-sim frf``).
 
@@ -153,8 +187,8 @@ class Model:
 
         Returns
         -------
-        dict
-            ``frequency_hz`` (ndarray), ``dpmi`` (N s/m), ``apparent_mass`` (kg), and
+        Result
+            A dict: ``frequency_hz`` (ndarray), ``dpmi`` (N s/m), ``apparent_mass`` (kg), and
             ``transmissibility``: output name -> ndarray (1); complex arrays, one value
             per frequency. A model with several contacts adds ``dpmi_<contact>``.
 
@@ -182,8 +216,9 @@ class Model:
             out.update({f"dpmi_{c}": biodynamics.dpmi(asm, r, c) for c in asm.annotations.contacts})
         out["apparent_mass"] = biodynamics.apparent_mass(asm, r)
         out["transmissibility"] = biodynamics.transmissibility(asm, r)
-        return out
+        return Result(out, f"FRFs of {self.name}", frf_headline(out))
 
+    @caller_warnings
     def vpa(
         self, psd: float | Callable[[np.ndarray], np.ndarray] | Any, band_hz: tuple[float, float] = (2.5, 1000.0)
     ) -> dict[str, float]:
@@ -222,6 +257,7 @@ class Model:
         return {k: 1e3 * v for k, v in vpa.by_substructure(self.assembly, per_damper).items()}
 
 
+@caller_warnings
 def load_model(
     name: str | os.PathLike,
     *,
@@ -273,6 +309,12 @@ def load_model(
     hav_sim.errors.HavSimError: model: 'shaker_fixture' is not a hand-arm model; choose one of iso10068, \
 bent_arm, extended_arm, iso10068_2012_x, iso10068_2012_y, iso10068_2012_z or the path of your own MJCF file
     """
+    text, ps = _parameter_set(name, grip_n, push_n, fit, stage, parameters)
+    return Model(assembly.handle_driven(text, ps))
+
+
+def _parameter_set(name: Any, grip_n: Any, push_n: Any, fit: Any, stage: Any, parameters: Any):
+    """The model's name as text and the parameter set :func:`load_model` applies."""
     text = str(validate.path_argument("name", name))
     if text in registry.HOLDER_MODELS + registry.TOOL_MODELS:
         raise HavSimError(
@@ -283,12 +325,11 @@ bent_arm, extended_arm, iso10068_2012_x, iso10068_2012_y, iso10068_2012_z or the
     if parameters is not None:
         if any(v is not None for v in choice):
             raise HavSimError("parameters: give either a parameter file or fit/grip_n/push_n/stage, not both")
-        ps = params.load(validate.path_argument("parameters", parameters))
-    else:
-        ps = params.at_force(text, grip_n, push_n, basis=fit, stage=stage)
-    return Model(assembly.handle_driven(text, ps))
+        return text, params.load(validate.path_argument("parameters", parameters))
+    return text, params.at_force(text, grip_n, push_n, basis=fit, stage=stage)
 
 
+@caller_warnings
 def run(
     scenario: str | os.PathLike,
     output: str | os.PathLike | None = None,
@@ -301,8 +342,9 @@ def run(
 
     Parameters
     ----------
-    scenario : path
-        Scenario file (TOML).
+    scenario : path or str
+        Scenario file (TOML), or the name of a shipped scenario such as ``"shaker_bent_arm"``
+        (:func:`hav_sim.scenario.shipped.names`; ``hav-sim examples`` lists them).
     output : path, optional
         The MCAP log (default ``logs/<scenario>-<UTC time>.mcap``).
     force : bool
@@ -358,13 +400,15 @@ integrator, timestep_s)
     if progress is not None and not callable(progress):
         raise validate.fail("progress", progress, "None or a function of the simulated time, s")
     force = validate.flag("force", force)
-    scn = scenario_mod.load(validate.path_argument("scenario", scenario)).with_overrides(**overrides)
+    # a bare name that is no file here is a shipped scenario: hs.run("shaker_bent_arm")
+    scn = scenario_mod.load(scenario_mod.shipped.resolve(scenario)).with_overrides(**overrides)
     out = validate.path_argument("output", output) if output is not None else pipeline.default_output(scn)
     if out.exists() and not force:
         raise HavSimError(f"output: {out} exists; use force=True to overwrite")
     return Path(pipeline.run_scenario(scn, out, force=force, progress=progress).path)
 
 
+@caller_warnings
 def read_log(path: str | os.PathLike, channels: Any = None):
     """A run log's channels as numpy arrays, with their units.
 
@@ -377,9 +421,10 @@ def read_log(path: str | os.PathLike, channels: Any = None):
 
     Returns
     -------
-    hav_sim.io.mcap_log.Log
-        ``channels`` (name -> ndarray), ``units`` (name -> SI unit), ``time_s`` (name ->
-        sample times), ``sample_rate_hz``, ``metadata``, ``complete`` and ``warnings``.
+    Log
+        A :class:`hav_sim.io.mcap_log.Log` that prints as a summary: ``channels`` (name ->
+        ndarray), ``units`` (name -> SI unit), ``time_s`` (name -> sample times),
+        ``sample_rate_hz``, ``metadata``, ``complete`` and ``warnings``.
 
     Raises
     ------
@@ -396,9 +441,10 @@ def read_log(path: str | os.PathLike, channels: Any = None):
     """
     from hav_sim.io import mcap_log
 
-    return mcap_log.read_log(validate.path_argument("path", path), channels=channels)
+    return Log.of(mcap_log.read_log(validate.path_argument("path", path), channels=channels))
 
 
+@caller_warnings
 def analyze(
     log: str | os.PathLike, band_hz: tuple[float, float] = (2.5, 1000.0), *, resolution_hz: float = 1.0, **options: Any
 ) -> dict[str, Any]:
@@ -418,9 +464,10 @@ def analyze(
 
     Returns
     -------
-    dict
-        The analysis result (docs/explanation/analysis.md): every list of numbers as an ndarray,
-        e.g. ``result["frf"]["dpmi"]["magnitude"]``; scalars stay floats.
+    Result
+        The analysis result (docs/explanation/analysis.md), a dict: every list of numbers as an
+        ndarray, e.g. ``result["frf"]["dpmi"]["magnitude"]``; scalars stay floats. It prints as
+        its headline figures; ``result.to_dict()`` is plain lists, which ``json.dumps`` writes.
 
     Raises
     ------
@@ -451,7 +498,8 @@ def analyze(
     """
     from hav_sim import analysis
 
-    return _arrays(analysis.analyze(validate.path_argument("log", log), _band(band_hz), resolution_hz, **options))
+    result = _arrays(analysis.analyze(validate.path_argument("log", log), _band(band_hz), resolution_hz, **options))
+    return Result(result, f"analysis of {result.get('scenario')}", analysis_headline(result))
 
 
 def _arrays(value: Any) -> Any:
@@ -539,3 +587,7 @@ def _psd_function(psd: Any, lo: float, hi: float) -> Callable[[np.ndarray], np.n
         return np.where(inside, np.exp(np.interp(np.log(f), lf, lg)), 0.0)
 
     return interpolated
+
+
+# the commands over models and many runs; below the helpers above, which they use
+from hav_sim.api._studies import exposure, identify, sensitivity, sweep, validate_model  # noqa: E402

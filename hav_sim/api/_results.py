@@ -1,0 +1,341 @@
+"""What the API's results look like in a notebook: a short ``repr``, an HTML table, ``to_dict()``.
+
+The results stay what they were (a dict, a list, a dataclass): these classes only add how
+they show themselves, so that printing a result of :func:`hav_sim.analyze` gives a few
+lines instead of every spectrum (some 100,000 characters for a 2 s run).
+"""
+
+from __future__ import annotations
+
+import functools
+import html
+import warnings
+from collections.abc import Callable
+from dataclasses import fields, is_dataclass
+from typing import Any
+
+import numpy as np
+
+from hav_sim.io import mcap_log
+
+#: The longest ``repr`` a result may have: a notebook cell shows it without scrolling.
+MAX_REPR_CHARS = 2000
+
+
+def caller_warnings(func: Callable) -> Callable:
+    """``func`` with the warnings raised inside it issued again at its caller's line.
+
+    A warning's ``stacklevel`` counts frames from where it is raised, deep in the layers; an
+    API call should point at the notebook cell or script line that made it. The warnings are
+    caught while ``func`` runs and issued again, each once, with ``stacklevel=2`` (the caller
+    of the wrapper); the caller's filters then apply to them as usual. An API function called by
+    another passes its warnings on to that one, which passes them to its caller.
+
+    Parameters
+    ----------
+    func : callable
+        An API function or method.
+
+    Returns
+    -------
+    callable
+        The function, with the same name, signature and docstring.
+    """
+
+    @functools.wraps(func)
+    def wrapper(*args, **kwargs):
+        caught: list = []
+        try:
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                return func(*args, **kwargs)
+        finally:
+            for w in caught:
+                warnings.warn(w.message, stacklevel=2)
+
+    return wrapper
+
+
+def plain(value: Any) -> Any:
+    """``value`` as plain Python data: dicts, lists, floats, ints, str, bool, None (and complex).
+
+    Parameters
+    ----------
+    value : object
+        A result or any part of one.
+
+    Returns
+    -------
+    object
+        Dicts (any subclass) become plain dicts, tuples and ndarrays lists, numpy scalars Python
+        numbers; real-valued results are then what :func:`json.dumps` writes.
+
+    Examples
+    --------
+    >>> plain({"a": np.array([1.0, 2.0]), "b": (np.float64(3.0), "x")})
+    {'a': [1.0, 2.0], 'b': [3.0, 'x']}
+    """
+    if isinstance(value, dict):
+        return {str(k): plain(v) for k, v in value.items()}
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (list, tuple)):
+        return [plain(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    if is_dataclass(value) and not isinstance(value, type):
+        return {f.name: plain(getattr(value, f.name)) for f in fields(value)}
+    return value
+
+
+def _rows_html(title: str, rows: list[tuple[str, str]]) -> str:
+    cells = "".join(
+        f"<tr><th style='text-align:left'>{html.escape(k)}</th><td>{html.escape(v)}</td></tr>" for k, v in rows
+    )
+    return f"<table><caption>{html.escape(title)}</caption>{cells}</table>"
+
+
+def _shape(value: Any) -> str:
+    """How big a value is, in words: ``125 values`` for an array, ``4 entries`` for a dict."""
+    if isinstance(value, np.ndarray):
+        return f"{value.size} values" if value.ndim == 1 else f"array {value.shape}"
+    if isinstance(value, dict):
+        return f"{len(value)} entries"
+    if isinstance(value, (list, tuple)):
+        return f"{len(value)} items"
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+class Result(dict):
+    """A dict of results that shows itself in a few lines (``repr``) or a table (``_repr_html_``).
+
+    It is the dict it was (keys, values, ``==``, ``json.dumps`` of real-valued contents); the
+    title and the headline figures only change how it prints.
+
+    Parameters
+    ----------
+    data : dict
+        The results.
+    title : str
+        What the results are, e.g. ``"analysis of shaker_bent_arm"``.
+    headline : list of (str, str)
+        The figures to show first: label and value with its unit, as text.
+    """
+
+    def __init__(self, data: dict, title: str = "result", headline: list[tuple[str, str]] | None = None):
+        super().__init__(data)
+        self.title = title
+        self.headline = list(headline or [])
+
+    def _rows(self) -> list[tuple[str, str]]:
+        shown = {k for k, _ in self.headline}
+        return self.headline + [(str(k), _shape(v)) for k, v in self.items() if k not in shown]
+
+    def __repr__(self) -> str:
+        lines = [f"<{self.title}: {len(self)} keys>"] + [f"  {k} = {v}" for k, v in self.headline]
+        keys = ", ".join(map(str, self))
+        lines.append("  keys: " + (keys if len(keys) <= 600 else keys[:597] + "..."))
+        lines.append("  (a dict: result[key]; result.to_dict() for plain lists)")
+        return "\n".join(lines)[:MAX_REPR_CHARS]
+
+    def _repr_html_(self) -> str:
+        return _rows_html(self.title, self._rows())
+
+    def to_dict(self) -> dict:
+        """The results as plain dicts, lists and numbers (what :func:`json.dumps` writes).
+
+        Returns
+        -------
+        dict
+            A deep copy: ndarrays as lists, nested results as plain dicts.
+        """
+        return plain(self)
+
+    # pickling and copying keep the title: dict's own reduce would drop the attributes
+    def __reduce__(self):
+        return (self.__class__, (dict(self), self.title, self.headline))
+
+
+class Modes(list):
+    """The modes of a model, a list of :class:`hav_sim.model.modal.Mode` that prints as a table.
+
+    Parameters
+    ----------
+    modes : iterable of hav_sim.model.modal.Mode
+        The modes, in the model's order.
+    title : str
+        Whose modes they are.
+    """
+
+    def __init__(self, modes, title: str = "modes"):
+        super().__init__(modes)
+        self.title = title
+
+    def _table(self) -> list[tuple[str, str]]:
+        def row(m) -> str:
+            damped = f"{m.damped_hz:.2f} Hz" if m.damped_hz is not None else "over-damped"
+            return f"f_n {m.natural_hz:.2f} Hz, f_d {damped}, zeta {m.damping_ratio:.3f}"
+
+        return [(m.dominant_dof, row(m)) for m in self]
+
+    def __repr__(self) -> str:
+        lines = [f"<{self.title}: {len(self)} modes>"] + [f"  {k:16s} {v}" for k, v in self._table()]
+        return "\n".join(lines)[:MAX_REPR_CHARS]
+
+    def _repr_html_(self) -> str:
+        return _rows_html(f"{self.title}: {len(self)} modes", self._table())
+
+    def to_dict(self) -> list[dict]:
+        """The modes as plain data.
+
+        Returns
+        -------
+        list of dict
+            ``natural_hz``, ``damped_hz``, ``damping_ratio``, ``shape`` (list) and ``dominant_dof``.
+        """
+        return plain(list(self))
+
+    def __reduce__(self):
+        return (self.__class__, (list(self), self.title))
+
+
+class Log(mcap_log.Log):
+    """A run log's channels (:class:`hav_sim.io.mcap_log.Log`) that prints as a summary.
+
+    The fields are those of :class:`hav_sim.io.mcap_log.Log`: ``channels``, ``units``,
+    ``time_s``, ``sample_rate_hz``, ``metadata``, ``attachments``, ``complete``, ``warnings``.
+    """
+
+    def _rows(self) -> list[tuple[str, str]]:
+        n = max((v.size for v in self.channels.values()), default=0)
+        names = ", ".join(self.channels)
+        return [
+            ("channels", f"{len(self.channels)}: {names if len(names) <= 400 else names[:397] + '...'}"),
+            ("samples", f"{n} per channel at {self.sample_rate_hz:g} Hz ({n / self.sample_rate_hz:g} s)"),
+            ("complete", str(self.complete)),
+            ("warnings", "; ".join(self.warnings) or "none"),
+        ]
+
+    def __repr__(self) -> str:
+        return "\n".join(["<run log>"] + [f"  {k}: {v}" for k, v in self._rows()])[:MAX_REPR_CHARS]
+
+    def _repr_html_(self) -> str:
+        return _rows_html("run log", self._rows())
+
+    def to_dict(self) -> dict:
+        """The log as plain data (attachments left out: they are bytes).
+
+        Returns
+        -------
+        dict
+            The fields, arrays as lists.
+        """
+        return {f.name: plain(getattr(self, f.name)) for f in fields(self) if f.name != "attachments"}
+
+    @classmethod
+    def of(cls, log: mcap_log.Log) -> Log:
+        """The same log, as this class.
+
+        Parameters
+        ----------
+        log : hav_sim.io.mcap_log.Log
+            What :func:`hav_sim.io.mcap_log.read_log` returned.
+
+        Returns
+        -------
+        Log
+            The same fields (the arrays are shared, not copied).
+        """
+        return cls(**{f.name: getattr(log, f.name) for f in fields(log)})
+
+
+def _mw(d: Any) -> str:
+    return f"{d['total']:.4g} mW" if isinstance(d, dict) and "total" in d else "n/a"
+
+
+def analysis_headline(result: dict) -> list[tuple[str, str]]:
+    """The headline figures of an analysis: levels, band, lines, VPA totals, A(8).
+
+    Parameters
+    ----------
+    result : dict
+        What :func:`hav_sim.analysis.analyze` returns.
+
+    Returns
+    -------
+    list of (str, str)
+        Label and value with its unit, as text.
+    """
+    rows = [("scenario", str(result.get("scenario")))]
+    band = result.get("band_hz")
+    if band is not None:
+        rows.append(("band", f"{band[0]:g}-{band[1]:g} Hz"))
+    for key in ("a_hw", "a_rms", "a_hv"):
+        if key in result:
+            rows.append((key, _level(result[key])))
+    frf = result.get("frf")
+    if isinstance(frf, dict) and "frequency_hz" in frf:
+        rows.append(("FRF lines", f"{len(frf['frequency_hz'])} ({frf.get('estimator', {}).get('method', '?')})"))
+    if "axes" in result:
+        rows.append(("axes", ", ".join(result["axes"])))
+    for key, label in (("vpa_time_mw", "VPA total, time domain"), ("vpa_frequency_mw", "VPA total, frequency domain")):
+        if key in result:
+            rows.append((label, _mw(result[key])))
+    if "exposure" in result:
+        e = result["exposure"]
+        rows.append(("A(8)", f"{e['a8_m_s2']:.3g} m/s^2 for {e['hours']:g} h: {e['verdict']}"))
+    rows.append(("complete", str(result.get("complete"))))
+    rows.append(("warnings", str(len(result.get("warnings", [])))))
+    return rows
+
+
+def _level(value) -> str:
+    """One level, or one per axis of a tri-axial result (``{"x": ..., "y": ..., "z": ...}``)."""
+    if isinstance(value, dict):
+        return ", ".join(f"{k} {v:.4g}" for k, v in value.items() if isinstance(v, (int, float))) + " m/s^2"
+    return f"{value:.4g} m/s^2"
+
+
+def frf_headline(result: dict) -> list[tuple[str, str]]:
+    """The headline of :meth:`hav_sim.api.Model.frf`: the frequencies and the responses.
+
+    Parameters
+    ----------
+    result : dict
+        ``frequency_hz``, ``dpmi``, ... as :meth:`hav_sim.api.Model.frf` builds it.
+
+    Returns
+    -------
+    list of (str, str)
+        Label and value, as text.
+    """
+    f = result["frequency_hz"]
+    return [
+        ("frequency_hz", f"{f.size} lines, {f.min():g}-{f.max():g} Hz"),
+        ("transmissibility", ", ".join(result.get("transmissibility", {})) or "none"),
+    ]
+
+
+def headline_of(pairs: dict[str, Callable[[dict], str]], data: dict) -> list[tuple[str, str]]:
+    """Headline rows from a table of label -> function of the results (a missing key: skipped).
+
+    Parameters
+    ----------
+    pairs : dict of str to callable
+        Label -> function of ``data`` giving the value as text.
+    data : dict
+        The results.
+
+    Returns
+    -------
+    list of (str, str)
+        The rows whose function did not raise ``KeyError``.
+    """
+    rows = []
+    for label, get in pairs.items():
+        try:
+            rows.append((label, get(data)))
+        except (KeyError, TypeError, IndexError):
+            continue
+    return rows
