@@ -1,27 +1,39 @@
 # Two commands do all the setup on a fresh machine (README, Quick start):
-#   make run    — create .venv, install hav-sim, run the virtual shaker on the default scenario
-#   make test   — create .venv, install hav-sim with test extras, run the test-suite
+#   make run    — create .venv, install hav-sim (the core, no extras), run the virtual shaker
+#                 on the default scenario
+#   make test   — create .venv, install hav-sim with the test extras (every extra), run the test-suite
 #   make docs   — the same venv with the docs extra, then the site into site/ (warnings are errors)
-# The install takes its exact versions from requirements/lock.txt; `make lock` refreshes it.
+# The install takes its exact versions from requirements/lock.txt, which pins every extra
+# too; `make lock` refreshes it.
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
+RUN_STAMP  := $(VENV)/.installed-run
 DOCS_STAMP := $(VENV)/.installed-docs
 
 .PHONY: run test install docs clean lock
 
-$(STAMP): pyproject.toml requirements/lock.txt
+$(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
+
+# What running needs: the core dependencies only, not Dask, the file readers or the test tools.
+$(RUN_STAMP): pyproject.toml requirements/lock.txt | $(BIN)/python
 	# setuptools always adds an information note to an editable install of a flat layout
 	PYTHONWARNINGS="ignore:Editable installation" \
+		$(BIN)/python -m pip install --quiet -c requirements/lock.txt -e .
+	touch $(RUN_STAMP)
+
+# The test install holds the run install: after it, `make run` installs nothing.
+$(STAMP): pyproject.toml requirements/lock.txt | $(BIN)/python
+	PYTHONWARNINGS="ignore:Editable installation" \
 		$(BIN)/python -m pip install --quiet -c requirements/lock.txt -e '.[test]'
-	touch $(STAMP)
+	touch $(STAMP) $(RUN_STAMP)
 
 install: $(STAMP)
 
-run: $(STAMP)
+run: $(RUN_STAMP)
 	$(BIN)/hav-sim run scenarios/shaker_bent_arm.toml
 
 test: $(STAMP)
@@ -36,7 +48,8 @@ $(DOCS_STAMP): $(STAMP)
 docs: $(DOCS_STAMP)
 	NO_MKDOCS_2_WARNING=1 $(BIN)/python -m mkdocs build --strict --site-dir site
 
-# Resolve the newest versions pyproject.toml allows in a throw-away venv and pin them.
+# Resolve the newest versions pyproject.toml allows in a throw-away venv and pin them
+# (the test extra pulls every other extra, so the lock covers them all).
 lock:
 	rm -rf .lock-venv
 	$(PYTHON) -m venv .lock-venv

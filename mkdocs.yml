@@ -105,6 +105,7 @@ nav:
       - "Analysis": explanation/analysis.md
       - "MCAP log format": explanation/mcap-schema.md
       - "Command details and JSON outputs": explanation/command-outputs.md
+      - "One CLI grammar: a flag per concept": explanation/cli-grammar.md
       - "Tri-axial runs": explanation/triaxial.md
       - "Percussion tools: impact trajectories and handle spectra": explanation/percussion-trajectories.md
       - "Percussion tools: coupled model": explanation/coupled-hammer.md

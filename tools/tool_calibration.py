@@ -38,6 +38,7 @@ PARAMS = ROOT / "models_mjcf" / "chipping_hammer" / "params"
 SETS = {"uncalibrated": PARAMS / "sds_max.toml", "calibrated": PARAMS / "sds_max_calibrated.toml"}
 CONDITIONS = ("low_speed_78N", "low_speed_118N", "high_speed_78N", "high_speed_118N")
 PUSHES = (58.0, 78.0, 98.0, 118.0, 138.0)
+SPEEDS = {"low speed (1830/min)": 1830.0, "high speed (2600/min)": 2600.0}
 
 
 def _spec():
@@ -186,36 +187,29 @@ def _tool_warnings(run) -> list[str]:
 
 
 def push(args) -> Path:
-    from matplotlib.figure import Figure
-
     from hav_sim.model import params
     from hav_sim.studies import tool_fit
 
     k_buffer = params.load(SETS["calibrated"]).values["k_buffer"].value
-    speeds = {"low speed (1830/min)": 1830.0, "high speed (2600/min)": 2600.0}
     with tempfile.TemporaryDirectory() as folder:
         jobs = [
             (tool_fit.Condition(f"{s:g}", s, p), SETS["calibrated"], args.settle, args.duration, folder)
-            for s in speeds.values()
+            for s in SPEEDS.values()
             for p in PUSHES
         ]
         runs = _runs(jobs, args.workers)
         load = np.array([_buffer_load_n(log, args.settle) for _, log in runs])
     comp = 1e3 * load / k_buffer  # a linear spring: mean compression = mean force / k
-    fig = Figure(figsize=(9, 3.6), layout="constrained")
-    ax, ax2 = fig.subplots(1, 2)
-    ax3 = ax2.twinx()
-    for i, (label, s) in enumerate(speeds.items()):
+    curves = {}
+    for i, (label, s) in enumerate(SPEEDS.items()):
         sel = slice(i * len(PUSHES), (i + 1) * len(PUSHES))
-        a_hw = [r.a_hw for r, _ in runs[sel]]
-        (line,) = ax.plot(PUSHES, a_hw, "o-", label=f"model, {label}")
-        measured = [tool_fit.target(f"{'low' if s < 2000 else 'high'}_speed_{p}N").a_hw for p in (78, 118)]
-        ax.plot([78, 118], measured, "s--", color=line.get_color(), mfc="none", label=f"Table 5.1, {label}")
-        ax2.plot(PUSHES, load[sel], "o-", color=line.get_color(), label=f"load on the nose buffer, {label}")
-        warned = [(p, r.a_hw) for p, (r, _) in zip(PUSHES, runs[sel]) if _tool_warnings(r)]
-        if warned:
-            ax.plot(*zip(*warned), "kx", ms=9, label="operating warning (e.g. the tool lifts off)" if i else None)
-        ax3.plot(PUSHES, [r.stats.get("energy_j_mean", np.nan) for r, _ in runs[sel]], "^:", color=line.get_color())
+        curves[label] = {
+            "a_hw": [r.a_hw for r, _ in runs[sel]],
+            "measured": [tool_fit.target(f"{'low' if s < 2000 else 'high'}_speed_{p}N").a_hw for p in (78, 118)],
+            "load_n": load[sel],
+            "energy_j": [r.stats.get("energy_j_mean", np.nan) for r, _ in runs[sel]],
+            "warned": [bool(_tool_warnings(r)) for r, _ in runs[sel]],
+        }
     for (r, _), c, f in zip(runs, comp, load):
         e, v = r.stats.get("energy_j_mean", np.nan), r.stats.get("impact_velocity_m_s_mean", np.nan)
         print(
@@ -223,21 +217,44 @@ def push(args) -> Path:
             f"buffer {f:.1f} N, {c:.2f} mm (open {r.buffer_open_fraction:.1%}), blow {e:.2f} J at {v:.2f} m/s; "
             + ("; ".join(_tool_warnings(r)) or "no warning")
         )
-    ax.set(xlabel="push force (N)", ylabel="handle a_hw (m/s²)", title="a_hw against push (bent arm at each push)")
-    ax.legend(fontsize=7)
-    ax2.set(
-        xlabel="push force (N)",
-        ylabel="mean load on the nose buffer (N), o",
-        title="mechanism: the ring's load (its damping grows with it), the blows",
+    return _save(push_figure(PUSHES, curves), args, "tool_push_effect.png")
+
+
+def push_figure(pushes, curves: dict):
+    """a_hw against the push (left) and the mechanism's nose-buffer load and blow energy (right).
+
+    ``curves``: speed label -> ``a_hw``, ``measured`` (Table 5.1 at 78 and 118 N), ``load_n``,
+    ``energy_j`` and ``warned`` (one per push). The style is :func:`hav_sim.analysis.plots.new_figure`'s.
+    """
+    from hav_sim.analysis.plots import new_figure
+
+    fig, (ax, ax2) = new_figure(
+        1, 2, (10, 4.4), "Calibrated chipping hammer against the push (bent arm in its state at each push)"
     )
-    ax3.set_ylabel("blow energy (J), triangles")
-    ax2.legend(fontsize=7, loc="upper left")
-    return _save(fig, args, "tool_push_effect.png")
+    ax3 = ax2.twinx()
+    for i, (label, c) in enumerate(curves.items()):
+        (line,) = ax.plot(pushes, c["a_hw"], "o-", label=f"model, {label}", zorder=4)
+        colour = line.get_color()
+        ax.plot([78, 118], c["measured"], "s--", color=colour, mfc="none", label=f"Table 5.1, {label}", zorder=3)
+        ax2.plot(pushes, c["load_n"], "o-", color=colour, label=f"buffer load (o), {label}")
+        warned = [(p, a) for p, a, w in zip(pushes, c["a_hw"], c["warned"]) if w]
+        if warned:
+            ax.plot(*zip(*warned), "kx", ms=9, label="operating warning (e.g. the tool lifts off)" if i else None)
+        ax3.plot(pushes, c["energy_j"], "^:", color=colour)
+    ax.set(xlabel="Push force (N)", ylabel="Handle a_hw (m/s²)")
+    ax.set_title("a_hw against push", fontsize=10)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7)
+    ax2.set(xlabel="Push force (N)", ylabel="Mean load on the nose buffer (N), circles")
+    ax2.set_title("Mechanism: the ring's load (its damping grows with it), the blows", fontsize=10)
+    ax2.grid(True, alpha=0.3)
+    ax3.set_ylabel("Blow energy (J), triangles")
+    # on the twin axes, which is drawn last (else its triangles cross the legend), where no curve runs
+    ax3.legend(*ax2.get_legend_handles_labels(), fontsize=7, loc="center left")
+    return fig
 
 
 def cycle(args) -> Path:
-    from matplotlib.figure import Figure
-
     from hav_sim.io import mcap_log
 
     spec = _spec()
@@ -249,24 +266,45 @@ def cycle(args) -> Path:
     i0 = int(round((args.settle + 0.5) * fs))
     sel = slice(i0, i0 + int(round(2.0 / f_crank * fs)))
     t = 1e3 * (np.arange(sel.stop - sel.start) / fs)
-    ch = {k: v[sel] for k, v in log.channels.items()}
-    fig = Figure(figsize=(8, 6.5), layout="constrained")
-    axes = fig.subplots(4, 1, sharex=True)
-    axes[0].plot(t, 1e3 * ch["piston_offset_m"], label="piston offset from the housing (mm)")
-    axes[1].plot(t, ch["striker_vel_m_s"], label="striker velocity (m/s)")
-    axes[2].plot(t, 1e-5 * ch["cushion_pressure_pa"], label="cushion pressure (bar, absolute)")
-    axes[3].plot(t, 1e-3 * ch["tip_force_n"], label="chisel-absorber force (kN)")
-    axes[3].plot(t, 1e-3 * ch["impact_force_n"], ".-", ms=3, label="striker-chisel force (kN, 10 kHz samples)")
-    axes[3].plot(t, 1e-3 * 20 * ch["buffer_force_n"], label="nose-buffer force (kN, x20)")
-    for ax in axes:
+    ch = {k: log.channels[k][sel] for k in CYCLE_CHANNELS}
+    return _save(cycle_figure(t, ch), args, "tool_blow_cycle.png")
+
+
+#: The channels of the blow-cycle figure.
+CYCLE_CHANNELS = (
+    "piston_offset_m",
+    "striker_vel_m_s",
+    "cushion_pressure_pa",
+    "tip_force_n",
+    "impact_force_n",
+    "buffer_force_n",
+)
+
+
+def cycle_figure(t_ms, ch: dict):
+    """Two blow cycles: piston, striker, cushion pressure, impact and buffer forces, one panel each.
+
+    ``t_ms``: time (ms); ``ch``: the :data:`CYCLE_CHANNELS` over it, SI units. The time axis is
+    shared and labelled once, under the last panel.
+    """
+    from hav_sim.analysis.plots import new_figure
+
+    fig, axes = new_figure(4, 1, (8, 7), "Two crank turns at 2600/min, 78 N push, calibrated set", sharex=True)
+    axes[0].plot(t_ms, 1e3 * ch["piston_offset_m"], label="piston offset from the housing")
+    axes[1].plot(t_ms, ch["striker_vel_m_s"], label="striker velocity")
+    axes[2].plot(t_ms, 1e-5 * ch["cushion_pressure_pa"], label="cushion pressure, absolute")
+    axes[3].plot(t_ms, 1e-3 * ch["tip_force_n"], label="chisel-absorber force")
+    axes[3].plot(t_ms, 1e-3 * ch["impact_force_n"], ".-", ms=3, label="striker-chisel force (10 kHz samples)")
+    axes[3].plot(t_ms, 1e-3 * 20 * ch["buffer_force_n"], label="nose-buffer force, x20")
+    for ax, unit in zip(axes, ("Piston (mm)", "Striker (m/s)", "Cushion (bar)", "Force (kN)")):
+        ax.set_ylabel(unit)
+        ax.grid(True, alpha=0.3)
         ax.legend(fontsize=7, loc="upper right")
-    axes[-1].set_xlabel("time (ms), two crank turns at 2600/min, 78 N push, calibrated set")
-    return _save(fig, args, "tool_blow_cycle.png")
+    axes[-1].set_xlabel("Time (ms)")
+    return fig
 
 
 def spectrum(args) -> Path:
-    from matplotlib.figure import Figure
-
     from hav_sim.fit import spectrum_id
     from hav_sim.io import mcap_log
     from hav_sim.spectral import metrics
@@ -281,27 +319,50 @@ def spectrum(args) -> Path:
         for _, log_path in runs:
             log = mcap_log.read_log(log_path, channels=lambda n: n == "drive_acc_z")
             accs.append(log.channels["drive_acc_z"][int(args.settle * log.sample_rate_hz) :])
-    fig = Figure(figsize=(10, 8), layout="constrained")
-    axes = fig.subplots(4, 2)
-    for row, (c, (run, _), acc) in enumerate(zip(CONDITIONS, runs, accs)):
+    panels = {}
+    for c, (run, _), acc in zip(CONDITIONS, runs, accs):
         ident = spectrum_id.load_identified(c)
         n = tool_fit.whole_turns(acc.size, log.sample_rate_hz, spec.conditions[c].blows_per_min / 60.0)
         f, X = metrics.line_spectrum(acc[:n], log.sample_rate_hz)
         df = f[1] - f[0]
-        axes[row, 0].semilogy(f, np.abs(X) ** 2 / 2 / df, lw=0.7, label="model (calibrated)")
-        axes[row, 0].semilogy(*ident.narrowband(df), lw=0.7, alpha=0.8, label="identified (Tables 5.1, 5.6)")
-        axes[row, 0].set(xlim=(0, 1000), ylim=(1e-4, None), ylabel="PSD ((m/s²)²/Hz)", title=c)
         bands = ident.third_octave_rms(run.centres_hz)
-        x = np.arange(run.centres_hz.size)
-        axes[row, 1].bar(x - 0.2, run.band_rms, 0.4, label="model (calibrated)")
-        axes[row, 1].bar(x + 0.2, bands["rms_m_s2"], 0.4, label="identified")
-        axes[row, 1].set_xticks(x[::3], [f"{v:g}" for v in bands["nominal_hz"][::3]])
-        axes[row, 1].set(ylabel="band rms (m/s²)", title=f"{c}: one-third octaves")
+        panels[c] = {
+            "model_psd": (f, np.abs(X) ** 2 / 2 / df),
+            "identified_psd": ident.narrowband(df),
+            "model_bands": run.band_rms,
+            "identified_bands": bands["rms_m_s2"],
+            "nominal_hz": bands["nominal_hz"],
+        }
+    return _save(spectrum_figure(panels), args, "tool_handle_spectra.png")
+
+
+def spectrum_figure(panels: dict):
+    """Per condition, the handle PSD (left) and one-third-octave band rms as bars (right), model
+    drawn over the identified spectrum.
+
+    ``panels``: condition -> ``model_psd`` and ``identified_psd`` (each (f, PSD)), ``model_bands``,
+    ``identified_bands`` (m/s²) and ``nominal_hz``. Frequency axes are labelled under each column.
+    """
+    from hav_sim.analysis.plots import new_figure
+
+    fig, flat = new_figure(len(panels), 2, (10, 2.3 * len(panels) + 1), "Handle acceleration: model against identified")
+    axes = flat.reshape(len(panels), 2)
+    for row, (c, p) in zip(axes, panels.items()):
+        row[0].semilogy(*p["identified_psd"], lw=0.7, alpha=0.8, color="C1", label="identified (Tables 5.1, 5.6)")
+        row[0].semilogy(*p["model_psd"], lw=0.7, color="C0", zorder=4, label="model (calibrated)")
+        row[0].set(xlim=(0, 1000), ylim=(1e-4, None), ylabel="PSD ((m/s²)²/Hz)")
+        row[0].set_title(c, fontsize=9)
+        x = np.arange(len(p["nominal_hz"]))
+        row[1].bar(x - 0.2, p["model_bands"], 0.4, color="C0", label="model (calibrated)")
+        row[1].bar(x + 0.2, p["identified_bands"], 0.4, color="C1", label="identified")
+        row[1].set_xticks(x[::3], [f"{v:g}" for v in p["nominal_hz"][::3]])
+        row[1].set(ylabel="Band rms (m/s²)")
+        row[1].set_title(f"{c}: one-third octaves", fontsize=9)
+        row[0].set_xlabel("Frequency (Hz)")
+        row[1].set_xlabel("Band centre (Hz)")
     axes[0, 0].legend(fontsize=7)
     axes[0, 1].legend(fontsize=7)
-    axes[-1, 0].set_xlabel("frequency (Hz)")
-    axes[-1, 1].set_xlabel("band centre (Hz)")
-    return _save(fig, args, "tool_handle_spectra.png")
+    return fig
 
 
 def _save(fig, args, name: str) -> Path:

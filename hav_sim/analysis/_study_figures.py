@@ -9,7 +9,23 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
-from hav_sim.analysis._figure_style import _ISO, FREQ_LABEL, _array, _label, _legend, _require
+from hav_sim.analysis._figure_style import (
+    _ESTIMATED,
+    _ISO,
+    _MODEL,
+    FREQ_LABEL,
+    _array,
+    _label,
+    _legend,
+    _require,
+    new_figure,
+    unwrap_deg,
+)
+
+# Targets are points (they are data), the fitted model a line drawn over them.
+_TARGET = {"linestyle": "none", "marker": "o", "markersize": 3, "alpha": 0.75, "zorder": 2}
+_FITTED = {**_MODEL, "linestyle": "-", "color": "k"}
+_ON_TOP = {**_ESTIMATED, "markersize": 4, "alpha": 1.0, "zorder": 6}
 
 
 def fit_figure(
@@ -44,20 +60,19 @@ def fit_figure(
     keys = list(targets)
     target_phase, fitted_phase = target_phase or {}, fitted_phase or {}
     cols = 2 if target_phase else 1
-    fig = Figure(figsize=(9 if cols == 1 else 13, 2.4 * len(keys)), constrained_layout=True)
-    axes = fig.subplots(len(keys), cols, squeeze=False)
+    fig, flat = new_figure(len(keys), cols, (9 if cols == 1 else 13, 2.4 * len(keys)), title)
+    axes = flat.reshape(len(keys), cols)
     for row, k in zip(axes, keys):
         ax = row[0]
-        ax.loglog(frequency_hz, targets[k], "o", ms=3, label=f"{k}, target")
-        ax.loglog(frequency_hz, fitted[k], "-", label=f"{k}, fitted model")
-        ax.set_ylabel("DPMI (N s/m)" if k == "dpmi" else "transmissibility (-)")
+        ax.loglog(frequency_hz, targets[k], label=f"{k}, target", **_TARGET)
+        ax.loglog(frequency_hz, fitted[k], label=f"{k}, fitted model", **_FITTED)
+        ax.set_ylabel("DPMI (N s/m)" if k == "dpmi" else "transmissibility (–)")
         if cols == 2:
             _phase_panel(row[1], frequency_hz, k, target_phase.get(k), fitted_phase.get(k))
         for a in (a for a in row if a.axison):
             a.set_xlabel("Frequency (Hz)")
             a.grid(True, which="both", alpha=0.3)
             a.legend(fontsize=8)
-    fig.suptitle(title)
     return fig
 
 
@@ -65,9 +80,9 @@ def _phase_panel(ax, frequency_hz, key: str, target, fitted) -> None:
     if target is None:
         ax.set_axis_off()  # this response's phase was not a target
         return
-    ax.semilogx(frequency_hz, target, "o", ms=3, label=f"{key}, target")
+    ax.semilogx(frequency_hz, unwrap_deg(target), label=f"{key}, target", **_TARGET)
     if fitted is not None:
-        ax.semilogx(frequency_hz, fitted, "-", label=f"{key}, fitted model")
+        ax.semilogx(frequency_hz, unwrap_deg(fitted), label=f"{key}, fitted model", **_FITTED)
     ax.set_ylabel("phase (deg)")
 
 
@@ -96,8 +111,7 @@ def vpa_vs_ahw_figure(a_hw, vpa_mw, fit: tuple[float, float, float] | None, titl
         The figure, with the thesis's laws (:data:`THESIS_VPA_LAWS`) for comparison.
     """
     x, y = _array(a_hw), _array(vpa_mw)
-    fig = Figure(figsize=(6.0, 4.5), layout="constrained")
-    ax = fig.add_subplot()
+    fig, (ax,) = new_figure(1, 1, (6.0, 4.5))
     ax.loglog(x, y, "o", color="C0", label="sweep cases")
     lo, hi = float(x.min()) / 1.5, float(x.max()) * 1.5
     grid = np.geomspace(lo, hi, 50)
@@ -130,23 +144,23 @@ def iso_reference_figure(doc: dict[str, Any]) -> Figure:
     """
     bands = _require(doc, "per_band")
     f = np.array([b["frequency_hz"] for b in bands])
-    fig = Figure(figsize=(8.0, 6.5), layout="constrained")
-    mag_ax, phase_ax = fig.subplots(2, 1, sharex=True)
+    title = (
+        f"{doc.get('model', '')} on the {doc.get('axis', '')}_h reference: {doc['bands_inside']}/{doc['bands']} "
+        f"bands inside, RMS log error {doc['rms_log_error']:.3f}"
+    )
+    # sharex: the frequency axis is labelled once, under the phase panel
+    fig, (mag_ax, phase_ax) = new_figure(2, 1, (8.0, 6.5), title, sharex=True)
     for ax, key, unit in ((mag_ax, "magnitude", "N s/m"), (phase_ax, "phase", "deg")):
         col = "" if key == "magnitude" else "_deg"
         lo, hi, mean, model = (
             np.array([b[f"{key}{part}{col}"] for b in bands]) for part in ("_lower", "_upper", "_mean", "")
         )
-        ax.fill_between(f, lo, hi, color="0.8", label="ISO 10068:2012 range")
+        # A passive DPMI's phase lies within ±90°: nothing to unwrap. The model is drawn over the range.
+        ax.fill_between(f, lo, hi, color="0.8", label="ISO 10068:2012 range", zorder=1)
         ax.plot(f, mean, label="ISO 10068:2012 mean", **_ISO)
-        ax.plot(f, model, "o-", ms=4, color="C0", label=doc.get("model", "model"))
+        ax.plot(f, model, **_ON_TOP, color="C0", label=doc.get("model", "model"))
         ax.set_xscale("log")
         _label(ax, FREQ_LABEL if ax is phase_ax else "", f"DPMI {key} ({unit})")
         _legend(ax)
     mag_ax.set_yscale("log")
-    fig.suptitle(
-        f"{doc.get('model', '')} on the {doc.get('axis', '')}_h reference: {doc['bands_inside']}/{doc['bands']} "
-        f"bands inside, RMS log error {doc['rms_log_error']:.3f}",
-        fontsize=10,
-    )
     return fig

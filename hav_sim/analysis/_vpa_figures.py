@@ -10,6 +10,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
+from matplotlib.patches import StepPatch
 
 from hav_sim.analysis._figure_style import (
     _ESTIMATED,
@@ -22,6 +23,7 @@ from hav_sim.analysis._figure_style import (
     _log_safe,
     _markevery,
     _require,
+    band_steps,
 )
 from hav_sim.analysis.report import SUBSTRUCTURES, percent_difference, substructure_label, substructure_order
 from hav_sim.errors import HavSimError
@@ -50,15 +52,18 @@ def _style_legend(ax: Axes, solid: str, dashed: str) -> None:
 def _limit_decades(ax: Axes, decades: float) -> None:
     """Show a log y axis from the largest value down ``decades``: far-off substructures
     (the trunk at 1 kHz) would otherwise squeeze the ones that matter into a sliver."""
-    values = np.concatenate([np.asarray(line.get_ydata(), float) for line in ax.get_lines()] or [np.empty(0)])
+    drawn = [np.asarray(line.get_ydata(), float) for line in ax.get_lines()]
+    drawn += [np.asarray(p.get_data().values, float) for p in ax.patches if isinstance(p, StepPatch)]
+    values = np.concatenate(drawn or [np.empty(0)])
     values = values[np.isfinite(values) & (values > 0)]
     if values.size:
         top = 2.0 * values.max()  # half a decade of headroom for the legends
         ax.set_ylim(max(values.min() / 2.0, top / 10**decades), top)
 
 
-def _vpa_lines(ax: Axes, x: Any, time: dict[str, Any], freq: dict[str, Any]) -> None:
-    """Per substructure (and total), log-log: time domain solid with markers, frequency domain dashed."""
+def _vpa_lines(ax: Axes, x: Any, time: dict[str, Any], freq: dict[str, Any], steps: bool = False) -> None:
+    """Per substructure (and total), log-log: time domain solid with markers, frequency domain dashed
+    (over it); with ``steps``, ``x`` are one-third-octave centres and each value a step across its band."""
     order = substructure_order(time, freq)
     names = order + (["total"] if "total" in time or "total" in freq else [])
     x = _array(x)
@@ -68,9 +73,14 @@ def _vpa_lines(ax: Axes, x: Any, time: dict[str, Any], freq: dict[str, Any]) -> 
         for table, style in ((time, _ESTIMATED), (freq, _MODEL)):
             if table.get(name) is None:
                 continue
-            xs, ys = _log_safe(x, _array(table[name]))
-            extra = {"markevery": _markevery(len(xs))} if style.get("marker") else {}
-            ax.loglog(xs, ys, color=colour, label=label, **style, **extra)
+            if steps:
+                band_steps(ax, x, _array(table[name]), color=colour, label=label, **style)
+                ax.set_xscale("log")
+                ax.set_yscale("log")
+            else:
+                xs, ys = _log_safe(x, _array(table[name]))
+                extra = {"markevery": _markevery(len(xs))} if style.get("marker") else {}
+                ax.loglog(xs, ys, color=colour, label=label, **style, **extra)
             label = None  # one legend entry per substructure; the style legend tells the domains apart
 
 
@@ -118,7 +128,7 @@ def vpa_third_octave_figure(result: dict[str, Any]) -> Figure:
     Returns
     -------
     Figure
-        Time domain solid with markers, frequency domain dashed.
+        Each band's value a step across the band: time domain solid, frequency domain dashed.
 
     Raises
     ------
@@ -131,7 +141,7 @@ def vpa_third_octave_figure(result: dict[str, Any]) -> Figure:
     if not time and not freq:
         raise HavSimError("result has no 'vpa_third_octave' values: cannot draw this figure")
     fig, axes = _figure(result, "VPA per one-third-octave band")
-    _vpa_lines(axes[0], centres, time, freq)
+    _vpa_lines(axes[0], centres, time, freq, steps=True)
     _limit_decades(axes[0], 6)
     _label(axes[0], "One-third-octave band centre frequency (Hz)", "VPA in band (mW)")
     _style_legend(axes[0], "time domain (log)", "frequency domain (model)")

@@ -10,7 +10,9 @@ formats on its own).
 A figure whose data the result lacks raises :class:`~hav_sim.errors.HavSimError`;
 :func:`make_figures` draws only those whose data is present (:func:`available_figures`).
 Estimated (time-domain) curves are solid lines with markers, model (frequency-domain)
-curves are dashed in the same colour, and the ISO 10068 curve is black dotted.
+curves are dashed in the same colour and drawn over them, and the ISO 10068 curve is black
+dotted; phases are unwrapped and one-third-octave values are steps spanning their bands
+(:mod:`hav_sim.analysis._figure_style`, :func:`new_figure`).
 """
 
 from __future__ import annotations
@@ -41,6 +43,10 @@ from hav_sim.analysis._figure_style import (
     _magnitude_phase,
     _markevery,
     _require,
+    band_edges,
+    band_steps,
+    new_figure,
+    unwrap_deg,
 )
 from hav_sim.analysis._study_figures import (
     THESIS_VPA_LAWS,
@@ -72,6 +78,10 @@ __all__ = [
     "THESIS_VPA_LAWS",
     "vpa_vs_ahw_figure",
     "iso_reference_figure",
+    "new_figure",
+    "band_edges",
+    "band_steps",
+    "unwrap_deg",
 ]
 
 # Driving-point curves: result key -> legend name; fixed colours keep total/fingers/palm
@@ -315,18 +325,18 @@ def third_octave_acceleration_figure(result: dict[str, Any]) -> Figure:
     Returns
     -------
     Figure
-        One log-log axes in m/s².
+        One log-log axes in m/s², each band's value a step across the band.
     """
     centres = _array(_require(result, "third_octave_acceleration", "center_hz"))
     fig, axes = _figure(result, "One-third-octave band handle acceleration")
     ax = axes[0]
     rms = _array(_require(result, "third_octave_acceleration", "rms"))
-    ax.loglog(*_log_safe(centres, rms), "o-", color="C0", markersize=3, linewidth=1.0, label="unweighted")
+    band_steps(ax, centres, rms, color="C0", linewidth=1.4, label="unweighted")
     weighted = _get(result, "third_octave_acceleration", "weighted_rms")
     if weighted is not None:
-        ax.loglog(
-            *_log_safe(centres, _array(weighted)), "s-", color="C3", markersize=3, linewidth=1.0, label="W_h-weighted"
-        )
+        band_steps(ax, centres, _array(weighted), color="C3", linewidth=1.4, linestyle="--", label="W_h-weighted")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
     _label(ax, "One-third-octave band centre frequency (Hz)", "Band rms acceleration (m/s²)")
     _legend(ax, loc="lower left")
     return fig

@@ -1,7 +1,8 @@
 """Figures of identified handle spectra (:mod:`hav_sim.fit.spectrum_id`): narrowband and one-third-octave
 acceleration, and VPA per substructure against the published values.
 
-Built with ``Figure`` directly, as :mod:`hav_sim.analysis.plots` does (no pyplot, no window).
+Built with :func:`hav_sim.analysis.plots.new_figure`, the style of every figure (constrained layout,
+no pyplot, no window); one-third-octave values are bars.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from matplotlib.figure import Figure
 
 from hav_sim.io import outputs
 from hav_sim.errors import HavSimError
-from hav_sim.analysis.plots import FREQ_LABEL
+from hav_sim.analysis.plots import FREQ_LABEL, new_figure
 from hav_sim.analysis.report import substructure_label
 
 FORMATS = ("png", "svg", "pdf")
@@ -46,9 +47,7 @@ def spectrum_figure(spectra: list, resolution_hz: float = 0.25) -> Figure:
     """
     if not spectra:
         raise HavSimError("spectrum_figure: no spectra to plot")
-    fig = Figure(figsize=(9.0, 7.5))
-    fig.subplots_adjust(left=0.09, right=0.98, top=0.95, bottom=0.1, hspace=0.35)
-    top, bottom = fig.subplots(2, 1)
+    fig, (top, bottom) = new_figure(2, 1, (9.0, 7.5))
     width = 0.8 / len(spectra)
     for i, s in enumerate(spectra):
         f, g = s.narrowband(resolution_hz)
@@ -62,7 +61,9 @@ def spectrum_figure(spectra: list, resolution_hz: float = 0.25) -> Figure:
     _decades(top, max(float(np.nanmax(s.narrowband(resolution_hz)[1])) for s in spectra), DECADES_SHOWN)
     top.set_xlabel(FREQ_LABEL)
     top.set_ylabel(f"PSD ((m/s²)²/Hz), {resolution_hz:g} Hz bins")
-    top.set_title("Identified handle acceleration (z_h): lines at multiples of f_b/2 and a one-third-octave floor")
+    top.set_title(
+        "Identified handle acceleration (z_h): lines at multiples of f_b/2 and a one-third-octave floor", fontsize=10
+    )
     top.grid(True, which="major", alpha=0.3)
     top.legend(fontsize=7)
     nominal = spectra[0].third_octave_rms()["nominal_hz"]
@@ -97,9 +98,7 @@ def vpa_figure(rows: dict[str, dict[str, dict[str, float]]], reference_label: st
     """
     if not rows:
         raise HavSimError("vpa_figure: no conditions to plot")
-    fig = Figure(figsize=(11.0, 7.0))
-    fig.subplots_adjust(left=0.07, right=0.98, top=0.95, bottom=0.12, hspace=0.55, wspace=0.2)
-    axes = np.atleast_1d(fig.subplots(2, (len(rows) + 1) // 2, squeeze=False).ravel())
+    fig, axes = new_figure(2, (len(rows) + 1) // 2, (11.0, 7.0))
     for ax, (condition, series) in zip(axes, rows.items()):
         names = [k for k in series["reference"] if k != "total"]
         width = 0.8 / len(series)
@@ -109,6 +108,7 @@ def vpa_figure(rows: dict[str, dict[str, dict[str, float]]], reference_label: st
             ax.bar(x, [max(values[n], 1e-3) for n in names], width=width, color=f"C{i}", label=shown)
         ax.set_xticks(np.arange(len(names)), [substructure_label(n) for n in names], rotation=45, fontsize=8)
         ax.set_yscale("log")
+        ax.set_xlabel("Substructure")
         ax.set_ylabel("VPA (mW)")
         ax.set_title(condition, fontsize=10)
         ax.grid(True, axis="y", which="major", alpha=0.3)

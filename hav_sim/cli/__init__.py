@@ -8,6 +8,17 @@
 - ``_entry``: the parser and :func:`main`; ``_parser``, ``_output`` and ``_signals`` hold
   what the families share.
 
+One grammar (docs/explanation/cli-grammar.md; ``tests/interface/test_cli_grammar.py`` holds it):
+
+- frequency band: ``--band F1 F2`` (was ``--fmin``/``--fmax``);
+- parameter file: ``--params FILE``; the tool parameters ``fit-tool`` fits: ``--free SYM,...``
+  (was ``--params SYM,...``);
+- fit basis: ``--basis`` (was ``--fit``, and ``--variant`` in ``fit``);
+- JSON output: ``--json``, on every command; output path: ``-o``/``--output``; overwrite:
+  ``--force``; seed: ``--seed``; simulated and settle time: ``--duration``, ``--settle``.
+
+Each command's help ends with examples; an old spelling prints
+``hav-sim: warning: --OLD is deprecated; use --NEW`` once and works as the new one.
 The JSON printed with ``--json`` is a stable contract (docs/reference/cli.md).
 Errors from bad input print one line, ``hav-sim: error: ...``, and exit with status 2.
 """

@@ -39,6 +39,26 @@ _ORDER = (
     "tool-spectrum",
 )
 COMMANDS = {name: _SUBCOMMANDS[name][1] for name in _ORDER}
+#: The one or two examples that end each command's help (docs/explanation/cli-grammar.md).
+EXAMPLES = {
+    "modes": ("hav-sim modes bent_arm", "hav-sim modes extended_arm --basis dpmi --json"),
+    "frf": ("hav-sim frf bent_arm --json", "hav-sim frf bent_arm --band 10 500 --points 99 --csv > target.csv"),
+    "validate": ("hav-sim validate bent_arm", "hav-sim validate --all --markdown"),
+    "examples": ("hav-sim examples", "hav-sim examples --copy my_scenarios"),
+    "run": ("hav-sim run shaker_bent_arm", "hav-sim run shaker_bent_arm --duration 2 --settle 1 --json"),
+    "analyze": ("hav-sim analyze logs/run.mcap --report logs/report", "hav-sim analyze logs/run.mcap --json"),
+    "vpa": ("hav-sim vpa shaker_bent_arm", "hav-sim vpa shaker_bent_arm --compare --duration 4 --settle 1 --json"),
+    "exposure": ("hav-sim exposure 4.6:2 2.5:3", "hav-sim exposure 4:8 --json"),
+    "sensitivity": ("hav-sim sensitivity bent_arm", "hav-sim sensitivity bent_arm --band 10 500 --json"),
+    "fit": (
+        "hav-sim fit iso10068_2012 --model bent_arm --starts 1",
+        "hav-sim fit target.csv --basis dpmi -o fitted.toml --report logs/fit",
+    ),
+    "fit-tool": ("hav-sim fit-tool --max-evaluations 20 --json", "hav-sim fit-tool spec.toml --freeze"),
+    "sweep": ("hav-sim sweep scenarios/sweep_bent_arm.toml --workers 2", "hav-sim sweep my_sweep.toml --json"),
+    "handle": ("hav-sim handle --preset solid_40mm", "hav-sim handle --design --fmax 1000 --json"),
+    "tool-spectrum": ("hav-sim tool-spectrum high_speed_78N", "hav-sim tool-spectrum all -o logs/spectra --json"),
+}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -65,6 +85,9 @@ def build_parser() -> argparse.ArgumentParser:
     for name in _ORDER:
         add_parser, _ = _SUBCOMMANDS[name]
         add_parser(sub)
+        command = sub.choices[name]
+        if command.epilog is None:  # a family may write its own
+            command.epilog = "examples:\n" + "\n".join(f"  {line}" for line in EXAMPLES[name])
     return parser
 
 

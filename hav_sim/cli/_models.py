@@ -11,7 +11,7 @@ import numpy as np
 
 from hav_sim import validate
 from hav_sim.cli._output import _print_json, _publish_report, _report_folder
-from hav_sim.cli._parser import _model_options, _pairs, _parameter_set
+from hav_sim.cli._parser import _band, _band_option, _deprecated_option, _model_options, _pairs, _parameter_set
 from hav_sim.errors import HavSimError
 from hav_sim.frequency.biodynamics import frf_document
 from hav_sim.frequency.fixture import handle_design, handle_document
@@ -29,8 +29,7 @@ def add_modes(sub) -> None:
 def add_frf(sub) -> None:
     p = sub.add_parser("frf", help="DPMI, apparent mass and transmissibility on a prescribed handle")
     _model_options(p)
-    p.add_argument("--fmin", type=float, default=2.5, help="lowest frequency, Hz (default 2.5)")
-    p.add_argument("--fmax", type=float, default=1000.0, help="highest frequency, Hz (default 1000)")
+    _band_option(p, old_edges=True)
     p.add_argument("--points", type=int, default=500, help="number of log-spaced frequencies (default 500)")
     out = p.add_mutually_exclusive_group()
     out.add_argument("--json", action="store_true", help="print JSON")
@@ -60,8 +59,7 @@ def add_sensitivity(sub) -> None:
     p.add_argument(
         "--threshold", type=float, default=0.11, help="|S| below which a parameter is insensitive (default 0.11)"
     )
-    p.add_argument("--fmin", type=float, default=2.5)
-    p.add_argument("--fmax", type=float, default=1000.0)
+    _band_option(p, old_edges=True, what=" of the responses")
     p.add_argument("--json", action="store_true", help="print JSON")
 
 
@@ -77,13 +75,15 @@ def add_fit(sub) -> None:
         help=f"{', '.join(registry.HAND_ARM_MODELS)} or the path of your own MJCF model (default bent_arm)",
     )
     p.add_argument("--start", metavar="PARAMS", help="start parameter file (default: the model's default set)")
+    bases = ("combined", "dpmi", "transmissibility", "all")
     p.add_argument(
-        "--variant",
-        choices=("combined", "dpmi", "transmissibility", "all"),
+        "--basis",
+        choices=bases,
         default="combined",
         help="error function: combined (default), DPMI only (alpha_1 = 0), transmissibility only "
         "(alpha_2 = 0), or all three compared in the report",
     )
+    _deprecated_option(p, "--variant", "--basis", "basis", choices=bases)
     p.add_argument("--weights", metavar="K=W,...", help="weights per response, e.g. dpmi=1,wrist_z=2,dpmi:phase=0.3")
     p.add_argument("--fixed", metavar="SYM,...", help="parameters held at their start values, e.g. m_tf,c_3,C_e")
     p.add_argument("--characteristic", metavar="HZ,...", help="optional measured characteristic (damped) frequencies")
@@ -153,10 +153,10 @@ def cmd_modes(args) -> int:
 
 def cmd_frf(args) -> int:
     """``hav-sim frf``: DPMI, apparent mass and transmissibility, as a table, CSV or JSON."""
-    validate.band("--fmin/--fmax", args.fmin, args.fmax)
+    lo, hi = _band(args)
     validate.count("--points", args.points, 2, validate.MAX_FRF_POINTS)
     asm = assembly.handle_driven(args.model, _parameter_set(args))
-    doc = frf_document(asm, np.geomspace(args.fmin, args.fmax, args.points))
+    doc = frf_document(asm, np.geomspace(lo, hi, args.points))
     if args.json:
         _print_json(doc)
         return 0
@@ -216,7 +216,7 @@ def cmd_validate(args) -> int:
 
     if args.all == (args.model is not None):
         raise HavSimError("validate: give a MODEL or --all (every shipped hand-arm model), not both or neither")
-    if args.all and (args.axis or args.params or any(v is not None for v in (args.fit, args.grip, args.push))):
+    if args.all and (args.axis or args.params or any(v is not None for v in (args.basis, args.grip, args.push))):
         raise HavSimError("--all: takes each model's default parameter set on its own axis; drop --axis/--params")
     if args.plot is not None:
         if args.all or Path(args.plot).suffix.lower() not in PLOT_SUFFIXES:
@@ -257,7 +257,8 @@ def cmd_sensitivity(args) -> int:
     if ps is None:
         raise HavSimError(f"model {args.model!r}: sensitivity needs a parameter file (--params)")
     name = args.model if args.model in registry.HAND_ARM_MODELS else registry.model_file(args.model).stem
-    freqs = np.geomspace(*validate.band("--fmin/--fmax", args.fmin, args.fmax), 200)
+    lo, hi = _band(args)
+    freqs = np.geomspace(lo, hi, 200)
     sens = sensitivity.log_sensitivity(args.model, ps, freqs, args.step)
     doc = sensitivity.summary(sens, freqs, args.threshold)
     doc["eigen_sensitivity"] = sensitivity.eigen_sensitivity(args.model, ps, args.step)
@@ -267,8 +268,7 @@ def cmd_sensitivity(args) -> int:
         _print_json(doc)
         return 0
     print(
-        f"{name} ({ps.path.name}): max |S| over the masses' responses, {args.fmin:g}-{args.fmax:g} Hz, "
-        f"{100 * args.step:g} % change"
+        f"{name} ({ps.path.name}): max |S| over the masses' responses, {lo:g}-{hi:g} Hz, {100 * args.step:g} % change"
     )
     for symbol, value in doc["ranking"]:
         flag = "  insensitive" if value <= args.threshold else ""
@@ -291,7 +291,7 @@ def cmd_fit(args) -> int:
     targets = _fit_targets(args)
     name, start = _fit_start(args)
     fixed = tuple(s.strip() for s in (args.fixed or "").split(",") if s.strip())
-    variants = identify.VARIANTS if args.variant == "all" else (args.variant,)
+    variants = identify.VARIANTS if args.basis == "all" else (args.basis,)
     results = {
         v: identify.fit(
             args.model,

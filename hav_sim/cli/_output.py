@@ -47,6 +47,14 @@ def _one_line_warning(message, category, filename, lineno, file=None, line=None)
         print(f"hav-sim: warning: {text}", file=sys.stderr)
 
 
+def _deprecated(old: str, new: str) -> None:
+    """The one-line warning of an old spelling kept for one release (docs/explanation/cli-grammar.md), once."""
+    text = f"{old} is deprecated; use {new}"
+    if text not in _WARNED:
+        _WARNED.append(text)
+        print(f"hav-sim: warning: {text}", file=sys.stderr)
+
+
 REPORT_SUFFIXES = (".md", ".json", ".png", ".svg", ".pdf")
 
 

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from hav_sim.analysis.report import vpa_text as _vpa_table
 from hav_sim.cli._output import _WARNED, _print_json, _publish_report, _report_folder
+from hav_sim.cli._parser import _band_option
 from hav_sim.cli._signals import Terminated
 from hav_sim.errors import HavSimError
 from hav_sim.io import outputs
@@ -30,19 +31,13 @@ def add_run(sub) -> None:
     p.add_argument("--timestep", type=float, metavar="S", help="override simulation.timestep_s")
     p.add_argument("--force", action="store_true", help="overwrite an existing output file")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--json", action="store_true", help="print the run summary as JSON (no progress bar)")
 
 
 def add_analyze(sub) -> None:
     p = sub.add_parser("analyze", help="FRFs, VPA in both domains and ISO 5349-1 values of a run log")
     p.add_argument("log", help="MCAP log written by 'hav-sim run'")
-    p.add_argument(
-        "--band",
-        type=float,
-        nargs=2,
-        default=(2.5, 1000.0),
-        metavar=("F1", "F2"),
-        help="band for overall values and FRFs, Hz (default 2.5 1000)",
-    )
+    _band_option(p, what=" of the overall values and FRFs")
     p.add_argument(
         "--resolution",
         type=float,
@@ -70,15 +65,23 @@ def add_analyze(sub) -> None:
 
 
 def add_vpa(sub) -> None:
-    p = sub.add_parser("vpa", help="vibration power absorption of a scenario, time vs frequency domain")
-    p.add_argument("scenario", help="scenario file (TOML)")
+    p = sub.add_parser(
+        "vpa",
+        help="vibration power absorption of a scenario: frequency domain, and with --compare the time domain",
+        description="Without --compare: the model's VPA per substructure in the frequency domain, under the "
+        "scenario's prescribed handle acceleration (no simulation; handle-driven one-axis scenarios). With "
+        "--compare: a time-domain run of the scenario, and both domains on the same excitation.",
+    )
+    p.add_argument(
+        "scenario",
+        help="scenario file (TOML), or the name of a shipped scenario (hav-sim examples lists them)",
+    )
     p.add_argument(
         "--compare",
         action="store_true",
-        required=True,
-        help="run the time-domain simulation and the frequency-domain evaluation on the same excitation",
+        help="also run the time-domain simulation and compare both domains on the same excitation",
     )
-    p.add_argument("--band", type=float, nargs=2, default=(2.5, 1000.0), metavar=("F1", "F2"))
+    _band_option(p, what=" of the VPA")
     p.add_argument("--duration", type=float, metavar="S", help="override simulation.duration_s")
     p.add_argument("--settle", type=float, metavar="S", help="override simulation.settle_s")
     p.add_argument("--seed", type=int, metavar="N", help="override simulation.seed")
@@ -112,7 +115,7 @@ def cmd_run(args) -> int:
         timestep_s=args.timestep,
     )
     out = outputs.check_target(args.output if args.output is not None else pipeline.default_output(scn), args.force)
-    bar = None if args.no_progress else _progress_bar(scn.simulation.duration_s)
+    bar = None if args.no_progress or args.json else _progress_bar(scn.simulation.duration_s)
 
     def progress(t: float) -> None:
         bar.update(t - bar.n)
@@ -132,7 +135,39 @@ def cmd_run(args) -> int:
     finally:
         if bar:
             bar.close()
-    return _print_run(scn, summary)
+    return _print_run_json(scn, summary) if args.json else _print_run(scn, summary)
+
+
+def _energy_ok(summary) -> bool:
+    """Whether the energy ledger closes (no energy put in: nothing to close)."""
+    return summary.energy_closure is None or abs(summary.energy_closure) <= ENERGY_RESIDUAL_LIMIT
+
+
+def _print_run_json(scn, summary) -> int:
+    """``run --json``: the run summary as strict JSON (docs/explanation/cli-grammar.md); the status as the text's."""
+    doc = {
+        "scenario": scn.name,
+        "path": str(summary.path),
+        "complete": summary.complete,
+        "reason": summary.reason,
+        "a_rms": summary.a_rms,
+        "a_hw": summary.a_hw,
+        "level_at": "handle_after_settle" if scn.tool is not None else "applied",
+        "duration_s": summary.duration_s,
+        "wall_s": summary.wall_s,
+        "energy_closure": summary.energy_closure,
+        "energy_ok": _energy_ok(summary),
+        "lines": list(summary.lines),
+    }
+    _print_json(doc)
+    if not doc["energy_ok"]:
+        print(
+            f"hav-sim: warning: the energy ledger residual {100 * summary.energy_closure:+.3g} % exceeds "
+            f"{100 * ENERGY_RESIDUAL_LIMIT:g} %: the results of {summary.path} are not trustworthy",
+            file=sys.stderr,
+        )
+        return 3
+    return 0
 
 
 def _progress_bar(duration_s: float):
@@ -162,7 +197,7 @@ def _print_run(scn, summary) -> int:
         print(line)
     if summary.energy_closure is not None:
         print(f"energy ledger residual: {100 * summary.energy_closure:+.3f} % of the input energy")
-        if not abs(summary.energy_closure) <= ENERGY_RESIDUAL_LIMIT:
+        if not _energy_ok(summary):
             # The ledger checks the integration itself: a residual this large means the
             # model or timestep is outside what the integrator resolves.
             print(
@@ -254,13 +289,57 @@ def _triaxial_text(result: dict) -> str:
 
 
 def cmd_vpa(args) -> int:
-    """``hav-sim vpa --compare``: VPA of one excitation in the time and the frequency domain."""
-    import tempfile
+    """``hav-sim vpa``: the frequency-domain VPA of a scenario; with ``--compare``, the time domain beside it."""
+    from hav_sim import scenario
 
-    from hav_sim import analysis, scenario
+    if not args.compare and args.output is not None:
+        raise HavSimError("--output: only with --compare (plain vpa runs no simulation and writes no log)")
+    scn = scenario.load(scenario.shipped.resolve(args.scenario)).with_overrides(
+        duration_s=args.duration, settle_s=args.settle, seed=args.seed
+    )
+    if not args.compare:
+        return _vpa_frequency(scn, args)
+    return _vpa_compare(scn, args)
+
+
+def _vpa_frequency(scn, args) -> int:
+    """Plain ``vpa``: the model's VPA under the scenario's prescribed handle acceleration, line by line (Eq. 5.1)."""
+    from hav_sim import validate
+    from hav_sim.frequency import vpa
     from hav_sim.runner import pipeline
 
-    scn = scenario.load(args.scenario).with_overrides(duration_s=args.duration, settle_s=args.settle, seed=args.seed)
+    if scn.model.axes or scn.model.drive != "handle":
+        what = "three axes" if scn.model.axes else f"the {scn.model.drive}"
+        raise HavSimError(
+            f"vpa: scenario {scn.name!r} drives {what}; plain vpa takes handle-driven one-axis scenarios "
+            "(use --compare: a time-domain run, analysed in both domains)"
+        )
+    lo, hi = validate.band("--band", *args.band)
+    prep = pipeline.build(scn)  # the excitation as the run would prescribe it, without stepping
+    exc = prep.excitation
+    per_damper = vpa.line_power(prep.assembly, exc.frequencies_hz, exc.phasors, lo, hi)
+    doc = {
+        "scenario": scn.name,
+        "domain": "frequency",
+        "frequency_mw": {k: 1e3 * v for k, v in vpa.by_substructure(prep.assembly, per_damper).items()},
+        "band_hz": [lo, hi],
+    }
+    if args.json:
+        _print_json(doc)
+        return 0
+    print(f"{scn.name}: VPA in the frequency domain over {lo:g}-{hi:g} Hz (--compare adds the time domain)")
+    for name, mw in doc["frequency_mw"].items():
+        print(f"  {name:<12} {mw:10.3f} mW")
+    return 0
+
+
+def _vpa_compare(scn, args) -> int:
+    """``vpa --compare``: VPA of one excitation in the time and the frequency domain."""
+    import tempfile
+
+    from hav_sim import analysis
+    from hav_sim.runner import pipeline
+
     with tempfile.TemporaryDirectory() as tmp:
         out = outputs.check_target(args.output if args.output is not None else Path(tmp) / "vpa.mcap", args.force)
         pipeline.run_scenario(scn, out, force=args.force)

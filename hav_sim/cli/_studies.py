@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
 
 from hav_sim import validate
+from hav_sim.cli._output import _print_json
 
 
 def add_sweep(sub) -> None:
@@ -44,6 +46,9 @@ def add_sweep(sub) -> None:
         action="store_true",
         help="rerun, in the output folder, the cases whose stored results belong to a different sweep",
     )
+    p.add_argument(
+        "--json", action="store_true", help="print the table's and summary's paths and the summary as JSON (no bar)"
+    )
 
 
 def cmd_sweep(args) -> int:
@@ -60,6 +65,8 @@ def cmd_sweep(args) -> int:
     bars = []  # made at the first progress report, once the sweep is valid: a bad one stays one line
 
     def progress(done, total):
+        if args.json:
+            return
         if not bars:
             bars.append(tqdm(desc="cases", unit="case", file=sys.stderr, total=total))
         bars[0].update(done if done is not None else 1)
@@ -78,7 +85,11 @@ def cmd_sweep(args) -> int:
     finally:
         for bar in bars:
             bar.close()
-    print(f"wrote {table}, {table.parent / 'summary.json'}")
+    summary = table.parent / "summary.json"
+    if args.json:
+        _print_json({"table": str(table), "summary_file": str(summary), "summary": json.loads(summary.read_text())})
+    else:
+        print(f"wrote {table}, {summary}")
     return 0
 
 

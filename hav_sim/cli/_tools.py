@@ -8,7 +8,7 @@ import sys
 
 from hav_sim import __version__
 from hav_sim.cli._output import _print_json
-from hav_sim.cli._parser import _model_options, _pairs, _parameter_set
+from hav_sim.cli._parser import _deprecated_option, _model_options, _pairs, _parameter_set
 from hav_sim.errors import HavSimError
 from hav_sim.io import outputs
 from hav_sim.model import assembly
@@ -17,7 +17,8 @@ from hav_sim.model import assembly
 def add_fit_tool(sub) -> None:
     p = sub.add_parser("fit-tool", help="calibrate a free-running tool to measured handle vibration (Table 5.1)")
     p.add_argument("spec", nargs="?", help="calibration spec (TOML; default: the chipping hammer's fit_tool.toml)")
-    p.add_argument("--params", metavar="SYM,...", help="tool parameters to fit (default: the spec's subset)")
+    p.add_argument("--free", metavar="SYM,...", help="tool parameters to fit (default: the spec's subset)")
+    _deprecated_option(p, "--params", "--free", "free", metavar="SYM,...")  # --params is a parameter FILE elsewhere
     p.add_argument("--start", metavar="PARAMS", help="start parameter file (default: the spec's selection.start)")
     p.add_argument(
         "--bound", action="append", metavar="SYM=LOWER,UPPER", help='bounds with units, e.g. "L_charge=24 mm,34 mm"'
@@ -72,7 +73,7 @@ def cmd_fit_tool(args) -> int:
     if args.output is not None:
         outputs.check_target(args.output, args.force, "--output")
     bounds = dict(tool_fit.parse_bound_option(b) for b in args.bound or [])
-    spec = tool_fit.load_spec(args.spec, args.params, args.start, args.max_evaluations, bounds)
+    spec = tool_fit.load_spec(args.spec, args.free, args.start, args.max_evaluations, bounds)
 
     def progress(n, trial):
         values = ", ".join(f"{k} {v}" for k, v in tool_fit.value_texts(spec.start, trial.values).items())
@@ -96,7 +97,7 @@ def _freeze(args) -> int:
         raise HavSimError("--history: only with --freeze (a selection-history entry of the freeze)")
     if args.spec is None:
         raise HavSimError("--freeze: give the calibration spec to freeze (hav-sim fit-tool --freeze SPEC)")
-    given = [f for f in ("params", "start", "bound", "max_evaluations", "output") if getattr(args, f) is not None]
+    given = [f for f in ("free", "start", "bound", "max_evaluations", "output") if getattr(args, f) is not None]
     if given:
         raise HavSimError(f"--freeze: freezes the spec as it is; --{given[0].replace('_', '-')} is not allowed with it")
     path = tool_fit.freeze_spec(args.spec, args.history or [], args.force)
@@ -173,7 +174,7 @@ def _utc_date() -> str:
 def _tool_spectrum_command(args) -> str:
     """The command line that regenerates one spectrum file, as recorded in it."""
     parts = ["hav-sim", "tool-spectrum"] + ([args.condition] if args.condition else [])
-    flags = ("targets", "blow_rate", "a_rms", "a_hw", "vpa", "model", "fit", "grip", "push", "stage", "params")
+    flags = ("targets", "blow_rate", "a_rms", "a_hw", "vpa", "model", "basis", "grip", "push", "stage", "params")
     for flag in (*flags, "prior", "regularization", "weights"):
         value = getattr(args, flag)
         if value is not None:

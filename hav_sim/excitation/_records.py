@@ -15,6 +15,7 @@ import numpy as np
 
 from hav_sim.errors import HavSimError
 from hav_sim.validate import is_real as _is_real
+from hav_sim.validate import optional as _optional
 from hav_sim.validate import show as _show
 
 RECORD_SUFFIXES = (".csv", ".wav", ".tdms")
@@ -81,8 +82,7 @@ def _csv_column(rows: list[list[str]], j: int, name: str, path: Path) -> np.ndar
 
 
 def _read_wav(path: Path, channel: Any) -> tuple[np.ndarray, float, int]:
-    import soundfile
-
+    soundfile = _optional("soundfile", f"path: reading {path.name}")
     try:
         data, fs = soundfile.read(str(path), dtype="float64", always_2d=True)
     except Exception as exc:  # soundfile raises several types for unreadable files
@@ -98,10 +98,9 @@ def _read_wav(path: Path, channel: Any) -> tuple[np.ndarray, float, int]:
 
 
 def _read_tdms(path: Path, channel: Any) -> tuple[np.ndarray, float | None, str]:
-    from nptdms import TdmsFile
-
+    nptdms = _optional("nptdms", f"path: reading {path.name}")
     try:
-        tdms = TdmsFile.read(str(path))
+        tdms = nptdms.TdmsFile.read(str(path))
         names = {f"{g.name}/{c.name}": c for g in tdms.groups() for c in g.channels()}
     except Exception as exc:  # npTDMS raises several types for unreadable files
         reason = " ".join(str(exc).replace(str(path), path.name).split())

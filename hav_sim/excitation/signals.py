@@ -67,6 +67,7 @@ from hav_sim.excitation.phasors import (  # noqa: F401  the excitation's own nam
 from hav_sim.spectral.weighting import w_h
 from hav_sim.validate import finite as _finite
 from hav_sim.validate import nonnegative as _nonnegative
+from hav_sim.validate import optional as _optional
 from hav_sim.validate import positive as _positive
 from hav_sim.validate import seed as _seed
 from hav_sim.validate import show as _show
@@ -627,18 +628,17 @@ def record_channels(path: str | Path) -> list[str | int]:
     """
     path = _record_path(path)
     suffix = path.suffix.lower()
+    # the reader is imported before the file is read: a missing extra is not an unreadable file
+    reader = {".wav": "soundfile", ".tdms": "nptdms"}.get(suffix)
+    library = None if reader is None else _optional(reader, f"path: reading {path.name}")
     try:
         if suffix == ".csv":
             with path.open(newline="") as fh:
                 header = next((r for r in csv.reader(fh) if r and any(c.strip() for c in r)), [])
             return [h.strip() for h in header[1:]]
         if suffix == ".wav":
-            import soundfile
-
-            return list(range(soundfile.info(str(path)).channels))
-        from nptdms import TdmsFile
-
-        return [f"{g.name}/{c.name}" for g in TdmsFile.read_metadata(str(path)).groups() for c in g.channels()]
+            return list(range(library.info(str(path)).channels))
+        return [f"{g.name}/{c.name}" for g in library.TdmsFile.read_metadata(str(path)).groups() for c in g.channels()]
     except Exception as exc:  # csv, soundfile and npTDMS raise several types for unreadable files
         reason = " ".join(str(exc).replace(str(path), path.name).split())
         raise HavSimError(f"path: cannot read {path.name}: {reason} (allowed: a readable {suffix} file)") from None

@@ -133,8 +133,7 @@ def _read_csv_targets(path: Path) -> Targets:
 
 def _read_uff_targets(path: Path) -> Targets:
     """Targets from the type-58 records of a UFF file (see :func:`read_targets`)."""
-    import pyuff
-
+    pyuff = validate.optional("pyuff", f"targets {path.name}: reading UFF")
     try:
         sets = pyuff.UFF(str(path)).read_sets()
     except Exception as exc:  # pyuff raises many types on a bad file

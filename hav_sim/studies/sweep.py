@@ -538,6 +538,9 @@ def _options(workers: int, executor: str, scheduler: str | None, timeout_s: floa
     if executor not in EXECUTORS:
         raise HavSimError(f"--executor: {executor!r} is not allowed; choose one of {', '.join(EXECUTORS)}")
     timeout_s = validate.scheduler_timeout(timeout_s)
+    if scheduler is not None or executor == "dask":
+        # before the cases, the folder and its lock: an install without the extra fails at once
+        validate.optional("distributed", "--scheduler" if scheduler is not None else "--executor dask")
     return workers, "dask" if scheduler is not None else executor, timeout_s
 
 

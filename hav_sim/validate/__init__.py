@@ -79,6 +79,7 @@ from hav_sim.validate._domain import (  # noqa: F401
     path_argument,
     flag,
 )
+from hav_sim.validate._optional import OPTIONAL_MODULES, optional  # noqa: F401
 
 __all__ = [
     "MAX_DURATION_S",
@@ -148,4 +149,6 @@ __all__ = [
     "plain",
     "path_argument",
     "flag",
+    "OPTIONAL_MODULES",
+    "optional",
 ]

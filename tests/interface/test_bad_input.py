@@ -101,11 +101,11 @@ def test_inherits_loop(tmp_path):
     [
         (["modes", "no_such_model"], ["unknown model", "bent_arm", "extended_arm", "iso10068"]),
         (["modes", "bent_arm", "--grip", "-20"], ["--grip", "got -20.0", ">= 0 N"]),
-        (["modes", "extended_arm", "--fit", "dpmi", "--grip", "20"], ["grip_n", "no parameter sets at other grip"]),
+        (["modes", "extended_arm", "--basis", "dpmi", "--grip", "20"], ["grip_n", "no parameter sets at other grip"]),
         (["modes", "bent_arm", "--fit", "magic"], ["--fit", "invalid choice"]),
         (["modes", "iso10068", "--grip", "50"], ["iso10068", "valid"]),
         (["modes", "bent_arm", "--params", "missing.toml"], ["missing.toml", "does not exist"]),
-        (["frf", "bent_arm", "--fmin", "100", "--fmax", "10"], ["--fmin/--fmax"]),
+        (["frf", "bent_arm", "--band", "100", "10"], ["--band", "got [100.0, 10.0]"]),
         (["handle", "--fn", "-5"], ["--fn", "positive"]),
         (["handle", "--preset", "wooden"], ["--preset", "instrumented_40mm"]),
         (["bogus"], ["invalid choice"]),

@@ -344,7 +344,9 @@ def test_every_scenario_key_gives_a_scenario_or_one_line(case, value):
 
     def check():
         scn = scenario.parse(text, where)
-        if scn.tool is None:
+        # build computes the whole excitation at the output rate: a valid hour-long run takes
+        # minutes to build, so long runs are checked by parse (its size bounds) alone
+        if scn.tool is None and scn.simulation.duration_s <= 20.0:
             pipeline.build(scn)
         return scn
 

@@ -1,10 +1,12 @@
 """A built wheel, installed into a fresh venv outside the checkout, runs from another folder.
 
 This is the user's path (``pip install`` of a wheel), which an editable install in the
-checkout cannot show: the models must travel inside the wheel. It builds and installs
-the whole dependency set, so it runs only when ``HAV_SIM_WHEEL_TEST=1`` (``.ci/run``
-sets it as its own step). uv installs the wheel: the same wheel and pins as pip, in a
-tenth of the time (pip spends a minute unpacking some 700 MB of dependencies).
+checkout cannot show: the models must travel inside the wheel. The wheel goes in without
+extras, the lean install: the shaker and the free-running tool must run on the core
+dependencies, and a Dask sweep or a TDMS record must say in one line which extra it needs.
+It builds and installs the core dependency set, so it runs only when ``HAV_SIM_WHEEL_TEST=1``
+(``.ci/run`` sets it as its own step). uv installs the wheel: the same wheel and pins as
+pip, in a fraction of the time (pip spends most of a minute unpacking the dependencies).
 """
 
 from __future__ import annotations
@@ -62,7 +64,7 @@ def installed():
             str(bin_ / "python"),
             "-c",
             str(ROOT / "requirements" / "lock.txt"),
-            str(wheel),
+            str(wheel),  # no extras: hav_sim[...] would bring Dask and the file readers
         ],
         tmp,
         env,
@@ -70,6 +72,7 @@ def installed():
     work = tmp / "work"
     work.mkdir()
     shutil.copy(ROOT / "scenarios" / "shaker_bent_arm.toml", work)
+    shutil.copy(ROOT / "scenarios" / "sweep_tool_design.toml", work)
     print(f"wheel built and installed in {time.monotonic() - start:.0f} s")
     yield bin_, work, env
     shutil.rmtree(tmp, ignore_errors=True)
@@ -141,3 +144,47 @@ def test_api_lists_its_names(installed):
     bin_, work, env = installed
     count = _run([str(bin_ / "python"), "-c", "import hav_sim as hs; print(len(dir(hs)))"], work, env)
     assert int(count) >= 10
+
+
+def _fails(cmd: list[str], cwd: Path, env: dict) -> str:
+    """The one stderr line of a command that must fail with a usage error (status 2)."""
+    done = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 2, f"{' '.join(map(str, cmd))}: status {done.returncode}\n{done.stdout}\n{done.stderr}"
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1, done.stderr
+    return lines[0]
+
+
+def test_the_install_has_no_extras(installed):
+    bin_, work, env = installed
+    optional = ("dask", "distributed", "soundfile", "nptdms", "pyuff")
+    code = f"import importlib.util as u; print([m for m in {optional!r} if u.find_spec(m)])"
+    assert _run([str(bin_ / "python"), "-c", code], work, env).strip() == "[]"
+
+
+def test_the_tool_quick_start_runs_without_extras(installed):
+    """The free-running chipping hammer (numba kernel, compiled here in a fresh cache)."""
+    bin_, work, env = installed
+    scenario = "chipping_hammer_coupled_high_speed_78N"
+    cmd = [str(bin_ / "hav-sim"), "run", scenario, "--duration", "0.4", "--settle", "0.2", "-o", "tool.mcap"]
+    out = _run(cmd + ["--no-progress"], work, {**env, "HAV_SIM_CACHE": str(work / "cache")})
+    assert "blows:" in out and (work / "tool.mcap").is_file()
+
+
+def test_missing_extras_are_one_line_naming_them(installed):
+    bin_, work, env = installed
+    line = _fails(
+        [str(bin_ / "hav-sim"), "sweep", "sweep_tool_design.toml", "-o", "sw", "--executor", "dask"], work, env
+    )
+    assert line == (
+        "hav-sim: error: --executor dask needs the optional package dask[distributed]: pip install 'hav-sim[dask]'"
+    )
+    assert not (work / "sw").exists()
+    (work / "rec.tdms").write_bytes(b"not read: the reader is missing")
+    code = "from hav_sim import excitation; excitation.from_record('rec.tdms')"
+    done = subprocess.run([str(bin_ / "python"), "-c", code], cwd=work, env=env, capture_output=True, text=True)
+    assert done.returncode == 1
+    assert done.stderr.strip().splitlines()[-1] == (
+        "hav_sim.errors.HavSimError: "
+        "path: reading rec.tdms needs the optional package npTDMS: pip install 'hav-sim[io]'"
+    )

@@ -125,10 +125,10 @@ def test_bad_spec_files(tmp_path):
 
 
 def test_cli_errors_are_one_line(capsys):
-    assert cli.main(["fit-tool", "--params", "k_spring"]) == 2
+    assert cli.main(["fit-tool", "--free", "k_spring"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "'k_spring' is not a parameter of the tool model" in err
-    assert cli.main(["fit-tool", "--params", "L_charge", "--bound", "L_charge=30 mm,34 mm"]) == 2
+    assert cli.main(["fit-tool", "--free", "L_charge", "--bound", "L_charge=30 mm,34 mm"]) == 2
     assert "lies outside [30 mm, 34 mm]" in capsys.readouterr().err
     assert cli.main(["fit-tool", "--bound", "L_charge=30 mm"]) == 2
     assert "--bound: got 'L_charge=30 mm'" in capsys.readouterr().err
