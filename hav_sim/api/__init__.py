@@ -45,28 +45,15 @@ from collections.abc import Callable
 
 import numpy as np
 
+import hav_sim
 from hav_sim import validate
 from hav_sim.api._results import Log, Modes, Result, analysis_headline, caller_warnings, frf_headline
 from hav_sim.frequency import biodynamics, vpa
 from hav_sim.model import assembly, linear, modal, params, registry
 from hav_sim.errors import HavSimError
 
-__all__ = [
-    "Log",
-    "Matrices",
-    "Model",
-    "Modes",
-    "Result",
-    "analyze",
-    "exposure",
-    "identify",
-    "load_model",
-    "read_log",
-    "run",
-    "sensitivity",
-    "sweep",
-    "validate_model",
-]
+# The names are listed once, in the package root, which serves them lazily (hav_sim.__getattr__).
+__all__ = [name for name in hav_sim.__all__ if name not in ("HavSimError", "__version__")]
 
 #: Keyword overrides :func:`run` accepts: the ``[simulation]`` keys the CLI overrides.
 RUN_OVERRIDES = ("duration_s", "settle_s", "seed", "integrator", "timestep_s")
@@ -590,4 +577,4 @@ def _psd_function(psd: Any, lo: float, hi: float) -> Callable[[np.ndarray], np.n
 
 
 # the commands over models and many runs; below the helpers above, which they use
-from hav_sim.api._studies import exposure, identify, sensitivity, sweep, validate_model  # noqa: E402
+from hav_sim.api._studies import exposure, identify, sensitivity, sweep, validate_model  # noqa: E402, F401 (in __all__)

@@ -242,7 +242,7 @@ class _Turns:
         rate = v @ self.contact_coef[i]
         vin = act_after[:, self.run.ts.act[f"v_in:{e.tendon}"]]
         vin = np.where(vin > 0, vin, np.maximum(-rate, tool.MIN_CLOSING_SPEED))
-        return np.where(depth > 0, k * depth * np.maximum(1.0 - chi * rate / vin, 0.0), 0.0)
+        return tool.contact_force(depth, rate, vin, k, chi)
 
     def feed(self, starts: np.ndarray, act_after: np.ndarray) -> None:
         """Integrate a block's axial forces and add a row at each crank-turn boundary in it."""

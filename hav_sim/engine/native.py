@@ -232,7 +232,8 @@ def _expected(els) -> dict[str, float]:
     f_gas = float(tool.gas_force(_QPOS["c"], area, length0, p0, n, charge=_ACT["charge:cushion"]))
     _, k_gap, chi, lo = el["gap"].params
     depth, v = lo - _QPOS["f"], _QVEL["f"]
-    f_gap = max(-k_gap * depth * chi * v / _ACT["v_in:gap"], -k_gap * depth)
+    # the contact's hysteretic part: its whole force less its spring
+    f_gap = float(tool.contact_force(depth, v, _ACT["v_in:gap"], k_gap, chi)) - k_gap * depth
     return {
         "qvel:a (time, the crank's configuration)": _QVEL["a"] + _H * f_crank,
         "act:motor_work (the crank's power, act_dyn)": _H * f_crank * ds * _OMEGA,

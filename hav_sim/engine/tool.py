@@ -265,6 +265,40 @@ def hysteresis_factor(e: float) -> float:
     return _bisect(lambda chi: _rebound_balance(e, chi), 0.0, (1.0 - 1e-12) / e)
 
 
+def contact_force(depth, rate, v_in, k: float, chi: float):
+    """Force of a restitution contact, pushing its parts apart (N): the kernel's law in NumPy.
+
+    F = k d max(1 + chi d' / v_in, 0) for depth d > 0 (0 when open), with d' = -``rate``:
+    the spring k d and its hysteretic part, which never makes the contact pull.
+
+    Parameters
+    ----------
+    depth : float or ndarray
+        Penetration d, m (> 0 in contact).
+    rate : float or ndarray
+        Rate of the contact tendon's length, m/s (< 0 while closing).
+    v_in : float or ndarray
+        Closing speed at the onset, m/s (> 0).
+    k : float
+        Contact stiffness, N/m.
+    chi : float
+        Hysteresis factor (:func:`hysteresis_factor`).
+
+    Returns
+    -------
+    float or ndarray
+        The contact force, N, >= 0.
+
+    Examples
+    --------
+    >>> float(contact_force(1e-4, -1.0, 2.0, 1e7, 0.5))  # closing: 1e3 N x (1 + 0.25)
+    1250.0
+    >>> float(contact_force(-1e-4, -1.0, 2.0, 1e7, 0.5))  # open
+    0.0
+    """
+    return np.where(np.asarray(depth) > 0, k * depth * np.maximum(1.0 - chi * rate / v_in, 0.0), 0.0)
+
+
 @dataclass
 class Element:
     """One callback element bound to a tendon of the compiled model."""

@@ -23,7 +23,7 @@ from hav_sim.studies._tool_fit_runs import (
     tool_mass_kg,
     value_texts,
 )
-from hav_sim.studies._tool_fit_spec import FitSpec, spec_file
+from hav_sim.studies._tool_fit_spec import FitSpec, spec_file, spec_provenance
 
 
 @dataclass
@@ -146,6 +146,11 @@ def calibrated_text(result: ToolFitResult, command: str, default: bool = False, 
     -------
     str
         The TOML text.
+
+    Raises
+    ------
+    HavSimError
+        If the frozen spec changed since its freeze (:func:`spec_provenance`).
     """
     spec, ps = result.spec, result.parameter_set
     doc = summary(result)
@@ -156,6 +161,8 @@ def calibrated_text(result: ToolFitResult, command: str, default: bool = False, 
             "hav_sim": __version__,
             "targets": "Adewusi 2009 Table 5.1 (a_rms, a_hw) and the spectra identified from Tables 5.1 and 5.6 "
             "(models_mjcf/chipping_hammer/spectra), at " + ", ".join(spec.calibrate),
+            # the held-out conditions stay held out only if the spec is the frozen one
+            "spec_freeze": spec_provenance(spec),
         }
     )
     source = {
@@ -208,7 +215,8 @@ def write_calibrated(
     Raises
     ------
     HavSimError
-        If the file exists and ``force`` is not given, or cannot be written.
+        If the file exists and ``force`` is not given, cannot be written, or the frozen spec
+        changed since its freeze.
     """
     path = outputs.check_target(path, force, "--output")
     outputs.write_text(path, calibrated_text(result, command, default), force, "--output")

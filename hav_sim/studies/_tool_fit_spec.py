@@ -628,3 +628,28 @@ def freeze_spec(
     header = "# Freeze of a calibration spec (hav-sim fit-tool --freeze): its held-out conditions stay held out.\n"
     outputs.write_text(target, header + tomli_w.dumps(doc), True, "spec freeze")
     return target
+
+
+def spec_provenance(spec: FitSpec) -> dict:
+    """What a calibrated set records of its spec: the freeze's hashes, time and history, or the spec's hash.
+
+    Parameters
+    ----------
+    spec : FitSpec
+        The fitted spec.
+
+    Returns
+    -------
+    dict
+        ``[source.calibration.spec_freeze]``: the freeze (:meth:`Freeze.provenance`), or
+        ``frozen = false`` with the spec's SHA-256 when it was not frozen.
+
+    Raises
+    ------
+    HavSimError
+        If the frozen spec changed since the freeze (:func:`check_frozen`).
+    """
+    if spec.freeze is None:
+        return {"frozen": False, "spec_sha256": sha256_of(spec.path)}
+    check_frozen(spec)  # again at writing: the spec must not have changed during the fit
+    return spec.freeze.provenance()

@@ -33,14 +33,14 @@ import numpy as np
 
 from hav_sim import validate
 from hav_sim.io import files  # noqa: F401 (reached as tool_fit.files by tests and tools)
-from hav_sim.io import outputs
 from hav_sim.model import params
-from hav_sim.studies import _tool_fit_report
 from hav_sim.studies._tool_fit_report import (
     ToolFitResult,
+    calibrated_text,
     parse_bound_option,
     summary,
     text,
+    write_calibrated,
 )
 from hav_sim.studies._tool_fit_runs import (
     A_RMS_BAND_HZ,
@@ -87,6 +87,7 @@ from hav_sim.studies._tool_fit_spec import (
     read_freeze,
     sha256_of,
     spec_file,
+    spec_provenance,
     tool_symbols,
 )
 
@@ -331,96 +332,3 @@ def predict(result: ToolFitResult, workers: int = 2) -> dict[str, ConditionRun]:
         result.predictions = _Problem(spec, pool).run_at(result.values, names)
     result.targets.update({c: target(c) for c in names})
     return result.predictions
-
-
-# ------------------------------------------------------------------ the calibrated file's provenance
-
-
-def spec_provenance(spec: FitSpec) -> dict:
-    """What a calibrated set records of its spec: the freeze's hashes, time and history, or the spec's hash.
-
-    Parameters
-    ----------
-    spec : FitSpec
-        The fitted spec.
-
-    Returns
-    -------
-    dict
-        ``[source.calibration.spec_freeze]``: the freeze (:meth:`Freeze.provenance`), or
-        ``frozen = false`` with the spec's SHA-256 when it was not frozen.
-
-    Raises
-    ------
-    HavSimError
-        If the frozen spec changed since the freeze (:func:`check_frozen`).
-    """
-    if spec.freeze is None:
-        return {"frozen": False, "spec_sha256": sha256_of(spec.path)}
-    check_frozen(spec)  # again at writing: the spec must not have changed during the fit
-    return spec.freeze.provenance()
-
-
-def calibrated_text(result: ToolFitResult, command: str, default: bool = False, date: str | None = None) -> str:
-    """The calibrated parameter file (TOML), its provenance with the spec's freeze.
-
-    :func:`hav_sim.studies._tool_fit_report.calibrated_text`, with
-    ``[source.calibration.spec_freeze]`` (:func:`spec_provenance`) added.
-
-    Parameters
-    ----------
-    result : ToolFitResult
-        The fit.
-    command : str
-        The command line that made it.
-    default : bool
-        Mark the file as its folder's default set.
-    date : str, optional
-        ISO date recorded (default: today).
-
-    Returns
-    -------
-    str
-        The TOML text.
-    """
-    import tomllib
-
-    import tomli_w
-
-    base = _tool_fit_report.calibrated_text(result, command, default, date)
-    header = "".join(line for line in base.splitlines(keepends=True) if line.startswith("#"))
-    doc = tomllib.loads(base)
-    doc["source"]["calibration"]["spec_freeze"] = spec_provenance(result.spec)
-    return header + tomli_w.dumps(doc)
-
-
-def write_calibrated(result: ToolFitResult, path, command: str, default: bool = False, force: bool = False):
-    """Write the calibrated parameter file atomically (an existing file only with ``force``).
-
-    Parameters
-    ----------
-    result : ToolFitResult
-        The fit.
-    path : str or Path
-        The file to write (``--output``).
-    command : str
-        The command line that made it.
-    default : bool
-        Mark the file as its folder's default set.
-    force : bool
-        Replace an existing file.
-
-    Returns
-    -------
-    Path
-        The file written.
-
-    Raises
-    ------
-    HavSimError
-        If the file exists and ``force`` is not given, cannot be written, or the frozen spec
-        changed since its freeze.
-    """
-    path = outputs.check_target(path, force, "--output")
-    outputs.write_text(path, calibrated_text(result, command, default), force, "--output")
-    return path
