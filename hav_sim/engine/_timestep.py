@@ -251,10 +251,11 @@ def check_run_size(
     grid = 0.0
     for e in per_drive(dm, exc) if exc is not None else []:
         grid += 72 * (n_steps + 1) + (48 * e.period_s / h if e.period_s else 0.0)
-    if n_steps <= validate.MAX_STEPS and max(per_step * min(per_block, n_steps), grid) <= validate.MAX_MEMORY_BYTES:
-        return  # within the bounds: the fastest element is looked for only for the message
     how = "auto, " if rule is not None and rule != GIVEN_RULE else ""
-    cause = f"simulation.timestep_s = {how}{h:.3g} s (the element needing the smallest step: {_driver(dm)})"
+
+    def cause() -> str:  # the fastest element is looked for only when the message is needed
+        return f"simulation.timestep_s = {how}{h:.3g} s (the element needing the smallest step: {_driver(dm)})"
+
     validate.stepping(n_steps, min(per_block, n_steps), per_step, grid, cause)
 
 

@@ -3,6 +3,8 @@ parameters, stepping memory."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from typing import Any
 
 import numpy as np
@@ -264,7 +266,9 @@ def tool_parameter(field: str, symbol: str, value_si: float, unit: str) -> None:
         )
 
 
-def stepping(n_steps: float, block_steps: float, bytes_per_step: float, grid_bytes: float, cause: str) -> None:
+def stepping(
+    n_steps: float, block_steps: float, bytes_per_step: float, grid_bytes: float, cause: str | Callable[[], str]
+) -> None:
     """Bound a run's steps, one block's stepping memory and the drive grid, before any is allocated.
 
     Parameters
@@ -277,9 +281,10 @@ def stepping(n_steps: float, block_steps: float, bytes_per_step: float, grid_byt
         Bytes one step of a block takes.
     grid_bytes : float
         Bytes the drive grid takes.
-    cause : str
+    cause : str or callable
         What sets the timestep (a parameter, a force, ``simulation.timestep_s``); the error
-        message starts with it.
+        message starts with it. A callable is called only when a bound is exceeded (finding
+        the cause may cost more than the check).
 
     Returns
     -------
@@ -294,6 +299,7 @@ def stepping(n_steps: float, block_steps: float, bytes_per_step: float, grid_byt
     block = block_steps * bytes_per_step
     if n_steps <= MAX_STEPS and block <= MAX_MEMORY_BYTES and grid_bytes <= MAX_MEMORY_BYTES:
         return
+    cause = cause() if callable(cause) else cause
     raise HavSimError(
         f"{cause}: {n_steps:.3g} steps need about {max(block, grid_bytes) / 2**30:.3g} GiB "
         f"(allowed: at most {MAX_STEPS:.3g} steps and {MAX_MEMORY_BYTES / 2**30:g} GiB; "

@@ -141,8 +141,7 @@ def test_the_tool_ranges_hold_every_shipped_set_and_the_calibration_bounds():
 def test_a_tool_auto_step_is_bounded_naming_its_parameter(monkeypatch):
     short = HAMMER.replace("duration_s = 10.0", "duration_s = 0.5").replace("settle_s = 2.0", "settle_s = 0.25")
     scn = scenario.parse(short)
-    for where in (validate, validate._sizes):  # the engine's check and the message's
-        monkeypatch.setattr(where, "MAX_MEMORY_BYTES", 2**20)  # as if the step were 100 times smaller
+    monkeypatch.setattr(validate._sizes, "MAX_MEMORY_BYTES", 2**20)  # as if the step were 100 times smaller
     with pytest.raises(
         HavSimError, match=r"^simulation.timestep_s = auto, .*striker_chisel stiffness .*k_impact = 6e\+07"
     ):
