@@ -460,9 +460,8 @@ def run_case(base: Path, base_doc: dict, case: dict, index: int, out_dir: Path, 
             row[f"dpmi_{fc:g}hz"] = float(np.interp(fc, f, mag))
     row["dpmi_peak_hz"] = float(f[np.argmax(mag)])
     row |= log_digest
-    tmp = out_dir / f"{name}.json.tmp"
-    tmp.write_text(json.dumps(row))
-    os.replace(tmp, out_dir / f"{name}.json")  # a row exists only once its case finished
+    # atomic: a row exists only once its case finished, and a full disk leaves no partial row
+    outputs.write_text(out_dir / f"{name}.json", json.dumps(row), force=True, what="sweep -o")
     return row
 
 
