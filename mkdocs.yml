@@ -88,10 +88,13 @@ nav:
       - Tri-axial and a_hv: tutorials/triaxial.md
       - Identification from measured impedance: tutorials/identification.md
       - Sweeps on Dask: tutorials/sweeps-dask.md
+      - "Populations: thousands of hand-arms": tutorials/population.md
+      - "Gloves: a virtual ISO 10819 test": tutorials/glove.md
       - Writing your own MJCF model: tutorials/own-model.md
   - How-to:
       - "Install hav-sim": howto/install.md
       - "Run a virtual shaker test": howto/run-a-virtual-shaker-test.md
+      - "Watch a run live in Foxglove": howto/watch-a-run-live.md
       - "Use hav-sim from Python": howto/use-the-python-api.md
       - "Compare time- and frequency-domain VPA": howto/compare-vpa-domains.md
       - "Use your own model": howto/use-your-own-model.md
@@ -112,7 +115,9 @@ nav:
       - "The tool engine across MuJoCo releases": explanation/tool-engine.md
       - "Stress waves: striker and chisel as elastic rods": explanation/stress-waves.md
       - "Feed path: elastomer stops and a frozen calibration spec": explanation/feed-path.md
+      - "Handle and housing: isolator, leg bending, planar housing": explanation/handle-mount.md
       - "Percussion calibration report": explanation/percussion-calibration.md
+      - "A physical hammer: parts, ranges, a held-out push": explanation/physical-hammer.md
       - "Sensitivity and model identification": explanation/identification.md
       - "Parameter sweeps": explanation/sweeps.md
       - "Validation": explanation/validation.md
@@ -136,5 +141,6 @@ nav:
           - hav_sim.analysis: reference/api/analysis.md
           - hav_sim.studies: reference/api/studies.md
           - hav_sim.validate: reference/api/validate.md
+          - hav_sim.progress: reference/api/progress.md
           - hav_sim.errors: reference/api/errors.md
   - Gallery: gallery.md

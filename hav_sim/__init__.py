@@ -12,7 +12,8 @@ Data flow: scenario -> assembled model -> excitation -> simulation -> log -> ana
 report. The subpackages are its rooms, lowest first (``[tool.hav_sim] layers`` in
 ``pyproject.toml``; ``tests/project/test_hygiene.py`` keeps every import going down):
 
-- :mod:`hav_sim.errors`, :mod:`hav_sim.validate`: the one error type, the one validation layer
+- :mod:`hav_sim.errors`, :mod:`hav_sim.validate`, :mod:`hav_sim.progress`: the one error type, the
+  one validation layer, the progress reports of long work
 - :mod:`hav_sim.io`: channels, TOML files, safe outputs, MCAP logs
 - :mod:`hav_sim.spectral`: ISO 5349-1 weighting, spectral estimates
 - :mod:`hav_sim.model`: MJCF registry, ``hav:`` annotations, parameter sets, assembly, linearization
@@ -33,15 +34,20 @@ from hav_sim.errors import HavSimError  # noqa: E402
 
 #: The API's public names, loaded on first use (:mod:`hav_sim.api`); none is a subpackage's name.
 _API = (
+    "FRF",
     "Log",
     "Matrices",
     "Model",
     "Modes",
     "Result",
+    "StateSpace",
     "analyze",
     "exposure",
+    "glove_test",
+    "gloves",
     "identify",
     "load_model",
+    "population",
     "read_log",
     "run",
     "sensitivity",

@@ -31,7 +31,18 @@ h. **coupled** — the free-running chipping hammer held by the bent arm
    import to the first step, kernel cache warm) and the timestep study: blow energy,
    a_hw and a_rms at the "auto" step and at half and twice it.
 
-``--only NAME[,NAME]`` runs only those sections (a..h by their names above).
+i. **physical** — the same for the physical hammer (``chipping_hammer_physical``: striker and
+   chisel as steel rods, at the step its striker rod sets): pipeline vs bare stepping of its
+   own model at its own timestep. Target pipeline / bare <= 1.3.
+
+j. **population** — ``hav-sim population bent_arm``: 10,000 variants on 99 lines (10-500 Hz) and
+   the 18 ISO bands through the batch kernel (``compute_s``: draw, checks, solves, percentiles)
+   vs the single-model path per variant (the variant's parameter file, ``hs.load_model(...).frf``
+   on the same frequencies, the frequency core's VPA density; and its leanest form, the set
+   compiled in memory and ``biodynamics`` directly). Target compute <= 3 s and >= 100x per variant. Also
+   100,000 variants on Dask in chunks of 5,000: the same percentiles as one process.
+
+``--only NAME[,NAME]`` runs only those sections (a..j by their names above).
 
 ``--quick`` shortens every case (for the smoke test); its figures are not the README's.
 """
@@ -344,6 +355,81 @@ def coupled_case(duration: float, repeat: int, study: float, tmp: Path) -> dict:
     }
 
 
+def physical_case(duration: float, repeat: int, tmp: Path) -> dict:
+    """The physical hammer (striker and chisel rods): coupled pipeline vs bare stepping of its own model."""
+    text = COUPLED.read_text().replace('model = "chipping_hammer"', 'model = "chipping_hammer_physical"')
+    scn = scenario.parse(text, COUPLED).with_overrides(duration_s=duration, settle_s=min(1.0, duration / 2))
+    prep = pipeline.build(scn)
+    out = tmp / "physical.mcap"
+    times = {
+        "pipeline_s": _best(lambda: pipeline.run_scenario(scn, out, force=True), repeat),
+        "bare_s": _best(lambda: bare_tool(prep), repeat),
+    }
+    return {
+        "duration_s": duration,
+        "timestep_s": prep.driven.timestep,
+        "timestep_rule": prep.timestep_rule,
+        **times,
+        "pipeline_per_bare": times["pipeline_s"] / times["bare_s"],
+    }
+
+
+def population_case(quick: bool) -> dict:
+    """Batched population vs the single-model path per variant; Dask chunks vs one process."""
+    from hav_sim.frequency import vpa
+    from hav_sim.studies import population
+
+    n, singles, n_dask = (1000, 5, 4000) if quick else (10000, 50, 100000)
+    spec = population.spec_of("bent_arm", n, 1)
+    population.prepare(spec)  # the parameter map, built once per process (setup, not compute)
+    r = population.run(spec)
+    prep = r["prepared"]
+    f = np.concatenate([prep.frequency_hz, prep.iso.frequency_hz])
+    import hav_sim as hs
+
+    # the single-model path as a user takes it: the variant's parameter file, hs.load_model(...).frf
+    # on the same lines and bands, and the frequency core's VPA density on the lines
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory() as folder:
+        for i in range(singles):
+            path = Path(folder) / f"variant_{i}.toml"
+            path.write_text(params.to_toml(population.variant_parameters(prep, r["values"], i)))
+            model = hs.load_model("bent_arm", parameters=path)
+            model.frf(f)
+            vpa.power_density(model.assembly, prep.frequency_hz, 1.0)
+    single = (time.perf_counter() - t0) / singles
+    # its leanest form: the variant's set compiled in memory, then the frequency core
+    t0 = time.perf_counter()
+    for i in range(singles):
+        asm = assembly.handle_driven("bent_arm", population.variant_parameters(prep, r["values"], i))
+        resp = biodynamics.respond(asm, f)
+        biodynamics.dpmi(asm, resp), biodynamics.transmissibility(asm, resp)
+        vpa.power_density(asm, prep.frequency_hz, 1.0)
+    core = (time.perf_counter() - t0) / singles
+    dask_spec = population.spec_of("bent_arm", n_dask, 2)
+    one = population.run(dask_spec, chunk=n_dask)
+    many = population.run(dask_spec, executor="dask", chunk=n_dask // 20)
+    same = json.dumps(one["summary"], sort_keys=True) == json.dumps(many["summary"], sort_keys=True)
+    if not same:
+        raise SystemExit("population: the Dask percentiles differ from one process's")
+    return {
+        "variants": n,
+        "lines": int(prep.frequency_hz.size),
+        "compute_s": r["compute_s"],
+        "direct_solves": r["direct_solves"],
+        "per_variant_s": r["compute_s"] / n,
+        "single_per_variant_s": single,
+        "speedup_per_variant": single / (r["compute_s"] / n),
+        "single_core_per_variant_s": core,
+        "speedup_per_variant_core": core / (r["compute_s"] / n),
+        "dask_variants": n_dask,
+        "dask_chunks": 20,
+        "dask_s": many["compute_s"],
+        "one_process_s": one["compute_s"],
+        "dask_same": same,
+    }
+
+
 def machine() -> dict:
     cpu = platform.processor() or "cpu"
     try:
@@ -397,8 +483,12 @@ def main(argv: list[str] | None = None) -> dict:
             doc["sweep"] = sweep_scaling(0.2 if q else 20.0, tmp)
         if want("coupled"):
             doc["coupled"] = coupled_case(0.15 if q else 10.0, args.repeat, 0.1 if q else 4.0, tmp)
+        if want("physical") and (not q or "physical" in only):  # the smoke test leaves out its fine step
+            doc["physical"] = physical_case(0.05 if q else 1.0, args.repeat, tmp)
         if want("fit"):
             doc["fit"] = fit_case()
+        if want("population"):
+            doc["population"] = population_case(q)
     report(doc)
     out = Path(args.json)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -457,6 +547,27 @@ def report(doc: dict) -> None:
         )
     if "coupled" in doc:
         _report_coupled(doc["coupled"])
+    if "population" in doc:
+        p = doc["population"]
+        print(
+            f"(j) population, bent arm, {p['variants']} variants on {p['lines']} lines + 18 ISO bands: "
+            f"{p['compute_s']:.2f} s compute (target <= 3 s; {p['direct_solves']} variants past the kernel's guard "
+            f"to the direct solve); single-model path {1e3 * p['single_per_variant_s']:.1f} "
+            f"ms per variant: {p['speedup_per_variant']:.0f}x per variant (target >= 100; against its leanest "
+            f"form, {1e3 * p['single_core_per_variant_s']:.1f} ms: {p['speedup_per_variant_core']:.0f}x); Dask "
+            f"{p['dask_variants']} variants in {p['dask_chunks']} chunks {p['dask_s']:.1f} s, one process "
+            f"{p['one_process_s']:.1f} s, the same percentiles: {p['dask_same']}"
+        )
+    if "physical" in doc:
+        c = doc["physical"]
+        print(
+            f"(i) physical chipping hammer (rods) + bent arm, {c['duration_s']:g} s simulated, RK4 h = "
+            f"{c['timestep_s']:.4g} s (auto: {c['timestep_rule']})"
+        )
+        print(
+            f"    pipeline {c['pipeline_s']:.2f} s, bare stepping of its own model {c['bare_s']:.2f} s: "
+            f"ratio {c['pipeline_per_bare']:.3f} (target <= 1.3)"
+        )
 
 
 def _report_coupled(c: dict) -> None:

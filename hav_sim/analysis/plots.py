@@ -27,6 +27,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from hav_sim.errors import HavSimError
+from hav_sim.progress import report as report_progress
 from hav_sim.analysis._figure_style import (
     DIMENSIONLESS,
     FREQ_LABEL,
@@ -430,7 +431,7 @@ def make_figures(result: dict[str, Any], outdir: Path, fmt: str = "png", dpi: in
     -------
     dict of str to Path
         Figure name (e.g. ``"dpmi"``, ``"transmissibility_log"``) -> written file, in
-        :data:`FIGURE_NAMES` order.
+        :data:`FIGURE_NAMES` order; each reported to :mod:`hav_sim.progress` once saved.
     """
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
@@ -439,16 +440,20 @@ def make_figures(result: dict[str, Any], outdir: Path, fmt: str = "png", dpi: in
         from hav_sim.analysis import axis_result
 
         views += [(f"{a}_", axis_result(result, a)) for a in result["axes"]]
+    planned = [
+        (prefix, view, name)
+        for prefix, view in views
+        for name in available_figures(view)
+        if not prefix or name in TRIAXIAL_AXIS_FIGURES
+    ]
     written = {}
-    for prefix, view in views:
-        for name in available_figures(view):
-            if prefix and name not in TRIAXIAL_AXIS_FIGURES:
-                continue
-            fig = _FIGURES[name][0](view)
-            path = outdir / f"{prefix}{name}.{fmt}"
-            fig.savefig(path, format=fmt, dpi=dpi)
-            fig.clear()  # drop the artists now rather than at garbage collection (no pyplot to close)
-            written[prefix + name] = path
+    for prefix, view, name in planned:
+        fig = _FIGURES[name][0](view)
+        path = outdir / f"{prefix}{name}.{fmt}"
+        fig.savefig(path, format=fmt, dpi=dpi)
+        fig.clear()  # drop the artists now rather than at garbage collection (no pyplot to close)
+        written[prefix + name] = path
+        report_progress(len(written), len(planned), f"figure {prefix}{name}")
     return written
 
 

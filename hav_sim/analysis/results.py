@@ -33,6 +33,7 @@ import numpy as np
 
 from hav_sim import validate
 from hav_sim.io import mcap_log
+from hav_sim.progress import report as report_progress
 from hav_sim.spectral import metrics, weighting
 from hav_sim.errors import HavSimError
 from hav_sim.analysis._frf import (
@@ -134,7 +135,7 @@ def analyze(
         segment's is identically 1), and with fewer than ``validate.MIN_SEGMENTS`` a
         warning says so. ``vpa_time_uncertainty_mw`` holds None (JSON null) where the
         uncertainty cannot be estimated (a deterministic excitation), never 0. A tri-axial
-        log gives :func:`analyze_triaxial`'s result.
+        log gives :func:`analyze_triaxial`'s result. Progress: 3 steps, to :mod:`hav_sim.progress`.
 
     Raises
     ------
@@ -149,10 +150,13 @@ def analyze(
     if estimator not in ESTIMATORS:
         raise validate.fail("--estimator", estimator, ", ".join(ESTIMATORS))
     log, run = _read(path, f_lo, f_hi)
+    report_progress(1, 3, "analysis: FRFs")
     if "axes" in run:
         if location is not None or cancel_mass_kg is not None or bare_path is not None:
             raise HavSimError("--location, --cancel-mass, --bare: a tri-axial log is handle-driven (allowed: none)")
-        return analyze_triaxial(log, str(path), (f_lo, f_hi), resolution_hz, exposure_hours, model, estimator)
+        result = analyze_triaxial(log, str(path), (f_lo, f_hi), resolution_hz, exposure_hours, model, estimator)
+        report_progress(3, 3, "analysis")
+        return result
     fixture, location = _location(run, location, cancel_mass_kg, bare_path)
     warnings = _log_warnings(log)
     fs = log.sample_rate_hz
@@ -164,6 +168,7 @@ def analyze(
     frf = frf_estimates(log, sel, (f_lo, f_hi), resolution_hz, location, cancel_mass_kg, bare, period)
     frf.pop("_apparent_mass")
     _few_segments(frf["estimator"], int(sel.sum()), fs, warnings)
+    report_progress(2, 3, "analysis: VPA")
     # Levels of the handle acceleration actually applied (the gripped surface).
     fl, A = metrics.line_spectrum(log.channels["grip_acc_z"][sel], fs)
     a_rms, a_hw = weighting.a_hw_of_lines(fl, A)
@@ -183,6 +188,7 @@ def analyze(
     if "driving_point_force_z" in log.channels:
         result["vpa_dpmi_mw"] = _vpa_dpmi(log.channels["driving_point_force_z"][sel], fs, fl, A, f_lo, f_hi)
     _vpa(result, log, run, sel, fl, A, (f_lo, f_hi), centers, resolution_hz, model, warnings)
+    report_progress(3, 3, "analysis")
     return result
 
 

@@ -21,6 +21,10 @@ Import it as the package itself::
 Results print briefly in a notebook: dicts of results are :class:`Result` (a ``dict`` with a
 few-line ``repr``, an HTML table and ``to_dict()``), :meth:`Model.modes` a :class:`Modes` list
 and :func:`read_log` a :class:`Log`. Warnings point at the line that called the API.
+Every frequency response is an :class:`FRF` (a complex array with ``.magnitude`` and
+``.phase_deg``); results with tabular data have ``to_dataframe()`` and ``to_xarray()`` (the
+``[data]`` extra), and :meth:`Model.to_state_space` gives A, B, C, D as a :class:`StateSpace`
+(``.to_control()``: python-control, the ``[control]`` extra).
 
 Every function raises :class:`hav_sim.HavSimError` with a one-line message naming the
 field on bad input, as the command line does.
@@ -46,8 +50,11 @@ from collections.abc import Callable
 import numpy as np
 
 import hav_sim
+from hav_sim import progress as progress_reports
 from hav_sim import validate
-from hav_sim.api._results import Log, Modes, Result, analysis_headline, caller_warnings, frf_headline
+from hav_sim.api._frf import FRF, curves
+from hav_sim.api._results import Log, Modes, Result, Tabular, analysis_headline, caller_warnings, frf_headline
+from hav_sim.api._state_space import StateSpace, state_space
 from hav_sim.frequency import biodynamics, vpa
 from hav_sim.model import assembly, linear, modal, params, registry
 from hav_sim.errors import HavSimError
@@ -57,14 +64,19 @@ __all__ = [name for name in hav_sim.__all__ if name not in ("HavSimError", "__ve
 
 #: Keyword overrides :func:`run` accepts: the ``[simulation]`` keys the CLI overrides.
 RUN_OVERRIDES = ("duration_s", "settle_s", "seed", "integrator", "timestep_s")
+#: The units of M, C and K in generalized coordinates: slides in m, hinges in rad.
+MATRIX_UNITS = {"M": "kg (kg m^2 for hinges)", "C": "N s/m (N m s/rad)", "K": "N/m (N m/rad)"}
 #: Highest PSD level :meth:`Model.vpa` takes, (m/s^2)^2/Hz: over 1 Hz it is the
 #: acceleration bound ``validate.MAX_A_HV_M_S2`` (1e4 m/s^2), far beyond any tool.
 MAX_PSD = validate.MAX_A_HV_M_S2**2
 
 
 @dataclass(frozen=True)
-class Matrices:
+class Matrices(Tabular):
     """Mass, damping and stiffness matrices of a model, read from the compiled MuJoCo model.
+
+    Its tables are ``M``, ``C`` and ``K`` (:meth:`to_dataframe`: coordinates x coordinates);
+    :meth:`to_xarray` gives all three in one Dataset over ``row`` and ``column``.
 
     Attributes
     ----------
@@ -87,6 +99,42 @@ class Matrices:
         n = len(self.dof_names)
         handle = self.dof_names[self.driven] if self.driven is not None else "none"
         return f"Matrices({n}x{n}: M, C, K; coordinates {', '.join(self.dof_names)}; handle {handle})"
+
+    def _tables(self) -> dict:
+        from hav_sim.api._tables import Table
+
+        dofs = np.array(self.dof_names, dtype=object)
+        return {
+            k: Table("dof", dofs, "", {d: (getattr(self, k)[:, i], MATRIX_UNITS[k]) for i, d in enumerate(dofs)})
+            for k in "MCK"
+        }
+
+    def to_xarray(self, table: str | None = None):
+        """M, C and K in one xarray Dataset over ``row`` and ``column`` (the coordinates).
+
+        Parameters
+        ----------
+        table : {"M", "C", "K"}, optional
+            Only that matrix (default: all three).
+
+        Returns
+        -------
+        xarray.Dataset
+            Data variables ``M``, ``C``, ``K`` (``attrs["units"]``), coordinates ``row`` and
+            ``column`` (the joint names).
+
+        Raises
+        ------
+        HavSimError
+            If xarray is not installed (the ``[data]`` extra), or ``table`` is not M, C or K.
+        """
+        xr = validate.optional("xarray", "Matrices.to_xarray()")
+        names = [table] if table is not None else list("MCK")
+        if table is not None and table not in ("M", "C", "K"):
+            raise validate.fail("table", table, "one of M, C, K")
+        dims = ("row", "column")
+        data = {k: (dims, getattr(self, k), {"units": MATRIX_UNITS[k]}) for k in names}
+        return xr.Dataset(data, coords={"row": list(self.dof_names), "column": list(self.dof_names)})
 
 
 class Model:
@@ -161,7 +209,8 @@ class Model:
         >>> round(modes["finger_z"]), round(modes["forearm_z"], 1), round(modes["trunk_pitch"], 1)
         (153, 18.3, 4.1)
         """
-        return Modes(modal.modes(self._linear()), f"modes of {self.name}")
+        lin = self._linear()
+        return Modes(modal.modes(lin), f"modes of {self.name}", [lin.dof_names[i] for i in lin.free])
 
     @caller_warnings
     def frf(self, frequency_hz: Any) -> dict[str, Any]:
@@ -176,8 +225,10 @@ class Model:
         -------
         Result
             A dict: ``frequency_hz`` (ndarray), ``dpmi`` (N s/m), ``apparent_mass`` (kg), and
-            ``transmissibility``: output name -> ndarray (1); complex arrays, one value
-            per frequency. A model with several contacts adds ``dpmi_<contact>``.
+            ``transmissibility``: output name -> response (1); each response an :class:`FRF`, a
+            complex array with ``.magnitude``, ``.phase_deg`` and ``.unit``, one value per
+            frequency. A model with several contacts adds ``dpmi_<contact>``.
+            ``to_dataframe()`` / ``to_xarray()`` give them over ``frequency_hz`` (Hz).
 
         Raises
         ------
@@ -198,11 +249,11 @@ class Model:
         f = _frequencies(frequency_hz)
         asm = self.assembly
         r = biodynamics.respond(asm, f)
-        out = {"frequency_hz": f, "dpmi": biodynamics.dpmi(asm, r)}
+        out = {"frequency_hz": f, "dpmi": FRF(biodynamics.dpmi(asm, r), "N s/m")}
         if len(asm.annotations.contacts) > 1:
-            out.update({f"dpmi_{c}": biodynamics.dpmi(asm, r, c) for c in asm.annotations.contacts})
-        out["apparent_mass"] = biodynamics.apparent_mass(asm, r)
-        out["transmissibility"] = biodynamics.transmissibility(asm, r)
+            out.update({f"dpmi_{c}": FRF(biodynamics.dpmi(asm, r, c), "N s/m") for c in asm.annotations.contacts})
+        out["apparent_mass"] = FRF(biodynamics.apparent_mass(asm, r), "kg")
+        out["transmissibility"] = {k: FRF(v, "1") for k, v in biodynamics.transmissibility(asm, r).items()}
         return Result(out, f"FRFs of {self.name}", frf_headline(out))
 
     @caller_warnings
@@ -222,8 +273,9 @@ class Model:
 
         Returns
         -------
-        dict of str to float
-            Substructure -> mean absorbed power, mW, and ``total``.
+        Result
+            A dict: substructure -> mean absorbed power, mW, and ``total``;
+            ``to_dataframe()`` is the column ``vpa_mw [mW]`` over ``substructure``.
 
         Raises
         ------
@@ -241,7 +293,39 @@ class Model:
         """
         lo, hi = _band(band_hz)
         per_damper = vpa.absorbed_power(self.assembly, _psd_function(psd, lo, hi), lo, hi)
-        return {k: 1e3 * v for k, v in vpa.by_substructure(self.assembly, per_damper).items()}
+        power = {k: 1e3 * v for k, v in vpa.by_substructure(self.assembly, per_damper).items()}
+        return Result(power, f"VPA of {self.name}, {lo:g}-{hi:g} Hz", [("total", f"{power['total']:.4g} mW")])
+
+    def to_state_space(self) -> StateSpace:
+        """The model as a state space, A, B, C, D, from the linearization :meth:`frf` solves.
+
+        Returns
+        -------
+        StateSpace
+            Input ``handle_acc`` (m/s^2, the prescribed handle's acceleration); states the
+            coordinates' displacements then velocities; outputs ``driving_point_force`` (N;
+            per contact too for a model with several) and ``<output>_acc`` (m/s^2) of each
+            transmissibility output. ``H(jw)`` is then the apparent mass (kg) and the
+            transmissibilities; ``jw H`` of the force row is the DPMI. ``.to_control()``
+            gives a python-control ``StateSpace`` (the ``[control]`` extra).
+
+        Raises
+        ------
+        HavSimError
+            If the model is not driven along one handle axis.
+
+        Examples
+        --------
+        >>> import numpy as np, hav_sim as hs
+        >>> arm = hs.load_model("iso10068")
+        >>> ss = arm.to_state_space()
+        >>> ss.inputs, ss.outputs
+        (('handle_acc',), ('driving_point_force', 'hand_z_acc', 'arm_z_acc'))
+        >>> h = ss.frequency_response([10.0, 100.0])[:, 0, 0]  # N per m/s^2: kg
+        >>> bool(np.allclose(h, arm.frf([10.0, 100.0])["apparent_mass"], rtol=1e-9))
+        True
+        """
+        return state_space(self.assembly, self._linear())
 
 
 @caller_warnings
@@ -322,7 +406,7 @@ def run(
     output: str | os.PathLike | None = None,
     *,
     force: bool = False,
-    progress: Callable[[float], None] | None = None,
+    progress: bool | Callable[[float, float, str], None] | None = None,
     **overrides: Any,
 ) -> Path:
     """Simulate a scenario file and log it to MCAP, as ``hav-sim run`` does.
@@ -336,8 +420,10 @@ def run(
         The MCAP log (default ``logs/<scenario>-<UTC time>.mcap``).
     force : bool
         Overwrite an existing ``output``.
-    progress : callable, optional
-        Called with the simulated time, s, after each block.
+    progress : bool or callable, optional
+        ``True``: a progress bar (a widget in Jupyter); or a function
+        ``progress(done, total, what)``, called after each block with the simulated time
+        and the duration, s (see :mod:`hav_sim.progress`).
     **overrides
         ``[simulation]`` values to override: ``duration_s``, ``settle_s``, ``seed``,
         ``integrator``, ``timestep_s``.
@@ -384,15 +470,15 @@ integrator, timestep_s)
     for key in overrides:
         if key not in RUN_OVERRIDES:
             raise HavSimError(f"run: unknown override {key!r} (allowed: {', '.join(RUN_OVERRIDES)})")
-    if progress is not None and not callable(progress):
-        raise validate.fail("progress", progress, "None or a function of the simulated time, s")
+    progress_reports.listener(progress)  # a bad one fails before the run, not after it
     force = validate.flag("force", force)
     # a bare name that is no file here is a shipped scenario: hs.run("shaker_bent_arm")
     scn = scenario_mod.load(scenario_mod.shipped.resolve(scenario)).with_overrides(**overrides)
     out = validate.path_argument("output", output) if output is not None else pipeline.default_output(scn)
     if out.exists() and not force:
         raise HavSimError(f"output: {out} exists; use force=True to overwrite")
-    return Path(pipeline.run_scenario(scn, out, force=force, progress=progress).path)
+    with progress_reports.reporting(progress):
+        return Path(pipeline.run_scenario(scn, out, force=force).path)
 
 
 @caller_warnings
@@ -433,7 +519,12 @@ def read_log(path: str | os.PathLike, channels: Any = None):
 
 @caller_warnings
 def analyze(
-    log: str | os.PathLike, band_hz: tuple[float, float] = (2.5, 1000.0), *, resolution_hz: float = 1.0, **options: Any
+    log: str | os.PathLike,
+    band_hz: tuple[float, float] = (2.5, 1000.0),
+    *,
+    resolution_hz: float = 1.0,
+    progress: bool | Callable[[float, float, str], None] | None = None,
+    **options: Any,
 ) -> dict[str, Any]:
     """FRFs, VPA in both domains and ISO 5349-1 values of a run log (``hav-sim analyze``).
 
@@ -445,6 +536,9 @@ def analyze(
         Band of the overall values and FRFs, Hz.
     resolution_hz : float
         Welch frequency resolution, Hz; the analysis window must hold ``1 / resolution_hz`` s.
+    progress : bool or callable, optional
+        ``True``: a progress bar; or a function ``progress(done, total, what)``, called
+        after each of the analysis's steps (the log read, the FRFs, the VPA: 3 in all).
     **options
         ``location``, ``cancel_mass_kg``, ``bare_path``, ``exposure_hours`` and ``model``
         of :func:`hav_sim.analysis.analyze`.
@@ -453,14 +547,18 @@ def analyze(
     -------
     Result
         The analysis result (docs/explanation/analysis.md), a dict: every list of numbers as an
-        ndarray, e.g. ``result["frf"]["dpmi"]["magnitude"]``; scalars stay floats. It prints as
-        its headline figures; ``result.to_dict()`` is plain lists, which ``json.dumps`` writes.
+        ndarray, each response as an :class:`FRF` (a complex array: ``result["frf"]["dpmi"]``,
+        with ``.magnitude``, ``.phase_deg`` and ``.coherence`` where estimated); scalars stay
+        floats. It prints as its headline figures; ``result.to_dict()`` is plain lists, which
+        ``json.dumps`` writes (FRFs as ``magnitude`` and ``phase_deg``, as ``analyze --json``);
+        ``result.to_dataframe("frf")`` and ``to_xarray`` give its :attr:`~Result.tables`.
 
     Raises
     ------
     HavSimError
         If the band is invalid, the log is missing or not a hav-sim log, its window is
-        shorter than one segment of ``resolution_hz``, or an option is invalid.
+        shorter than one segment of ``resolution_hz``, or an option (``progress``
+        included) is invalid.
 
     Examples
     --------
@@ -480,12 +578,14 @@ def analyze(
     >>> result = hs.analyze(hs.run(folder / "mini.toml", folder / "mini.mcap"), (2.5, 500.0), resolution_hz=4.0)
     >>> round(result["a_hw"], 2)
     5.0
-    >>> result["frf"]["dpmi"]["magnitude"].shape == result["frf"]["frequency_hz"].shape
+    >>> result["frf"]["dpmi"].magnitude.shape == result["frf"]["frequency_hz"].shape
     True
     """
     from hav_sim import analysis
 
-    result = _arrays(analysis.analyze(validate.path_argument("log", log), _band(band_hz), resolution_hz, **options))
+    with progress_reports.reporting(progress):
+        doc = analysis.analyze(validate.path_argument("log", log), _band(band_hz), resolution_hz, **options)
+    result = curves(_arrays(doc))
     return Result(result, f"analysis of {result.get('scenario')}", analysis_headline(result))
 
 
@@ -578,3 +678,5 @@ def _psd_function(psd: Any, lo: float, hi: float) -> Callable[[np.ndarray], np.n
 
 # the commands over models and many runs; below the helpers above, which they use
 from hav_sim.api._studies import exposure, identify, sensitivity, sweep, validate_model  # noqa: E402, F401 (in __all__)
+from hav_sim.api._population import population  # noqa: E402, F401 (in __all__)
+from hav_sim.api._glove import glove_report, glove_test, gloves  # noqa: E402, F401 (in __all__)

@@ -1,8 +1,10 @@
-"""What the API's results look like in a notebook: a short ``repr``, an HTML table, ``to_dict()``.
+"""What the API's results look like in a notebook: a short ``repr``, an HTML table, ``to_dict()``,
+``to_dataframe()`` and ``to_xarray()``.
 
 The results stay what they were (a dict, a list, a dataclass): these classes only add how
 they show themselves, so that printing a result of :func:`hav_sim.analyze` gives a few
-lines instead of every spectrum (some 100,000 characters for a 2 s run).
+lines instead of every spectrum (some 100,000 characters for a 2 s run), and how they turn
+into labelled tables (:mod:`hav_sim.api._tables`; pandas and xarray are the ``[data]`` extra).
 """
 
 from __future__ import annotations
@@ -16,6 +18,8 @@ from typing import Any
 
 import numpy as np
 
+from hav_sim.api import _tables
+from hav_sim.api._frf import FRF
 from hav_sim.io import mcap_log
 
 #: The longest ``repr`` a result may have: a notebook cell shows it without scrolling.
@@ -68,7 +72,8 @@ def plain(value: Any) -> Any:
     -------
     object
         Dicts (any subclass) become plain dicts, tuples and ndarrays lists, numpy scalars Python
-        numbers; real-valued results are then what :func:`json.dumps` writes.
+        numbers, an :class:`~hav_sim.api._frf.FRF` its ``magnitude`` and ``phase_deg`` lists (as
+        the CLI's JSON); real-valued results are then what :func:`json.dumps` writes.
 
     Examples
     --------
@@ -77,6 +82,8 @@ def plain(value: Any) -> Any:
     """
     if isinstance(value, dict):
         return {str(k): plain(v) for k, v in value.items()}
+    if isinstance(value, FRF):
+        return value.to_dict()
     if isinstance(value, np.ndarray):
         return value.tolist()
     if isinstance(value, (list, tuple)):
@@ -107,11 +114,76 @@ def _shape(value: Any) -> str:
     return text if len(text) <= 60 else text[:57] + "..."
 
 
-class Result(dict):
+class Tabular:
+    """``to_dataframe()`` and ``to_xarray()`` of the tables a result is cut into (:attr:`tables`).
+
+    A subclass says how it is cut (``_tables``); pandas and xarray are imported on first use.
+    """
+
+    def _tables(self) -> dict[str, _tables.Table]:
+        return {}
+
+    @property
+    def tables(self) -> list[str]:
+        """The names of the result's tables, the default (first) one first."""
+        return list(self._tables())
+
+    def to_dataframe(self, table: str | None = None):
+        """One of the result's tables as a pandas DataFrame, units in the column names.
+
+        Parameters
+        ----------
+        table : str, optional
+            One of :attr:`tables` (default: the first, e.g. ``"frf"``).
+
+        Returns
+        -------
+        pandas.DataFrame
+            The index is the table's coordinate (``"frequency_hz [Hz]"``, ``"time_s [s]"``,
+            ``"substructure"``, ...); each column is ``"name [unit]"`` and holds the result's own
+            values (complex for responses); ``attrs["units"]`` maps each column to its unit.
+
+        Raises
+        ------
+        HavSimError
+            If pandas is not installed (the ``[data]`` extra), the result has no table, or
+            ``table`` is not one of :attr:`tables`.
+        """
+        return _tables.frame_of(self._tables(), table, type(self).__name__, self._title(), "dataframe")
+
+    def to_xarray(self, table: str | None = None):
+        """One of the result's tables as an xarray Dataset, units in each variable's ``attrs``.
+
+        Parameters
+        ----------
+        table : str, optional
+            One of :attr:`tables` (default: the first).
+
+        Returns
+        -------
+        xarray.Dataset
+            One dimension, the table's coordinate (``frequency_hz`` with ``attrs["units"] ==
+            "Hz"``, ...), and one data variable per column, ``attrs["units"]`` its unit.
+
+        Raises
+        ------
+        HavSimError
+            If xarray is not installed (the ``[data]`` extra), the result has no table, or
+            ``table`` is not one of :attr:`tables`.
+        """
+        return _tables.frame_of(self._tables(), table, type(self).__name__, self._title(), "xarray")
+
+    def _title(self) -> str:
+        return str(getattr(self, "title", type(self).__name__))
+
+
+class Result(Tabular, dict):
     """A dict of results that shows itself in a few lines (``repr``) or a table (``_repr_html_``).
 
     It is the dict it was (keys, values, ``==``, ``json.dumps`` of real-valued contents); the
-    title and the headline figures only change how it prints.
+    title and the headline figures only change how it prints. Its arrays of one length along a
+    coordinate (``frequency_hz``, ``center_hz``), its per-substructure figures (``vpa``) and its
+    lists of rows are :attr:`tables`, for :meth:`to_dataframe` and :meth:`to_xarray`.
 
     Parameters
     ----------
@@ -142,13 +214,17 @@ class Result(dict):
     def _repr_html_(self) -> str:
         return _rows_html(self.title, self._rows())
 
+    def _tables(self) -> dict[str, _tables.Table]:
+        return _tables.find_tables(self)
+
     def to_dict(self) -> dict:
         """The results as plain dicts, lists and numbers (what :func:`json.dumps` writes).
 
         Returns
         -------
         dict
-            A deep copy: ndarrays as lists, nested results as plain dicts.
+            A deep copy: ndarrays as lists, nested results as plain dicts, each FRF as its
+            ``magnitude`` and ``phase_deg`` lists.
         """
         return plain(self)
 
@@ -157,7 +233,7 @@ class Result(dict):
         return (self.__class__, (dict(self), self.title, self.headline))
 
 
-class Modes(list):
+class Modes(Tabular, list):
     """The modes of a model, a list of :class:`hav_sim.model.modal.Mode` that prints as a table.
 
     Parameters
@@ -166,11 +242,27 @@ class Modes(list):
         The modes, in the model's order.
     title : str
         Whose modes they are.
+    dof_names : sequence of str, optional
+        The coordinate of each mode-shape component (default ``q0``, ``q1``, ...).
     """
 
-    def __init__(self, modes, title: str = "modes"):
+    def __init__(self, modes, title: str = "modes", dof_names=None):
         super().__init__(modes)
         self.title = title
+        self.dof_names = tuple(dof_names) if dof_names is not None else None
+
+    def _tables(self) -> dict[str, _tables.Table]:
+        # one row per mode; over-damped modes have no damped frequency: NaN, pandas' missing value
+        n = len(self[0].shape) if self else 0
+        dofs = self.dof_names or tuple(f"q{i}" for i in range(n))
+        cols = {
+            "natural_hz": (np.array([m.natural_hz for m in self], dtype=float), "Hz"),
+            "damped_hz": (np.array([np.nan if m.damped_hz is None else m.damped_hz for m in self]), "Hz"),
+            "damping_ratio": (np.array([m.damping_ratio for m in self], dtype=float), "1"),
+            "dominant_dof": (np.array([m.dominant_dof for m in self], dtype=object), ""),
+        }
+        cols |= {f"shape_{d}": (np.array([m.shape[i] for m in self], dtype=float), "1") for i, d in enumerate(dofs)}
+        return {"modes": _tables.Table("mode", np.arange(1, len(self) + 1), "", cols)}
 
     def _table(self) -> list[tuple[str, str]]:
         def row(m) -> str:
@@ -197,15 +289,32 @@ class Modes(list):
         return plain(list(self))
 
     def __reduce__(self):
-        return (self.__class__, (list(self), self.title))
+        return (self.__class__, (list(self), self.title, self.dof_names))
 
 
-class Log(mcap_log.Log):
+class Log(Tabular, mcap_log.Log):
     """A run log's channels (:class:`hav_sim.io.mcap_log.Log`) that prints as a summary.
 
     The fields are those of :class:`hav_sim.io.mcap_log.Log`: ``channels``, ``units``,
     ``time_s``, ``sample_rate_hz``, ``metadata``, ``attachments``, ``complete``, ``warnings``.
+    Its tables (:meth:`to_dataframe`, :meth:`to_xarray`) are its channels along ``time_s``
+    (s), one table per time base: ``channels`` for the first, ``channels_2``, ... for others.
     """
+
+    def _tables(self) -> dict[str, _tables.Table]:
+        tables: dict[str, _tables.Table] = {}
+        bases: list[np.ndarray] = []
+        for name, values in self.channels.items():
+            t = np.asarray(self.time_s.get(name, []), dtype=float)
+            if t.shape != np.shape(values):
+                continue  # not one value per sample time: no column of a time table
+            i = next((k for k, b in enumerate(bases) if b.shape == t.shape and np.array_equal(b, t)), None)
+            if i is None:
+                bases.append(t)
+                i = len(bases) - 1
+                tables["channels" if i == 0 else f"channels_{i + 1}"] = _tables.Table("time_s", t, "s", {})
+            list(tables.values())[i].columns[name] = (np.asarray(values), self.units.get(name, ""))
+        return tables
 
     def _rows(self) -> list[tuple[str, str]]:
         n = max((v.size for v in self.channels.values()), default=0)

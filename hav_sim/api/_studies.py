@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from hav_sim import api, validate
+from hav_sim import progress as progress_reports
 from hav_sim.api._results import Result, caller_warnings, headline_of
 from hav_sim.errors import HavSimError
 from hav_sim.model import params, registry
@@ -173,6 +174,7 @@ def identify(
     seed: int = 0,
     output: str | os.PathLike | None = None,
     force: bool = False,
+    progress: Any = None,
 ) -> Result:
     """Identify a model's parameters from measured DPMI and transmissibility (``hav-sim fit``).
 
@@ -206,6 +208,9 @@ def identify(
         Write the fitted parameter file here.
     force : bool
         Overwrite an existing ``output``.
+    progress : bool or callable, optional
+        ``True``: a progress bar; or a function ``progress(done, total, what)``, called
+        after each residual evaluation, ``done`` counting the starts (``total`` is ``starts``).
 
     Returns
     -------
@@ -217,7 +222,7 @@ def identify(
     ------
     HavSimError
         For an unreadable target, an unknown model, variant, weight or fixed name, or bad
-        ``eta``, ``starts`` or ``seed``.
+        ``eta``, ``starts``, ``seed`` or ``progress``.
     """
     from hav_sim.fit import identify as identify_mod
     from hav_sim.io import outputs
@@ -232,9 +237,10 @@ def identify(
     if first is None:
         raise HavSimError(f"start: model {text!r} has no default parameter file; give one")
     goal = _targets(targets, text, axis)
-    result = identify_mod.fit(
-        text, goal, first, variant, eta, starts, seed, weights, tuple(fixed), characteristic_hz=characteristic_hz
-    )
+    with progress_reports.reporting(progress):
+        result = identify_mod.fit(
+            text, goal, first, variant, eta, starts, seed, weights, tuple(fixed), characteristic_hz=characteristic_hz
+        )
     if output is not None:
         identify_mod.write_parameter_file(result, text, Path(output), goal, force)
     doc = {"model": name, **asdict(result)}
@@ -259,6 +265,7 @@ def sensitivity(
     band_hz: tuple[float, float] = (2.5, 1000.0),
     step: float = 0.2,
     threshold: float = 0.11,
+    progress: Any = None,
 ) -> Result:
     """Logarithmic sensitivity of the responses to each parameter, Eq. 4.25 (``hav-sim sensitivity``).
 
@@ -274,6 +281,9 @@ def sensitivity(
         Relative parameter change, 0 < step < 1 (0.2, as the thesis).
     threshold : float
         |S| at or below which a parameter is insensitive.
+    progress : bool or callable, optional
+        ``True``: a progress bar; or a function ``progress(done, total, what)``, called
+        after each model evaluation (``total``: all of them, 3 + 10 per parameter).
 
     Returns
     -------
@@ -284,7 +294,7 @@ def sensitivity(
     Raises
     ------
     HavSimError
-        As :func:`hav_sim.load_model`, or for a step or threshold out of range.
+        As :func:`hav_sim.load_model`, for a step or threshold out of range, or a bad ``progress``.
     """
     from hav_sim.frequency import sensitivity as sens_mod
 
@@ -294,9 +304,8 @@ def sensitivity(
         raise validate.fail("threshold", threshold, "a number from 0 to 1000")
     text, ps = api._parameter_set(model, grip_n, push_n, fit, stage, parameters)
     freqs = np.geomspace(*api._band(band_hz), 200)
-    doc = sens_mod.summary(sens_mod.log_sensitivity(text, ps, freqs, step), freqs, threshold)
-    doc["eigen_sensitivity"] = sens_mod.eigen_sensitivity(text, ps, step)
-    doc["variation_effects"] = sens_mod.variation_effects(text, ps, freqs)
+    with progress_reports.reporting(progress):
+        doc = sens_mod.study(text, ps, freqs, step, threshold)
     doc["model"] = text if text in registry.HAND_ARM_MODELS else registry.model_file(text).stem
     doc["parameters"] = ps.path.name
     rows = {
@@ -341,8 +350,9 @@ def sweep(
         Address of a running Dask scheduler (implies ``dask``).
     force : bool
         Rerun the cases in ``output`` whose stored results belong to a different sweep.
-    progress : callable, optional
-        ``progress(done, total)``, as :func:`hav_sim.studies.sweep.run` calls it.
+    progress : bool or callable, optional
+        ``True``: a progress bar; or a function ``progress(done, total, what)``: ``done``
+        cases finished of ``total``, after each case (first with those already finished).
 
     Returns
     -------
@@ -353,7 +363,7 @@ def sweep(
     Raises
     ------
     HavSimError
-        On an invalid sweep file or options, or an unreachable scheduler.
+        On an invalid sweep file or options (``progress`` included), or an unreachable scheduler.
     """
     import json
 
@@ -361,9 +371,8 @@ def sweep(
 
     path = validate.path_argument("sweep_file", sweep_file)
     out = validate.path_argument("output", output) if output is not None else Path("logs") / path.stem
-    if progress is not None and not callable(progress):
-        raise validate.fail("progress", progress, "None or a function progress(done, total)")
-    table = sweep_mod.run(path, out, workers, progress, executor=executor, scheduler=scheduler, force=force)
+    with progress_reports.reporting(progress):
+        table = sweep_mod.run(path, out, workers, executor=executor, scheduler=scheduler, force=force)
     with open(table, newline="") as f:
         rows = [{k: _number(v) for k, v in r.items()} for r in csv.DictReader(f)]
     summary = json.loads((table.parent / "summary.json").read_text())

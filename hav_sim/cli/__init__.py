@@ -15,7 +15,9 @@ One grammar (docs/explanation/cli-grammar.md; ``tests/interface/test_cli_grammar
   (was ``--params SYM,...``);
 - fit basis: ``--basis`` (was ``--fit``, and ``--variant`` in ``fit``);
 - JSON output: ``--json``, on every command; output path: ``-o``/``--output``; overwrite:
-  ``--force``; seed: ``--seed``; simulated and settle time: ``--duration``, ``--settle``.
+  ``--force``; seed: ``--seed``; simulated and settle time: ``--duration``, ``--settle``;
+  no progress bar: ``--no-progress`` (a bar is drawn on stderr only when it is a terminal,
+  never with ``--json``; ``_progress``).
 
 Each command's help ends with examples; an old spelling prints
 ``hav-sim: warning: --OLD is deprecated; use --NEW`` once and works as the new one.

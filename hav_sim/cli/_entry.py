@@ -11,7 +11,7 @@ import traceback
 import warnings
 
 from hav_sim import __version__
-from hav_sim.cli import _examples, _models, _runs, _studies, _tools
+from hav_sim.cli import _examples, _glove, _live, _models, _population, _runs, _signals, _studies, _tools
 from hav_sim.cli._output import _WARNED, _one_line_warning
 from hav_sim.cli._parser import _Parser
 from hav_sim.cli._signals import _SIGNALS, Terminated, _on_signal
@@ -19,7 +19,14 @@ from hav_sim.errors import HavSimError
 from hav_sim.io import outputs
 
 _SUBCOMMANDS = (
-    _models.SUBCOMMANDS | _runs.SUBCOMMANDS | _tools.SUBCOMMANDS | _studies.SUBCOMMANDS | _examples.SUBCOMMANDS
+    _models.SUBCOMMANDS
+    | _runs.SUBCOMMANDS
+    | _tools.SUBCOMMANDS
+    | _studies.SUBCOMMANDS
+    | _examples.SUBCOMMANDS
+    | _live.SUBCOMMANDS
+    | _glove.SUBCOMMANDS
+    | _population.SUBCOMMANDS
 )
 #: The order of the commands in ``hav-sim --help``: by use, not by family.
 _ORDER = (
@@ -28,6 +35,7 @@ _ORDER = (
     "validate",
     "examples",
     "run",
+    "layout",
     "analyze",
     "vpa",
     "exposure",
@@ -35,8 +43,10 @@ _ORDER = (
     "fit",
     "fit-tool",
     "sweep",
+    "population",
     "handle",
     "tool-spectrum",
+    "glove",
 )
 COMMANDS = {name: _SUBCOMMANDS[name][1] for name in _ORDER}
 #: The one or two examples that end each command's help (docs/explanation/cli-grammar.md).
@@ -46,6 +56,7 @@ EXAMPLES = {
     "validate": ("hav-sim validate bent_arm", "hav-sim validate --all --markdown"),
     "examples": ("hav-sim examples", "hav-sim examples --copy my_scenarios"),
     "run": ("hav-sim run shaker_bent_arm", "hav-sim run shaker_bent_arm --duration 2 --settle 1 --json"),
+    "layout": ("hav-sim layout", "hav-sim layout -o my-layout.json --force --json"),
     "analyze": ("hav-sim analyze logs/run.mcap --report logs/report", "hav-sim analyze logs/run.mcap --json"),
     "vpa": ("hav-sim vpa shaker_bent_arm", "hav-sim vpa shaker_bent_arm --compare --duration 4 --settle 1 --json"),
     "exposure": ("hav-sim exposure 4.6:2 2.5:3", "hav-sim exposure 4:8 --json"),
@@ -56,8 +67,13 @@ EXAMPLES = {
     ),
     "fit-tool": ("hav-sim fit-tool --max-evaluations 20 --json", "hav-sim fit-tool spec.toml --freeze"),
     "sweep": ("hav-sim sweep scenarios/sweep_bent_arm.toml --workers 2", "hav-sim sweep my_sweep.toml --json"),
+    "population": (
+        "hav-sim population bent_arm --n 10000 --json",
+        "hav-sim population my_population.toml --plot population.png --force",
+    ),
     "handle": ("hav-sim handle --preset solid_40mm", "hav-sim handle --design --fmax 1000 --json"),
     "tool-spectrum": ("hav-sim tool-spectrum high_speed_78N", "hav-sim tool-spectrum all -o logs/spectra --json"),
+    "glove": ("hav-sim glove air_av --plot glove.png", "hav-sim glove --list --json"),
 }
 
 
@@ -127,6 +143,7 @@ def main(argv: list[str] | None = None) -> int:
     main_thread = threading.current_thread() is threading.main_thread()
     previous = {sig: signal.signal(sig, _on_signal) for sig in _SIGNALS} if main_thread else {}
     _WARNED.clear()
+    _signals.STOPPED.clear()
     try:
         with warnings.catch_warnings():
             warnings.showwarning = _one_line_warning

@@ -9,8 +9,10 @@ from pathlib import Path
 
 import numpy as np
 
-from hav_sim import validate
+from hav_sim import progress, validate
+from hav_sim.cli import _progress
 from hav_sim.cli._output import _print_json, _publish_report, _report_folder
+from hav_sim.cli._progress import add_progress_option
 from hav_sim.cli._parser import _band, _band_option, _deprecated_option, _model_options, _pairs, _parameter_set
 from hav_sim.errors import HavSimError
 from hav_sim.frequency.biodynamics import frf_document
@@ -60,6 +62,7 @@ def add_sensitivity(sub) -> None:
         "--threshold", type=float, default=0.11, help="|S| below which a parameter is insensitive (default 0.11)"
     )
     _band_option(p, old_edges=True, what=" of the responses")
+    add_progress_option(p)
     p.add_argument("--json", action="store_true", help="print JSON")
 
 
@@ -100,6 +103,7 @@ def add_fit(sub) -> None:
     p.add_argument("-o", "--output", metavar="PARAMS.toml", help="write the fitted parameter file")
     p.add_argument("--report", metavar="DIR", help="write a report (targets vs fit, modes)")
     p.add_argument("--force", action="store_true", help="overwrite an existing output file")
+    add_progress_option(p)
     p.add_argument("--json", action="store_true", help="print JSON")
 
 
@@ -259,10 +263,8 @@ def cmd_sensitivity(args) -> int:
     name = args.model if args.model in registry.HAND_ARM_MODELS else registry.model_file(args.model).stem
     lo, hi = _band(args)
     freqs = np.geomspace(lo, hi, 200)
-    sens = sensitivity.log_sensitivity(args.model, ps, freqs, args.step)
-    doc = sensitivity.summary(sens, freqs, args.threshold)
-    doc["eigen_sensitivity"] = sensitivity.eigen_sensitivity(args.model, ps, args.step)
-    doc["variation_effects"] = sensitivity.variation_effects(args.model, ps, freqs)
+    with _progress.shown(args):
+        doc = sensitivity.study(args.model, ps, freqs, args.step, args.threshold)
     doc["model"], doc["parameters"] = name, ps.path.name
     if args.json:
         _print_json(doc)
@@ -292,21 +294,22 @@ def cmd_fit(args) -> int:
     name, start = _fit_start(args)
     fixed = tuple(s.strip() for s in (args.fixed or "").split(",") if s.strip())
     variants = identify.VARIANTS if args.basis == "all" else (args.basis,)
-    results = {
-        v: identify.fit(
-            args.model,
-            targets,
-            start,
-            v,
-            args.eta,
-            args.starts,
-            args.seed,
-            weights,
-            fixed,
-            characteristic_hz=characteristic,
-        )
-        for v in variants
-    }
+    results = {}
+    with _progress.shown(args):
+        for v, step in zip(variants, progress.parts(*[1] * len(variants))):
+            with step:
+                results[v] = identify.fit(
+                    args.model,
+                    targets,
+                    start,
+                    v,
+                    args.eta,
+                    args.starts,
+                    args.seed,
+                    weights,
+                    fixed,
+                    characteristic_hz=characteristic,
+                )
     result = results[variants[0]]
     if args.output:
         identify.write_parameter_file(result, args.model, Path(args.output), targets, args.force)

@@ -6,9 +6,13 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from hav_sim import progress
 from hav_sim.analysis.report import vpa_text as _vpa_table
+from hav_sim.cli import _live
 from hav_sim.cli._output import _WARNED, _print_json, _publish_report, _report_folder
+from hav_sim.cli import _progress
 from hav_sim.cli._parser import _band_option
+from hav_sim.cli._progress import add_progress_option
 from hav_sim.cli._signals import Terminated
 from hav_sim.errors import HavSimError
 from hav_sim.io import outputs
@@ -29,8 +33,16 @@ def add_run(sub) -> None:
         "--integrator", metavar="NAME", help="override simulation.integrator (RK4, Euler, implicitfast, implicit)"
     )
     p.add_argument("--timestep", type=float, metavar="S", help="override simulation.timestep_s")
+    p.add_argument(
+        "--plot-rate",
+        type=float,
+        metavar="HZ",
+        help="override log.plot_rate_hz: rate of the anti-aliased plot topics /hav/plot/<group> "
+        "(default about 500 Hz; divides the output rate by 1 to 100)",
+    )
+    _live.add_live_options(p)
     p.add_argument("--force", action="store_true", help="overwrite an existing output file")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_progress_option(p)
     p.add_argument("--json", action="store_true", help="print the run summary as JSON (no progress bar)")
 
 
@@ -61,6 +73,7 @@ def add_analyze(sub) -> None:
         help="FRF estimator: whole-period DFTs at the excitation lines when the log's excitation repeats over "
         "the window (auto, the default, or periodic), or Welch H1 with coherence (welch)",
     )
+    add_progress_option(p)
     p.add_argument("--json", action="store_true", help="print the JSON summary")
 
 
@@ -87,6 +100,7 @@ def add_vpa(sub) -> None:
     p.add_argument("--seed", type=int, metavar="N", help="override simulation.seed")
     p.add_argument("-o", "--output", metavar="PATH", help="keep the run's MCAP log here (default: a temporary file)")
     p.add_argument("--force", action="store_true", help="overwrite an existing output file")
+    add_progress_option(p)
     p.add_argument("--json", action="store_true", help="print JSON")
 
 
@@ -99,8 +113,15 @@ def add_exposure(sub) -> None:
 
 
 ENERGY_RESIDUAL_LIMIT = 0.05
+#: Sizes of the parts of ``analyze --report`` after the analysis (size 1), in rough seconds: figures, text.
+REPORT_PARTS = (8, 1)
+#: Sizes of the parts of ``vpa --compare``, in rough seconds: the run, its analysis.
+COMPARE_PARTS = (3, 1)
+#: The bar of ``run`` (on a terminal): simulated seconds, and how many per wall second.
+RUN_BAR = "{desc}: {n:.2f}/{total:.2f} s |{bar}| {rate_noinv_fmt} simulated per wall second [{elapsed}<{remaining}]"
 
 
+@_live.serving_run
 def cmd_run(args) -> int:
     """``hav-sim run``: simulate a scenario into an MCAP log; an interrupted run keeps what it logged."""
     from hav_sim import scenario  # the simulation stack loads only when needed
@@ -113,28 +134,20 @@ def cmd_run(args) -> int:
         seed=args.seed,
         integrator=args.integrator,
         timestep_s=args.timestep,
+        plot_rate_hz=args.plot_rate,
     )
     out = outputs.check_target(args.output if args.output is not None else pipeline.default_output(scn), args.force)
-    bar = None if args.no_progress or args.json else _progress_bar(scn.simulation.duration_s)
-
-    def progress(t: float) -> None:
-        bar.update(t - bar.n)
-
     try:
-        summary = pipeline.run_scenario(scn, out, force=args.force, progress=progress if bar else None)
+        with _progress.shown(args, bar_format=RUN_BAR, unit="s", leave=True):
+            summary = pipeline.run_scenario(scn, out, force=args.force)
     except KeyboardInterrupt as exc:
         from hav_sim.io import mcap_log
 
-        if bar:
-            bar.close()
         why = str(exc) if isinstance(exc, Terminated) else "interrupted"
         print(
             f"hav-sim: {why}; the log up to there is in {mcap_log.final_path(out)}, marked incomplete", file=sys.stderr
         )
         return 128 + exc.signum if isinstance(exc, Terminated) else 130
-    finally:
-        if bar:
-            bar.close()
     return _print_run_json(scn, summary) if args.json else _print_run(scn, summary)
 
 
@@ -168,21 +181,6 @@ def _print_run_json(scn, summary) -> int:
         )
         return 3
     return 0
-
-
-def _progress_bar(duration_s: float):
-    """The progress bar of ``run``, in simulated seconds, on stderr."""
-    from tqdm import tqdm
-
-    return tqdm(
-        total=duration_s,
-        unit="s",
-        desc="simulated",
-        bar_format="{desc}: {n:.2f}/{total:.2f} s |{bar}| {rate_noinv_fmt} simulated per wall second "
-        "[{elapsed}<{remaining}]",
-        file=sys.stderr,
-        dynamic_ncols=True,
-    )
 
 
 def _print_run(scn, summary) -> int:
@@ -225,23 +223,25 @@ def cmd_analyze(args) -> int:
     from hav_sim import analysis
 
     folder = _report_folder(args.report, args.force) if args.report is not None else None
-    result = analysis.analyze(
-        args.log,
-        args.band,
-        args.resolution,
-        args.location,
-        args.cancel_mass,
-        args.bare,
-        args.exposure_hours,
-        model=not args.no_model,
-        estimator=args.estimator,
-    )
-    if folder is not None:
-        from hav_sim.analysis import plots, report
-
-        _publish_report(folder, lambda tmp: report.write_report(result, tmp, plots.make_figures(result, tmp)))
-        if not args.json:
-            print(f"wrote {folder / 'report.md'}")
+    # the parts' sizes in rough seconds: the figures take most of a report's time
+    steps = progress.parts(1, *REPORT_PARTS) if folder is not None else progress.parts(1)
+    with _progress.shown(args):
+        with steps[0]:
+            result = analysis.analyze(
+                args.log,
+                args.band,
+                args.resolution,
+                args.location,
+                args.cancel_mass,
+                args.bare,
+                args.exposure_hours,
+                model=not args.no_model,
+                estimator=args.estimator,
+            )
+        if folder is not None:
+            _publish_report(folder, lambda tmp: _write_report(result, tmp, *steps[1:]))
+    if folder is not None and not args.json:
+        print(f"wrote {folder / 'report.md'}")
     if args.json:
         _print_json(_summary(result))
         return 0
@@ -264,6 +264,17 @@ def cmd_analyze(args) -> int:
         e = result["exposure"]
         print(f"A(8) = {e['a8_m_s2']:.3g} m/s^2 for {e['hours']:g} h: {e['verdict']}")
     return 0
+
+
+def _write_report(result: dict, folder: Path, figures, text) -> None:
+    """The report of ``analyze --report`` into ``folder``: its figures, then report.md and summary.json."""
+    from hav_sim.analysis import plots, report
+
+    with figures:
+        made = plots.make_figures(result, folder)
+    with text:
+        progress.report(0, 1, "report.md, summary.json")
+        report.write_report(result, folder, made)
 
 
 def _triaxial_text(result: dict) -> str:
@@ -340,10 +351,13 @@ def _vpa_compare(scn, args) -> int:
     from hav_sim import analysis
     from hav_sim.runner import pipeline
 
-    with tempfile.TemporaryDirectory() as tmp:
+    run, analysed = progress.parts(*COMPARE_PARTS)
+    with tempfile.TemporaryDirectory() as tmp, _progress.shown(args):
         out = outputs.check_target(args.output if args.output is not None else Path(tmp) / "vpa.mcap", args.force)
-        pipeline.run_scenario(scn, out, force=args.force)
-        result = analysis.analyze(out, args.band)
+        with run:
+            pipeline.run_scenario(scn, out, force=args.force)
+        with analysed:
+            result = analysis.analyze(out, args.band)
     if "vpa_frequency_mw" not in result:
         raise HavSimError("vpa: the frequency-domain evaluation failed: " + "; ".join(result["warnings"]))
     doc = {

@@ -17,9 +17,15 @@ class Terminated(KeyboardInterrupt):
         self.signum = signum
 
 
+#: Set by the first stop signal of a command (cleared by ``main``): what came, not the handlers' state,
+#: which an inherited SIG_IGN (``nohup``) would mimic.
+STOPPED: list[int] = []
+
+
 def _on_signal(signum, frame) -> None:
     from hav_sim.io import mcap_log
 
+    STOPPED.append(signum)
     for sig in _SIGNALS:  # a second signal must not interrupt the log's closing
         signal.signal(sig, signal.SIG_IGN)
     mcap_log.interrupt(KeyboardInterrupt() if signum == signal.SIGINT else Terminated(signum))

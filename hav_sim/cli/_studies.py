@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 from hav_sim import validate
+from hav_sim.cli import _progress
 from hav_sim.cli._output import _print_json
+from hav_sim.cli._progress import add_progress_option
 
 
 def add_sweep(sub) -> None:
@@ -46,15 +47,18 @@ def add_sweep(sub) -> None:
         action="store_true",
         help="rerun, in the output folder, the cases whose stored results belong to a different sweep",
     )
+    add_progress_option(p)
     p.add_argument(
         "--json", action="store_true", help="print the table's and summary's paths and the summary as JSON (no bar)"
     )
 
 
+#: The bar of ``sweep`` (on a terminal): the cases finished, of all.
+SWEEP_BAR = "{desc}: {percentage:3.0f}%|{bar:24}| {n:.0f}/{total:.0f} [{elapsed}<{remaining}]"
+
+
 def cmd_sweep(args) -> int:
     """``hav-sim sweep``: run every case of a sweep file and tabulate the results."""
-    from tqdm import tqdm
-
     from hav_sim.studies import sweep
 
     out = (
@@ -62,29 +66,17 @@ def cmd_sweep(args) -> int:
         if args.output is not None
         else Path("logs") / Path(args.sweep).stem
     )
-    bars = []  # made at the first progress report, once the sweep is valid: a bad one stays one line
-
-    def progress(done, total):
-        if args.json:
-            return
-        if not bars:
-            bars.append(tqdm(desc="cases", unit="case", file=sys.stderr, total=total))
-        bars[0].update(done if done is not None else 1)
-
-    try:
+    # the bar is drawn at the first report, once the sweep is valid: a bad one stays one line
+    with _progress.shown(args, bar_format=SWEEP_BAR):
         table = sweep.run(
             args.sweep,
             out,
             args.workers,
-            progress,
             executor=args.executor,
             scheduler=args.scheduler,
             scheduler_timeout_s=args.scheduler_timeout,
             force=args.force,
         )
-    finally:
-        for bar in bars:
-            bar.close()
     summary = table.parent / "summary.json"
     if args.json:
         _print_json({"table": str(table), "summary_file": str(summary), "summary": json.loads(summary.read_text())})

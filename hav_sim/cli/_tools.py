@@ -6,8 +6,10 @@ from __future__ import annotations
 import json
 import sys
 
-from hav_sim import __version__
+from hav_sim import __version__, progress
+from hav_sim.cli import _progress
 from hav_sim.cli._output import _print_json
+from hav_sim.cli._progress import add_progress_option
 from hav_sim.cli._parser import _deprecated_option, _model_options, _pairs, _parameter_set
 from hav_sim.errors import HavSimError
 from hav_sim.io import outputs
@@ -43,6 +45,7 @@ def add_fit_tool(sub) -> None:
     p.add_argument("-o", "--output", metavar="PARAMS.toml", help="write the calibrated parameter file")
     p.add_argument("--default", action="store_true", help="mark the written file as the tool's default set")
     p.add_argument("--force", action="store_true", help="overwrite an existing output file")
+    add_progress_option(p)
     p.add_argument("--json", action="store_true", help="print JSON")
 
 
@@ -61,6 +64,7 @@ def add_tool_spectrum(sub) -> None:
     p.add_argument("-o", "--output", metavar="PATH", help="write the spectrum file (a folder with 'all')")
     p.add_argument("--plot", metavar="FILE", help="narrowband and one-third-octave figure (.png, .svg, .pdf)")
     p.add_argument("--force", action="store_true", help="overwrite existing outputs")
+    add_progress_option(p)
     p.add_argument("--json", action="store_true", help="print JSON")
 
 
@@ -75,13 +79,20 @@ def cmd_fit_tool(args) -> int:
     bounds = dict(tool_fit.parse_bound_option(b) for b in args.bound or [])
     spec = tool_fit.load_spec(args.spec, args.free, args.start, args.max_evaluations, bounds)
 
-    def progress(n, trial):
-        values = ", ".join(f"{k} {v}" for k, v in tool_fit.value_texts(spec.start, trial.values).items())
-        print(f"trial {n}: cost {trial.cost:.4g} ({values})", file=sys.stderr, flush=True)
+    # the parts' sizes in runs: the trials' at the calibration conditions, then the predictions
+    predictions = 0 if args.no_predict else len([c for c in spec.predict if c not in spec.calibrate])
+    fitting, predicting = progress.parts(spec.max_evaluations * len(spec.calibrate), predictions)
+    with _progress.shown(args) as bar:
 
-    result = tool_fit.fit_tool(spec, args.workers, progress)
-    if not args.no_predict:
-        tool_fit.predict(result, args.workers)
+        def trial_line(n, trial):
+            values = ", ".join(f"{k} {v}" for k, v in tool_fit.value_texts(spec.start, trial.values).items())
+            _progress.log_line(bar, f"trial {n}: cost {trial.cost:.4g} ({values})")
+
+        with fitting:
+            result = tool_fit.fit_tool(spec, args.workers, trial_line)
+        if not args.no_predict:
+            with predicting:
+                tool_fit.predict(result, args.workers)
     if args.output:
         command = "hav-sim fit-tool " + " ".join(sys.argv[2:] if sys.argv[1:2] == ["fit-tool"] else [])
         tool_fit.write_calibrated(result, args.output, command.strip(), args.default, args.force)
@@ -127,15 +138,25 @@ def cmd_tool_spectrum(args) -> int:
         outputs.check_target(args.plot, args.force, "--plot")
     asm = assembly.handle_driven(args.model, _parameter_set(args))
     weights = _pairs(args.weights, "--weights") if args.weights else None
-    found = [
-        percussion.identify_hammer(t, asm, prior=args.prior, regularization=args.regularization, weights=weights)
-        for t in targets
-    ]
-    for s, o in zip(found, outs):
-        if o is not None:
-            spectrum_id.write(s, o, args.force, _tool_spectrum_command(args), _utc_date(), __version__)
-    if args.plot:
-        spectrum_plots.save(spectrum_plots.spectrum_figure(found), args.plot, args.force)
+    found = []
+    with _progress.shown(args):
+        # one part per target, and the figure as two of them (it takes about as long)
+        steps = progress.parts(*[1] * len(targets), *([2] if args.plot else []))
+        for t, step in zip(targets, steps):
+            with step:
+                progress.report(0, 1, f"spectrum {t.name}")
+                found.append(
+                    percussion.identify_hammer(
+                        t, asm, prior=args.prior, regularization=args.regularization, weights=weights
+                    )
+                )
+        for s, o in zip(found, outs):
+            if o is not None:
+                spectrum_id.write(s, o, args.force, _tool_spectrum_command(args), _utc_date(), __version__)
+        if args.plot:
+            with steps[-1]:
+                progress.report(0, 1, "figure")
+                spectrum_plots.save(spectrum_plots.spectrum_figure(found), args.plot, args.force)
     if args.json:
         doc = [spectrum_id.summary(s) for s in found]
         _print_json(doc[0] if len(doc) == 1 and args.condition != "all" else doc)

@@ -5,6 +5,8 @@ rules, the free-running tool and its compiled kernel.
 __all__ = [
     "coupled",
     "elastomer",
+    "handle_mount",
+    "housing",
     "native",
     "rod",
     "simulate",

@@ -15,12 +15,12 @@ import mujoco
 import numpy as np
 
 from hav_sim import validate
-from hav_sim.engine import tool
+from hav_sim.engine import rod, tool
 from hav_sim.engine._drive import per_drive
 from hav_sim.engine._grid import OutputGrid
 from hav_sim.engine._stepped import DrivenModel, _name
 from hav_sim.errors import HavSimError
-from hav_sim.model import params
+from hav_sim.model import annotations, params
 from hav_sim.model.assembly import Assembly
 
 # Largest |h lambda| on the negative real axis / imaginary axis inside each method's
@@ -194,17 +194,78 @@ def tool_timestep(dm: DrivenModel, output_rate_hz: float) -> tuple[float, str]:
             times[e.tendon] = np.pi * np.sqrt(1.0 / float(row @ inv_mass @ row) / e.params[1])
         elif tool.friction_acts(e):
             slopes[e.tendon] = e.params[0] / e.params[1] * float(row @ inv_mass @ row)
-    stiffest = min(times, key=times.get)
-    limits = {"contact": times[stiffest] / CONTACT_STEPS, "stability": 0.5 * stability_limit(dm)}
+    rods = rod_steps(dm.model)
+    # A face contact between rods (e = 1, no damper) is one more segment spring of the chain the
+    # two rods make while they touch: the rods' own rule covers it, not the lumped contact's.
+    lumped = {t: v for t, v in times.items() if not (rods and _elastic(dm, t, rods))} or times
+    stiffest = min(lumped, key=lumped.get)
+    limits = {"contact": lumped[stiffest] / CONTACT_STEPS, "stability": 0.5 * stability_limit(dm)}
     detail = {
-        "contact": f"{CONTACT_STEPS} steps per {times[stiffest] * 1e6:.4g} us contact of {stiffest}",
+        "contact": f"{CONTACT_STEPS} steps per {lumped[stiffest] * 1e6:.4g} us contact of {stiffest}",
         "stability": f"half the RK4 stability limit {2 * limits['stability']:.3g} s",
     }
+    if rods:
+        fastest = min(rods, key=rods.get)
+        limits["rods"] = rods[fastest]
+        detail["rods"] = f"{ROD_STEP_FRACTION:g} of the RK4 limit of rod {fastest}'s fastest mode (rod.rod_timestep)"
     if slopes:
         steepest = max(slopes, key=slopes.get)
         limits["friction"] = 0.5 * _STABILITY[dm.integrator] / slopes[steepest]
         detail["friction"] = f"half the RK4 stability limit of the friction of {steepest}"
     return _step_within(limits, detail, output_rate_hz)
+
+
+#: Share of a rod's RK4 stability limit that ``"auto"`` takes (:func:`hav_sim.engine.rod.rod_timestep`).
+#: RK4 damps the chain's top modes, which every blow rings, and that energy leaves the ledger: in
+#: the physical hammer (docs/explanation/physical-hammer.md) the residual over two turns at
+#: 2600 blows/min was 1.08 % of the motor work at 0.25 and 0.04 % at 0.125 (about h^4.8); 0.2
+#: keeps it near 0.4 %, inside the ledger's 1 %.
+ROD_STEP_FRACTION = 0.2
+
+
+def rod_steps(model) -> dict[str, float]:
+    """The RK4 step of each rod a tool declares (``hav:rod:NAME`` = length, diameter, segments, E, rho).
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        The stepped model.
+
+    Returns
+    -------
+    dict of str to float
+        Rod name -> :func:`hav_sim.engine.rod.rod_timestep` at :data:`ROD_STEP_FRACTION`, s
+        (empty when the model has no rods).
+
+    Raises
+    ------
+    HavSimError
+        If a ``hav:rod`` numeric does not hold five values in their ranges.
+    """
+    out = {}
+    for name, vals in annotations.model_numerics(model, "rod").items():
+        if len(vals) != 5:
+            raise HavSimError(
+                f"model numeric 'hav:rod:{name}': expected 5 values (length, diameter, segments, E, rho), "
+                f"got {len(vals)}"
+            )
+        length, _, segments, e, rho = vals
+        out[name] = rod.rod_timestep(length, int(round(segments)), e, rho, ROD_STEP_FRACTION)
+    return out
+
+
+def _elastic(dm: DrivenModel, tendon: str, rods) -> bool:
+    """Whether a restitution contact is an elastic face between rods (e = 1, every joint a rod segment's).
+
+    Such a face is one more segment spring of the chain the two rods make while they touch,
+    which the rods' rule covers; an elastic face on a rigid body is a lumped contact.
+    """
+    m = dm.model
+    for e in dm.tool.elements:
+        if e.kind == "restitution" and e.tendon == tendon and e.params[2] == 0.0:
+            joints = [_name(m, mujoco.mjtObj.mjOBJ_JOINT, m.dof_jntid[d]) for d in e.dofs]
+            return all(any(j.startswith(f"{r}_u") and j[len(r) + 2 :].isdigit() for r in rods) for j in joints)
+    return False
 
 
 #: Bytes one step of a block holds while it is stepped and sampled: MuJoCo's state, sensors,

@@ -68,7 +68,7 @@ class _ToolRun:
         tool_cols = np.column_stack(
             [
                 s.length[:, crank.tid],
-                s.v[:, ts.striker_dof],
+                s.v[:, self.tracker.dofs] @ self.tracker.weights,
                 pressure,
                 contact.get(ts.impact, zeros),
                 contact.get(ts.tip, zeros),

@@ -342,6 +342,9 @@ class ToolSetup:
     striker_dof: int
     tip: str
     loss_group: dict[str, str] = field(default_factory=dict)
+    #: Every dof of the striker: one for a rigid striker, a rod's segments for an elastic one
+    #: (``hav:blow`` names them after the impact tendon); empty: ``striker_dof`` alone.
+    striker_dofs: tuple = ()
 
     @property
     def crank_hz(self) -> float:
@@ -403,11 +406,13 @@ def setup(model: mujoco.MjModel, hand_tendons: list[str], blows_per_min: float, 
         raise HavSimError("model.hand_arm: a free-running tool needs a hand-arm model to hold it")
     preload(model, hand_tendons, push_n)
     blow = (annotations.model_text(model, "hav:blow") or "").split()
-    if len(blow) != 2:
-        raise HavSimError("model: the tool needs text hav:blow = 'IMPACT_TENDON STRIKER_JOINT'")
-    sj = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, blow[1])
-    if sj < 0:
-        raise HavSimError(f"model: hav:blow names joint {blow[1]!r}, which does not exist")
+    if len(blow) < 2:
+        raise HavSimError("model: the tool needs text hav:blow = 'IMPACT_TENDON STRIKER_JOINT [MORE_STRIKER_JOINTS]'")
+    joints = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in blow[1:]]
+    for name, sj in zip(blow[1:], joints):
+        if sj < 0:
+            raise HavSimError(f"model: hav:blow names joint {name!r}, which does not exist")
+    sj = joints[0]
     tip = (annotations.model_text(model, "hav:workpiece") or "").split()
     acts, first = accumulators(model)
     els = tool.elements(model)
@@ -421,6 +426,7 @@ def setup(model: mujoco.MjModel, hand_tendons: list[str], blows_per_min: float, 
         impact=blow[0],
         striker_dof=int(model.jnt_dofadr[sj]),
         tip=tip[0] if tip else "",
+        striker_dofs=tuple(int(model.jnt_dofadr[j]) for j in joints),
     )
     ts.program = tool.program(model, els, ts.omega, acts, first)
     tool.write_program(model, ts.program)
@@ -488,6 +494,34 @@ class RunState:
 TURN_COLUMNS = ("turn", "time_s", "work_impulse_ns", "impact_impulse_ns", "hand_impulse_ns", "momentum_ns", "stored_j")
 
 
+def striker_weights(ts: ToolSetup, mass: np.ndarray) -> tuple[np.ndarray, float]:
+    """The striker's velocity as weights on its dofs (its centre of mass), and its mass.
+
+    A rigid striker is one dof (weight 1, its mass the diagonal term); a striker rod's
+    segments each slide on their own joint, so its velocity is the mass-weighted mean of
+    theirs and its mass their sum: what a blow hands on is the whole striker's momentum.
+
+    Parameters
+    ----------
+    ts : ToolSetup
+        The tool.
+    mass : ndarray
+        The stepped model's mass matrix.
+
+    Returns
+    -------
+    weights : ndarray
+        m_i / sum m over the striker's dofs.
+    mass_kg : float
+        The striker's mass, kg.
+    """
+    dofs = list(ts.striker_dofs or (ts.striker_dof,))
+    m = np.array([float(mass[i, i]) for i in dofs])
+    if len(dofs) == 1:
+        return np.ones(1), float(m[0])
+    return m / m.sum(), float(m.sum())
+
+
 class BlowTracker:
     """Blows from the state at the start of every step, one block of steps at a time.
 
@@ -515,7 +549,8 @@ class BlowTracker:
         self.tip = ts.element("restitution", ts.tip) if ts.tip else None
         self.tip_coef = linear.tendon_coefficients(model, ts.tip) if ts.tip else None
         self.striker = ts.striker_dof
-        self.m_striker = float(mass[self.striker, self.striker])
+        self.dofs = list(ts.striker_dofs or (ts.striker_dof,))
+        self.weights, self.m_striker = striker_weights(ts, mass)
         self.vin = ts.act[f"v_in:{ts.impact}"]
         self.blows: list[Blow] = []
         self.current: Blow | None = None
@@ -536,7 +571,7 @@ class BlowTracker:
         depth = self.lo - q @ self.coef
         rate = -(v @ self.coef)
         k0 = len(self.tail)
-        ext = np.vstack([self.tail, np.column_stack([t, depth, v[:, self.striker]])])
+        ext = np.vstack([self.tail, np.column_stack([t, depth, v[:, self.dofs] @ self.weights])])
         closed = ext[:, 1] > 0
         starts = np.flatnonzero(closed[1:] & ~closed[:-1]) + 1
         ends = np.flatnonzero(~closed[1:] & closed[:-1]) + 1 - k0  # block index of the first open step
@@ -544,7 +579,7 @@ class BlowTracker:
         vin = act_after[:, self.vin]
         ok = vin > 0  # the closing speed is known (set at a stage of an earlier step)
         force = self.k * depth * np.maximum(1.0 + self.chi * rate / np.where(ok, vin, 1.0), 0.0)
-        vs = v[:, self.striker]
+        vs = v[:, self.dofs] @ self.weights
         if self.current is not None:  # a blow still in contact at the end of the last block
             self._close_or_carry(t, force, ok, vs, 0, ends[0] if ends.size else len(t))
         for a in starts:

@@ -19,7 +19,8 @@ Compounds reach loss factors of about 1 at most, so a peak above 1 is refused.
 Realisation. The SLS is built here in its series form, which is the same k*(w): a spring
 k_s = k_inf in series with a Kelvin-Voigt unit (spring k_p = k0 k_inf / (k_inf - k0) in
 parallel with a damper c_p = tau k_inf^2 / (k_inf - k0)). The Kelvin-Voigt unit is a light
-internal node on a slide joint (its joint stiffness and damping); the series spring is a
+internal node on a slide joint, held by a fixed tendon on that joint (stiffness k_p, damping c_p:
+a tendon, so that the tool's energy ledger books the unit's stored energy and its dissipation); the series spring is a
 fixed tendon from the mover's coordinates to that node with a dead band, which makes the
 stop one-sided natively: it pushes while the mover presses the node's face and never pulls.
 When the mover leaves, the node creeps back with the retardation time c_p / k_p = tau k_inf / k0,
@@ -421,6 +422,9 @@ class ElastomerStop:
         :func:`node_error_bound` for that mass.
     sls : StandardLinearSolid
         The solid it realises.
+    kv_tendon : str
+        The Kelvin-Voigt unit: a fixed tendon on the node's joint with stiffness k_p and
+        damping c_p (a tendon, so that the tool's energy ledger books its spring and damper).
     """
 
     tendon: str
@@ -429,6 +433,7 @@ class ElastomerStop:
     node_mass_kg: float
     error_bound: float
     sls: StandardLinearSolid
+    kv_tendon: str = ""
 
 
 def add_elastomer_stop(
@@ -447,7 +452,8 @@ def add_elastomer_stop(
     The ring sits on ``base``; its closure is s = sum(coef q) over ``terms`` (the mover's
     travel towards the ring relative to ``base``, positive compressing). A node body
     ``{name}_node`` on ``base`` slides along ``axis`` (joint ``{name}_node``, coordinate u,
-    stiffness k_p, damping c_p, weightless by gravity compensation); the tendon ``name``
+    weightless by gravity compensation), held by the Kelvin-Voigt unit, the fixed tendon
+    ``{name}_kv`` = u with stiffness k_p and damping c_p; the tendon ``name``
     has length u - s and the stiffness k_inf with the dead band ``[-gap_m, 1e9]``: it
     pushes the mover back by k_inf (s - u - gap_m) while s - u > gap_m and is slack
     otherwise. A negative ``gap_m`` is a preloaded ring (closed at qpos = 0).
@@ -499,13 +505,12 @@ def add_elastomer_stop(
     k_s, k_p, c_p = sls.series_form()
     node = parent.add_body(name=f"{name}_node", mass=mass, inertia=[mass * 1e-6] * 3, gravcomp=1.0)
     node.explicitinertial = True
-    node.add_joint(
-        name=f"{name}_node",
-        type=mujoco.mjtJoint.mjJNT_SLIDE,
-        axis=list(axis),
-        stiffness=[k_p, 0.0, 0.0],
-        damping=[c_p, 0.0, 0.0],
-    )
+    node.add_joint(name=f"{name}_node", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=list(axis))
+    # The Kelvin-Voigt unit as a fixed tendon on the node's coordinate, not as the joint's own
+    # stiffness and damping: the same forces, but a tendon's spring and damper are what the
+    # tool's energy ledger books (stored energy and a loss accumulator), a joint's are not.
+    kv = spec.add_tendon(name=f"{name}_kv", stiffness=[k_p, 0.0, 0.0], damping=[c_p, 0.0, 0.0], springlength=[0, 0])
+    kv.wrap_joint(f"{name}_node", 1.0)
     tendon = spec.add_tendon(
         name=name,
         stiffness=[k_s, 0.0, 0.0],
@@ -514,4 +519,4 @@ def add_elastomer_stop(
     tendon.wrap_joint(f"{name}_node", 1.0)
     for joint, coef in terms.items():
         tendon.wrap_joint(joint, -float(coef))
-    return ElastomerStop(name, f"{name}_node", f"{name}_node", mass, node_error_bound(sls, mass), sls)
+    return ElastomerStop(name, f"{name}_node", f"{name}_node", mass, node_error_bound(sls, mass), sls, f"{name}_kv")

@@ -31,7 +31,7 @@ import mujoco
 import numpy as np
 from scipy.optimize import least_squares
 
-from hav_sim import validate
+from hav_sim import progress, validate
 from hav_sim.io import outputs
 from hav_sim.model import annotations, assembly, linear, modal, params, registry
 from hav_sim.errors import HavSimError, HavSimWarning
@@ -462,8 +462,26 @@ class _Residual:
         return np.concatenate(parts + [_penalty(v, self.limits, self.eta)])
 
 
+def _counted(residual, start: int, starts: int, max_nfev: int):
+    """The residual, reporting each evaluation as a fraction of a start's budget (:mod:`hav_sim.progress`)."""
+    if not progress.active():
+        return residual
+    calls = [0]
+
+    def counted(x: np.ndarray) -> np.ndarray:
+        calls[0] += 1
+        progress.report(start + min(calls[0] / max_nfev, 1.0), starts, f"fit, start {start + 1} of {starts}")
+        return residual(x)
+
+    return counted
+
+
 def _best_start(residual, x_start, lo, hi, starts: int, seed: int, max_nfev: int):
-    """``least_squares`` from the start and ``starts - 1`` seeded perturbations of it; the best result."""
+    """``least_squares`` from the start and ``starts - 1`` seeded perturbations of it; the best result.
+
+    Progress: ``starts`` in all; a start ends at its whole number, however few of its
+    ``max_nfev`` evaluations it took.
+    """
     rng = np.random.default_rng(seed)
     x_start = np.clip(x_start, lo + 1e-9, hi - 1e-9)
     best = None
@@ -476,7 +494,7 @@ def _best_start(residual, x_start, lo, hi, starts: int, seed: int, max_nfev: int
         # tolerances at 1e-8 of the cost and step: well below the noise of any measured
         # target, and reached in a fraction of the evaluations 1e-12 would take
         res = least_squares(
-            residual,
+            _counted(residual, i, starts, max_nfev),
             x0,
             jac=residual.jac,
             bounds=(lo, hi),
@@ -490,6 +508,7 @@ def _best_start(residual, x_start, lo, hi, starts: int, seed: int, max_nfev: int
         )
         if best is None or res.cost < best.cost:
             best = res
+        progress.report(i + 1, starts, f"fit, start {i + 1} of {starts}")
     return best
 
 

@@ -5,6 +5,8 @@ sensitivity, and the bare handle on the fixture.
 __all__ = [
     "biodynamics",
     "fixture",
+    "glove",
+    "population",
     "sensitivity",
     "vpa",
 ]

@@ -9,7 +9,8 @@ parameter set, re-assembling the model and solving its frequency response again.
 parameter whose |S| stays below ``threshold`` over the band for every response is
 "insensitive" (Table 4.2). :func:`variation_effects` gives the +-5/10/15/20 % response
 changes, and :func:`eigen_sensitivity` the relative change of the damped
-frequencies (Table 4.3).
+frequencies (Table 4.3). :func:`study` gives all three, as ``hav-sim sensitivity`` prints
+them; each reports its model evaluations to :mod:`hav_sim.progress`.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import copy
 
 import numpy as np
 
+from hav_sim import progress
 from hav_sim.frequency import biodynamics
 from hav_sim.model import assembly, linear, modal, params
 
@@ -95,9 +97,10 @@ def log_sensitivity(
     """
     nominal = responses(model, ps, freqs_hz)
     out = {}
-    for symbol in ps.values:
+    for i, symbol in enumerate(ps.values, 2):
         changed = responses(model, _perturbed(ps, symbol, 1.0 + step), freqs_hz)
         out[symbol] = {k: np.real((changed[k] - v) / v) / step for k, v in nominal.items()}
+        progress.report(i, len(ps.values) + 1, f"sensitivity to {symbol}")
     return out
 
 
@@ -168,9 +171,11 @@ def summary(
     }
 
 
-def variation_effects(
-    model: str, ps: params.ParameterSet, freqs_hz: np.ndarray, changes=(-0.2, -0.15, -0.1, -0.05, 0.05, 0.1, 0.15, 0.2)
-) -> dict:
+#: The relative parameter changes of :func:`variation_effects`: +-5/10/15/20 %.
+VARIATIONS = (-0.2, -0.15, -0.1, -0.05, 0.05, 0.1, 0.15, 0.2)
+
+
+def variation_effects(model: str, ps: params.ParameterSet, freqs_hz: np.ndarray, changes=VARIATIONS) -> dict:
     """Largest relative change of each response magnitude for +-5/10/15/20 % per parameter.
 
     Parameters
@@ -197,13 +202,14 @@ def variation_effects(
     """
     nominal = responses(model, ps, freqs_hz)
     out = {}
-    for symbol in ps.values:
+    for i, symbol in enumerate(ps.values, 1):
         out[symbol] = {}
         for c in changes:
             changed = responses(model, _perturbed(ps, symbol, 1.0 + c), freqs_hz)
             out[symbol][f"{100 * c:+.0f}%"] = {
                 k: float(np.max(np.abs(np.abs(changed[k]) / np.abs(v) - 1.0))) for k, v in nominal.items()
             }
+        progress.report(1 + i * len(changes), 1 + len(ps.values) * len(changes), f"variations of {symbol}")
     return out
 
 
@@ -237,7 +243,51 @@ def eigen_sensitivity(model: str, ps: params.ParameterSet, step: float = 0.2) ->
 
     nominal = damped(ps)
     out = {}
-    for symbol in ps.values:
+    for i, symbol in enumerate(ps.values, 2):
         changed = damped(_perturbed(ps, symbol, 1.0 + step))
         out[symbol] = [None if a is None or b is None else (b - a) / a for a, b in zip(nominal, changed)]
+        progress.report(i, len(ps.values) + 1, f"modes with {symbol} changed")
     return out
+
+
+def study(
+    model: str, ps: params.ParameterSet, freqs_hz: np.ndarray, step: float = 0.2, threshold: float = 0.11
+) -> dict:
+    """The document of ``hav-sim sensitivity``: :func:`summary` of :func:`log_sensitivity`, with
+    ``eigen_sensitivity`` and ``variation_effects``.
+
+    Its progress (:mod:`hav_sim.progress`) is one count of the model evaluations of all three.
+
+    Parameters
+    ----------
+    model : str
+        The registered model's name (``bent_arm``), or an MJCF file.
+    ps : params.ParameterSet
+        Its parameter set.
+    freqs_hz : ndarray, shape (nf,)
+        Frequencies, Hz, positive.
+    step : float, optional
+        The relative change of each parameter (0.2: +20 %).
+    threshold : float, optional
+        The |S| above which a parameter matters (:func:`summary`).
+
+    Returns
+    -------
+    dict
+        :func:`summary`'s keys, ``eigen_sensitivity`` (:func:`eigen_sensitivity`) and
+        ``variation_effects`` (:func:`variation_effects`, the default changes).
+
+    Raises
+    ------
+    HavSimError
+        As :func:`responses`.
+    """
+    n = len(ps.values)
+    first, second, third = progress.parts(1 + n, 1 + n, 1 + len(VARIATIONS) * n)  # model evaluations
+    with first:
+        doc = summary(log_sensitivity(model, ps, freqs_hz, step), freqs_hz, threshold)
+    with second:
+        doc["eigen_sensitivity"] = eigen_sensitivity(model, ps, step)
+    with third:
+        doc["variation_effects"] = variation_effects(model, ps, freqs_hz)
+    return doc

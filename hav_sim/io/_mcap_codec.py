@@ -157,7 +157,7 @@ def _read_varint(data: bytes, pos: int) -> tuple[int, int]:
 
 
 def decode_block(
-    data: bytes, fields: dict[int, tuple[str, np.dtype]], topic: str
+    data: bytes, fields: dict[int, tuple[str, np.dtype]], topic: str, shuffled: frozenset[int] = frozenset()
 ) -> tuple[float, float, list[np.ndarray]]:
     """Decode one block message: its ``t0_s``, ``dt_s`` and a numpy view per channel field.
 
@@ -169,13 +169,16 @@ def decode_block(
         Its channel fields, from :func:`block_fields`.
     topic : str
         Its topic, for the error.
+    shuffled : frozenset of int
+        The fields that are byte-shuffled ``bytes`` (layout 2, :func:`encode_shuffled_block`).
 
     Returns
     -------
     t0_s, dt_s : float
         Time of the first sample and sample interval, s (0.0 when absent).
     arrays : list of ndarray
-        The samples of each field, in the order of ``fields``, read-only views of ``data``.
+        The samples of each field, in the order of ``fields`` (packed fields as read-only
+        views of ``data``).
 
     Raises
     ------
@@ -187,6 +190,9 @@ def decode_block(
     arrays = []
     for number, (_, dtype) in fields.items():
         spans = [data[start:end] for w, start, end in wire.get(number, ()) if w == WIRE_LEN]
+        if number in shuffled:  # a bytes field: its last occurrence counts
+            arrays.append(unshuffle(spans[-1] if spans else b"", dtype))
+            continue
         # A packed field may legally come in several pieces; ours come in one.
         arrays.append(np.frombuffer(b"".join(spans) if len(spans) != 1 else spans[0], dtype=dtype))
     if len({a.size for a in arrays}) > 1:
@@ -222,8 +228,10 @@ def block_descriptor(name: str, channels: Iterable[Channel], field_type: int) ->
     return msg
 
 
-def block_fields(schema_name: str, schema_data: bytes, topic: str) -> dict[int, tuple[str, np.dtype]]:
-    """Channel fields of the block message a schema names.
+def block_fields(
+    schema_name: str, schema_data: bytes, topic: str, dtypes: dict[str, str] | None = None
+) -> dict[int, tuple[str, np.dtype]]:
+    """Channel fields of the block message a schema names (layout 1 or 2).
 
     Parameters
     ----------
@@ -233,27 +241,44 @@ def block_fields(schema_name: str, schema_data: bytes, topic: str) -> dict[int, 
         The schema, a binary FileDescriptorSet.
     topic : str
         The topic, for the error.
+    dtypes : dict of str to str, optional
+        Layout 2: the stored dtype of each ``bytes`` channel field (channel metadata ``dtypes``).
 
     Returns
     -------
     dict of int to (str, dtype)
-        Field number -> (channel name, wire dtype) of each packed float field.
+        Field number -> (channel name, dtype) of each packed float field (layout 1) or
+        byte-shuffled ``bytes`` field named in ``dtypes`` (layout 2).
 
     Raises
     ------
     ValueError
-        If the schema holds no message of its name.
+        If the schema holds no message of its name, or ``dtypes`` names a dtype that is
+        not ``<f4`` or ``<f8``.
     """
+    shuffled = {}
+    for name, text in (dtypes or {}).items():
+        if text not in ("<f4", "<f8"):
+            raise ValueError(f"{topic}: channel {name} has dtype {text!r} (allowed: <f4, <f8)")
+        shuffled[name] = np.dtype(text)
     fds = descriptor_pb2.FileDescriptorSet.FromString(schema_data)
     package, _, name = schema_name.rpartition(".")
     for fd in fds.file:
         for msg in fd.message_type:
             if fd.package == package and msg.name == name:
-                return {
+                packed = {
                     f.number: (f.name, WIRE_DTYPES[f.type])
                     for f in msg.field
                     if f.label == FieldType.LABEL_REPEATED and f.type in WIRE_DTYPES
                 }
+                packed.update(
+                    {
+                        f.number: (f.name, shuffled[f.name])
+                        for f in msg.field
+                        if f.type == FieldType.TYPE_BYTES and f.name in shuffled
+                    }
+                )
+                return dict(sorted(packed.items()))
     raise ValueError(f"schema {schema_name} of {topic} has no message {name}")
 
 
@@ -325,4 +350,159 @@ def preview_dtype(n_fields: int) -> np.dtype:
     for number in range(1, n_fields + 1):
         fields.append((f"k{number}", f"S{len(tag(number, WIRE_FIXED64))}"))
         fields.append((f"v{number}", "<f8"))
+    return np.dtype(fields)
+
+
+# ---------------------------------------------------------------- layout 2: byte-shuffled blocks
+
+
+def round_mantissa(values: np.ndarray, bits: int) -> np.ndarray:
+    """float64 values rounded to ``bits`` explicit mantissa bits (nearest, ties away from zero).
+
+    The dropped low bits are zero, which the byte shuffle turns into runs of zero bytes
+    that zstd stores in almost nothing; the relative error is at most ``2**-(bits + 1)``.
+    Non-finite values are kept as they are.
+
+    Parameters
+    ----------
+    values : ndarray
+        float64 samples.
+    bits : int
+        Mantissa bits to keep, 1 to 52 (52: unchanged).
+
+    Returns
+    -------
+    ndarray
+        The rounded samples, float64.
+
+    Examples
+    --------
+    >>> round_mantissa(np.array([1.0 + 2.0**-40, 3.0]), 36).tolist()
+    [1.0, 3.0]
+    """
+    values = np.ascontiguousarray(values, dtype="<f8")
+    if bits >= 52:
+        return values
+    drop = 52 - bits
+    raw = values.view("<u8")
+    rounded = ((raw + np.uint64(1 << (drop - 1))) & ~np.uint64((1 << drop) - 1)).view("<f8")
+    return np.where(np.isfinite(values), rounded, values)
+
+
+def encode_shuffled_block(t0_s: float, dt_s: float, columns: list[np.ndarray]) -> bytes:
+    """Serialize one block message of layout 2: each channel a ``bytes`` field, byte-shuffled.
+
+    A channel's n samples of k bytes go out as k runs of n bytes (all first bytes, then
+    all second bytes, ...): the sign, exponent and leading mantissa bytes of neighbouring
+    samples are alike, so the chunk compressor finds them, where interleaved they are not.
+
+    Parameters
+    ----------
+    t0_s, dt_s : float
+        Time of the first sample and sample interval, s.
+    columns : list of ndarray
+        One 1-D array per channel (``<f4`` or ``<f8``), all of one length.
+
+    Returns
+    -------
+    bytes
+        ``double t0_s = 1; double dt_s = 2;`` and ``bytes <channel> = 3, 4, ...``.
+
+    Examples
+    --------
+    >>> encode_shuffled_block(0.0, 0.5, [np.array([1.0, 2.0], dtype="<f4")]).hex()
+    '11000000000000e03f1a080000000080003f40'
+    """
+    parts = [_double_field(1, t0_s), _double_field(2, dt_s)]
+    for k, column in enumerate(columns):
+        if column.size:
+            shuffled = np.ascontiguousarray(column).view(np.uint8).reshape(column.size, column.itemsize).T.tobytes()
+            parts += [_packed_header(3 + k, len(shuffled)), shuffled]
+    return b"".join(parts)
+
+
+def unshuffle(data: bytes, dtype: np.dtype) -> np.ndarray:
+    """The samples of one byte-shuffled field (see :func:`encode_shuffled_block`).
+
+    Parameters
+    ----------
+    data : bytes
+        The field's payload.
+    dtype : numpy.dtype
+        The stored dtype.
+
+    Returns
+    -------
+    ndarray
+        The samples.
+
+    Raises
+    ------
+    ValueError
+        If the payload is not a whole number of samples.
+    """
+    if len(data) % dtype.itemsize:
+        raise ValueError(f"a shuffled field of {len(data)} bytes is not a whole number of {dtype} samples")
+    planes = np.frombuffer(data, dtype=np.uint8).reshape(dtype.itemsize, -1)
+    return np.ascontiguousarray(planes.T).view(dtype).ravel()
+
+
+def shuffled_descriptor(name: str, channels: Iterable[Channel]) -> descriptor_pb2.DescriptorProto:
+    """The ``DescriptorProto`` of a layout-2 block message: a ``bytes`` field per channel.
+
+    Parameters
+    ----------
+    name : str
+        The message name.
+    channels : iterable of Channel
+        Its channels, fields 3, 4, ...
+
+    Returns
+    -------
+    DescriptorProto
+        ``double t0_s = 1; double dt_s = 2;`` and ``bytes <channel>`` from 3.
+    """
+    msg = block_descriptor(name, (), FieldType.TYPE_DOUBLE)
+    for number, channel in enumerate(channels, start=3):
+        msg.field.add(name=channel.name, number=number, type=FieldType.TYPE_BYTES, label=FieldType.LABEL_OPTIONAL)
+    return msg
+
+
+def sample_descriptor(name: str, names: Iterable[str]) -> descriptor_pb2.DescriptorProto:
+    """The ``DescriptorProto`` of a plot sample: one proto2 ``optional float`` per channel.
+
+    Parameters
+    ----------
+    name : str
+        The message name, e.g. ``AccelerationSample``.
+    names : iterable of str
+        The channels, fields 1, 2, ...
+
+    Returns
+    -------
+    DescriptorProto
+        The message.
+    """
+    msg = descriptor_pb2.DescriptorProto(name=name)
+    for number, channel in enumerate(names, start=1):
+        msg.field.add(name=channel, number=number, type=FieldType.TYPE_FLOAT, label=FieldType.LABEL_OPTIONAL)
+    return msg
+
+
+def sample_dtype(n_fields: int) -> np.dtype:
+    """Structured dtype of one plot sample message: (key, ``<f4``) per field, packed.
+
+    Parameters
+    ----------
+    n_fields : int
+        Number of channels.
+
+    Returns
+    -------
+    numpy.dtype
+        Fields ``k1, v1, k2, v2, ...``.
+    """
+    fields = []
+    for number in range(1, n_fields + 1):
+        fields += [(f"k{number}", f"S{len(tag(number, WIRE_FIXED32))}"), (f"v{number}", "<f4")]
     return np.dtype(fields)

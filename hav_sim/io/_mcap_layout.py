@@ -29,13 +29,22 @@ RUN_METADATA = "hav_sim.run"
 STATUS_METADATA = "hav_sim.status"
 BLOCK_LAYOUT = "block"
 PACKAGE = "hav_sim"
+# The plottable topics, /hav/plot/<group> (one message per decimated sample).
+PLOT_PREFIX = "/hav/plot"
+SAMPLE_LAYOUT = "sample"
+# How block topics store their samples: "block" (layout 1: packed floats, what every log
+# before layout 2 holds) or "shuffled" (layout 2: a byte-shuffled bytes field per channel,
+# each with its dtype in the channel metadata "dtypes"). Channel metadata
+# "layout_version" says which ("1" when absent).
+BLOCK_ENCODINGS = ("block", "shuffled")
 
 # About 1 MB per chunk (the mcap default): big enough for zstd to work well, small
 # enough that a killed run loses at most about a second of a 20-channel 10 kHz log.
 CHUNK_SIZE = 1024 * 1024
 
-# Chunk compression. lz4 decompresses about 3x faster than zstd; simulated float data
-# barely compresses with either (zstd saves ~20 %), so lz4 is the default for speed.
+# Chunk compression. Interleaved float data barely compresses with either (zstd saves
+# ~20 %); byte-shuffled blocks (layout 2) and the per-sample topics compress well with
+# zstd (see docs/explanation/mcap-schema.md). LogWriter's default stays lz4 for speed.
 COMPRESSIONS = {"lz4": CompressionType.LZ4, "zstd": CompressionType.ZSTD, "none": CompressionType.NONE}
 
 FieldType = descriptor_pb2.FieldDescriptorProto
@@ -87,6 +96,27 @@ def message_name(topic: str) -> str:
     """
     tail = topic.rsplit("/", 1)[-1]
     return "".join(part.capitalize() for part in tail.split("_")) + "Block"
+
+
+def plot_topic(topic: str) -> str:
+    """The plottable topic of a block topic: ``/hav/plot/<its last part>``.
+
+    Parameters
+    ----------
+    topic : str
+        A block topic.
+
+    Returns
+    -------
+    str
+        Its plot topic.
+
+    Examples
+    --------
+    >>> plot_topic("/hav/acceleration")
+    '/hav/plot/acceleration'
+    """
+    return f"{PLOT_PREFIX}/{topic.rsplit('/', 1)[-1]}"
 
 
 def ns(t_s: float) -> int:
@@ -166,8 +196,10 @@ def check_topic(topic: Any, seen: set[str]) -> None:
     """
     if not isinstance(topic, str) or not _TOPIC.match(topic):
         raise HavSimError(f"groups: topic {topic!r} must look like '/hav/acceleration' (lower-case snake_case parts)")
-    if topic in RESERVED_TOPICS:
-        raise HavSimError(f"groups: topic {topic} is reserved (reserved: {', '.join(RESERVED_TOPICS)})")
+    if topic in RESERVED_TOPICS or topic.startswith(PLOT_PREFIX + "/") or topic == PLOT_PREFIX:
+        raise HavSimError(
+            f"groups: topic {topic} is reserved (reserved: {', '.join(RESERVED_TOPICS)}, {PLOT_PREFIX}/...)"
+        )
     if topic in seen:
         raise HavSimError(f"groups: duplicate topic {topic}")
     seen.add(topic)

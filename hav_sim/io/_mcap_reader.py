@@ -85,14 +85,19 @@ class _BlockTopic:
         self.sample_rate_hz = _lenient_float(self.rate_text)
         units = json.loads(channel.metadata.get("units", "{}"))
         self.units: dict[str, str] = units if isinstance(units, dict) else {}
-        self.fields = block_fields(schema.name, schema.data, self.topic)  # number -> (name, dtype)
+        # Layout 2 (channel metadata layout_version = "2") stores each channel byte-shuffled
+        # in a bytes field, its dtype in "dtypes"; layout 1 (older logs) packs the floats.
+        dtypes = json.loads(channel.metadata.get("dtypes", "{}"))
+        dtypes = dtypes if isinstance(dtypes, dict) else {}
+        self.fields = block_fields(schema.name, schema.data, self.topic, dtypes)  # number -> (name, dtype)
+        self.shuffled = frozenset(k for k, (name, _) in self.fields.items() if name in dtypes)
         self.t0: list[float] = []
         self.dt: list[float] = []  # each block's own sample interval (field 2)
         self.parts: list[list[np.ndarray]] = []
 
     def add(self, data: bytes) -> None:
         """Decode one block message: packed fields straight into numpy views."""
-        t0, dt, arrays = decode_block(data, self.fields, self.topic)
+        t0, dt, arrays = decode_block(data, self.fields, self.topic, self.shuffled)
         self.t0.append(t0)
         self.dt.append(dt)
         self.parts.append(arrays)

@@ -9,10 +9,11 @@ an incomplete log never replaces a file (:func:`partial_path`).
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import functools
+import heapq
 import json
 import os
-from collections.abc import Iterable
 from pathlib import Path
 from typing import Any, BinaryIO
 
@@ -34,11 +35,15 @@ from hav_sim.io._foxglove import (
 from hav_sim.io._mcap_codec import (
     block_descriptor,
     encode_block,
+    encode_shuffled_block,
     file_descriptor_set,
     preview_descriptor,
     preview_dtype,
+    round_mantissa,
+    shuffled_descriptor,
 )
 from hav_sim.io._mcap_layout import (
+    BLOCK_ENCODINGS,
     BLOCK_LAYOUT,
     CHUNK_SIZE,
     COMPRESSIONS,
@@ -60,6 +65,10 @@ from hav_sim.io._mcap_layout import (
     message_name,
     ns,
 )
+from hav_sim.io._mcap_names import FINAL_PATHS, MAX_INCOMPLETE_NAMES, final_path, incomplete_names, partial_path
+from hav_sim.io._plot import PlotStreams
+
+__all__ = ["MAX_INCOMPLETE_NAMES", "MIRROR", "LogWriter", "final_path", "interrupt", "partial_path"]
 
 
 def _one_line(exc: BaseException) -> str:
@@ -126,6 +135,10 @@ def _whole_records(method):
 
 # ---------------------------------------------------------------- the writer
 
+#: The sink that every LogWriter opened in this context (without ``mirror=``) also sends its
+#: channels and messages to, e.g. ``hav_sim.io.live``'s server during ``hav-sim run --live``.
+MIRROR: contextvars.ContextVar = contextvars.ContextVar("hav_sim_log_mirror", default=None)
+
 
 class LogWriter:
     """Write a run's sensor log to an MCAP file.
@@ -154,6 +167,24 @@ class LogWriter:
         Overwrite an existing file.
     compression : {"lz4", "zstd", "none"}
         Chunk compression.
+    plot_rate_hz : float, optional
+        Also write every group, anti-alias filtered and decimated to this rate, as one
+        message per sample on ``/hav/plot/<group>`` (:mod:`hav_sim.io._plot`); it must
+        divide ``sample_rate_hz`` by a whole number from 1 to 100. None: no plot topics.
+    layout : {"block", "shuffled"}
+        How block topics store samples: packed floats (layout 1), or a byte-shuffled
+        ``bytes`` field per channel (layout 2, about 20 % smaller float64 under zstd, and
+        it allows ``channel_precision`` and ``mantissa_bits``).
+    channel_precision : dict of str to str, optional
+        Layout 2: per channel, a precision other than ``precision``.
+    mantissa_bits : int, optional
+        Layout 2: float64 channels keep this many explicit mantissa bits, 1 to 52
+        (relative error <= 2**-(bits + 1)); None or 52: exact.
+    mirror : object, optional
+        Also given every channel and message as it is written: ``mirror.channel(channel_id,
+        topic, message_encoding, schema_name, schema_encoding, schema_data, metadata)`` and
+        ``mirror.message(channel_id, log_time_ns, data)``, the same bytes as the file's
+        (a live view, :mod:`hav_sim.io.live`). Default: :data:`MIRROR`'s value, usually None.
 
     Raises
     ------
@@ -188,6 +219,11 @@ class LogWriter:
         frames=(),
         force: bool = False,
         compression: str = "lz4",
+        plot_rate_hz: float | None = None,
+        layout: str = "block",
+        channel_precision: dict[str, str] | None = None,
+        mantissa_bits: int | None = None,
+        mirror=None,
     ):
         self.path = Path(path)
         self._requested = self.path
@@ -207,10 +243,19 @@ class LogWriter:
             raise HavSimError(f"preview_decimation: must be an integer >= 1, got {preview_decimation!r}")
         self.preview_decimation = preview_decimation
         self.frames = check_frames(frames)
+        self._dtypes = self._check_layout(layout, channel_precision, mantissa_bits)
+        self._plot = (
+            None
+            if plot_rate_hz is None
+            else PlotStreams(self.groups, self.sample_rate_hz, check_positive("plot_rate_hz", plot_rate_hz))
+        )
+        self._pending: list[tuple[int, int, str, bytes]] = []  # heap: (log time, order, topic, message)
+        self._order = 0
         self._samples = 0
         self._end_time_s: float | None = None
         self._scene_written = False
         self._closed = True  # until the file is open, close() has nothing to do
+        self._mirror = mirror if mirror is not None else MIRROR.get()
         self._file = self._open(force)
         self._begin(run, files)
 
@@ -227,6 +272,32 @@ class LogWriter:
                 raise HavSimError(f"preview: duplicate channel {item[1]}")
             out.append((*columns[item], item[1]))
         return out
+
+    def _check_layout(self, layout: Any, channel_precision: Any, mantissa_bits: Any) -> list[list[str]]:
+        """The stored dtype of each group's channels; layout, per-channel precision and rounding checked."""
+        if layout not in BLOCK_ENCODINGS:
+            raise HavSimError(f"layout: must be one of {', '.join(BLOCK_ENCODINGS)}, got {layout!r}")
+        self.layout = layout
+        overrides = dict(channel_precision or {})
+        names = {c.name for g in self.groups for c in g.channels}
+        bad = [k for k, v in overrides.items() if k not in names or v not in PRECISIONS]
+        if bad or (overrides and layout != "shuffled"):
+            raise HavSimError(
+                f"channel_precision: needs layout 'shuffled' and maps channels of the groups to "
+                f"{' or '.join(PRECISIONS)}; got {sorted(bad) or sorted(overrides)}"
+            )
+        bits = 52 if mantissa_bits is None else mantissa_bits
+        if (
+            isinstance(bits, bool)
+            or not isinstance(bits, int)
+            or not 1 <= bits <= 52
+            or (bits < 52 and layout != "shuffled")
+        ):
+            raise HavSimError(
+                f"mantissa_bits: must be an integer from 1 to 52 with layout 'shuffled', got {mantissa_bits!r}"
+            )
+        self.mantissa_bits = bits
+        return [[PRECISIONS[overrides.get(c.name, self.precision)][0] for c in g.channels] for g in self.groups]
 
     def _open(self, force: bool) -> BinaryIO:
         """Lock the output and open the file to write.
@@ -289,8 +360,8 @@ class LogWriter:
             elif complete:
                 outputs.commit(self._tmp, self.path, self._force)
             else:
-                self.path = outputs.claim(self._tmp, _incomplete_names(self.path))
-            _FINAL[self._requested] = self.path
+                self.path = outputs.claim(self._tmp, incomplete_names(self.path))
+            FINAL_PATHS[self._requested] = self.path
         finally:
             self._lock.release()
 
@@ -311,20 +382,24 @@ class LogWriter:
         """Register schemas and channels: block topics, preview and /tf."""
         field_type = PRECISIONS[self.precision][1]
         ids = {}
-        for group in self.groups:
-            msg = block_descriptor(message_name(group.topic), group.channels, field_type)
-            ids[group.topic] = self._protobuf_channel(
-                group.topic,
-                msg,
-                "proto3",
-                {
-                    "units": json.dumps({c.name: c.unit for c in group.channels}),
-                    "descriptions": json.dumps({c.name: c.description for c in group.channels}),
-                    "sample_rate_hz": repr(self.sample_rate_hz),
-                    "layout": BLOCK_LAYOUT,
-                    "precision": self.precision,
-                },
-            )
+        for group, dtypes in zip(self.groups, self._dtypes):
+            meta = {
+                "units": json.dumps({c.name: c.unit for c in group.channels}),
+                "descriptions": json.dumps({c.name: c.description for c in group.channels}),
+                "sample_rate_hz": repr(self.sample_rate_hz),
+                "layout": BLOCK_LAYOUT,
+                "precision": self.precision,
+            }
+            if self.layout == "shuffled":
+                msg = shuffled_descriptor(message_name(group.topic), group.channels)
+                meta["layout_version"] = "2"
+                meta["dtypes"] = json.dumps({c.name: d for c, d in zip(group.channels, dtypes)})
+                meta["mantissa_bits"] = str(self.mantissa_bits)
+            else:
+                msg = block_descriptor(message_name(group.topic), group.channels, field_type)
+            ids[group.topic] = self._protobuf_channel(group.topic, msg, "proto3", meta)
+        for topic, msg, meta in self._plot.channels() if self._plot else ():
+            ids[topic] = self._protobuf_channel(topic, msg, "proto2", meta)
         if self._preview:
             ids[PREVIEW_TOPIC] = self._register_preview()
         if self.frames:
@@ -351,27 +426,50 @@ class LogWriter:
         self, topic: str, msg: descriptor_pb2.DescriptorProto, syntax: str, metadata: dict[str, str]
     ) -> int:
         """Register a protobuf schema (binary FileDescriptorSet) and its channel."""
-        schema_id = self._writer.register_schema(
-            name=f"{PACKAGE}.{msg.name}", encoding="protobuf", data=file_descriptor_set(msg, syntax)
-        )
-        return self._writer.register_channel(
-            topic=topic, message_encoding="protobuf", schema_id=schema_id, metadata=metadata
-        )
+        schema = (f"{PACKAGE}.{msg.name}", "protobuf", file_descriptor_set(msg, syntax))
+        return self._register(topic, "protobuf", schema, metadata)
 
     def _json_channel(self, topic: str, schema: dict) -> int:
         """Register a Foxglove JSON schema and its channel."""
-        schema_id = self._writer.register_schema(name=schema["title"], encoding="jsonschema", data=json_bytes(schema))
-        return self._writer.register_channel(topic=topic, message_encoding="json", schema_id=schema_id)
+        return self._register(topic, "json", (schema["title"], "jsonschema", json_bytes(schema)), {})
+
+    def _register(self, topic: str, message_encoding: str, schema: tuple, metadata: dict[str, str]) -> int:
+        """Register a schema ``(name, encoding, data)`` and its channel; each channel passes here, and to the mirror."""
+        schema_id = self._writer.register_schema(name=schema[0], encoding=schema[1], data=schema[2])
+        channel_id = self._writer.register_channel(
+            topic=topic, message_encoding=message_encoding, schema_id=schema_id, metadata=metadata
+        )
+        if self._mirror is not None:
+            self._mirror.channel(channel_id, topic, message_encoding, *schema, metadata)
+        return channel_id
 
     # -- writing
 
     def _add(self, topic: str, t_ns: int, data: bytes) -> None:
-        """Add one message with log and publish time ``t_ns``."""
+        """Add one message with log and publish time ``t_ns``: every message passes here, and to the mirror."""
         channel_id = self._channel_ids[topic]
         self._sequence[channel_id] += 1
         self._writer.add_message(
             channel_id=channel_id, log_time=t_ns, data=data, publish_time=t_ns, sequence=self._sequence[channel_id]
         )
+        if self._mirror is not None:
+            self._mirror.message(channel_id, t_ns, data)
+
+    def _queue(self, topic: str, t_ns: int, data: bytes) -> None:
+        """Hold a message until every earlier one is known (see :meth:`_flush`)."""
+        self._order += 1
+        heapq.heappush(self._pending, (t_ns, self._order, topic, data))
+
+    def _flush(self, before_ns: int | None = None) -> None:
+        """Write the held messages earlier than ``before_ns`` (None: all), in log-time order.
+
+        A block's messages (stamped at its start) and its per-sample messages (plot, poses,
+        events) arrive in separate calls; held until the next block, they go to the file in
+        time order, so a reader or doctor sees log times that never decrease.
+        """
+        while self._pending and (before_ns is None or self._pending[0][0] < before_ns):
+            t_ns, _, topic, data = heapq.heappop(self._pending)
+            self._add(topic, t_ns, data)
 
     def _check_open(self) -> None:
         """Refuse writes after close (the summary is already written)."""
@@ -380,7 +478,10 @@ class LogWriter:
 
     @_whole_records
     def write_block(self, t0_s: float, blocks: dict[str, np.ndarray]) -> None:
-        """Write one block of samples per group: one message per topic.
+        """Write one block of samples per group: one message per topic (and its plot samples).
+
+        The messages are held until the next block (or :meth:`close`) and then written
+        with those of :meth:`write_poses` and :meth:`write_event` in log-time order.
 
         Parameters
         ----------
@@ -406,10 +507,15 @@ class LogWriter:
             return
         t_ns = ns(t0_s)
         dt_s = 1.0 / self.sample_rate_hz
-        for group, cols in zip(self.groups, columns):
-            self._add(group.topic, t_ns, encode_block(t0_s, dt_s, cols))
+        stored = self._stored(columns)
+        new = [(t_ns, g.topic, self._encode(t0_s, dt_s, cols)) for g, cols in zip(self.groups, stored)]
         if self._preview:
-            self._write_preview(t0_s, columns)
+            new += self._preview_messages(t0_s, stored)
+        if self._plot:
+            new += self._plot.push(columns)
+        self._flush(min(t for t, _, _ in new))  # nothing still to come is earlier than these
+        for t, topic, data in new:
+            self._queue(topic, t, data)
         self._samples += n
         end = t0_s + (n - 1) / self.sample_rate_hz
         self._end_time_s = end if self._end_time_s is None else max(self._end_time_s, end)
@@ -424,25 +530,44 @@ class LogWriter:
         columns = []
         for group in self.groups:
             arr = float_array(f"write_block: {group.topic}", blocks[group.topic], (None, len(group.channels)))
-            # One transposing cast: each channel's samples become one contiguous run of
-            # little-endian floats, the payload of its packed field.
-            columns.append(np.ascontiguousarray(arr.T, dtype=self._wire_dtype))
+            columns.append(np.ascontiguousarray(arr.T, dtype=np.float64))
         lengths = {c.shape[1] for c in columns}
         if len(lengths) > 1:
             raise HavSimError(f"write_block: all topics need the same number of samples, got {sorted(lengths)}")
         return columns
 
-    def _write_preview(self, t0_s: float, columns: list[np.ndarray]) -> None:
-        """Write every ``preview_decimation``-th sample of the preview channels, one message each.
+    def _stored(self, columns: list[np.ndarray]) -> list:
+        """Each group's samples as stored: (nch, n) in the wire dtype (layout 1), or a list of
+        per-channel arrays in their dtypes, float64 rounded to ``mantissa_bits`` (layout 2)."""
+        if self.layout == "block":
+            # One cast per group: each channel's samples become one contiguous run of
+            # little-endian floats, the payload of its packed field.
+            return [np.ascontiguousarray(c, dtype=self._wire_dtype) for c in columns]
+        return [
+            [round_mantissa(row, self.mantissa_bits) if d == "<f8" else row.astype(d) for row, d in zip(c, dtypes)]
+            for c, dtypes in zip(columns, self._dtypes)
+        ]
+
+    def _encode(self, t0_s: float, dt_s: float, cols) -> bytes:
+        """One block message in the log's layout."""
+        if self.layout == "block":
+            return encode_block(t0_s, dt_s, cols)
+        return encode_shuffled_block(t0_s, dt_s, cols)
+
+    def _preview_messages(self, t0_s: float, stored: list) -> list[tuple[int, str, bytes]]:
+        """Every ``preview_decimation``-th sample of the preview channels, one message each (unfiltered).
 
         The decimation counts samples from the start of the log, so the preview stays
         evenly spaced whatever the block length.
         """
         first = -self._samples % self.preview_decimation
-        for t_ns, data in preview_messages(
-            t0_s, columns, self._preview, first, self.preview_decimation, self.sample_rate_hz, self._preview_dtype
-        ):
-            self._add(PREVIEW_TOPIC, t_ns, data)
+        columns = [np.asarray(c, dtype=np.float64) if isinstance(c, list) else c for c in stored]
+        return [
+            (t_ns, PREVIEW_TOPIC, data)
+            for t_ns, data in preview_messages(
+                t0_s, columns, self._preview, first, self.preview_decimation, self.sample_rate_hz, self._preview_dtype
+            )
+        ]
 
     @_whole_records
     def write_poses(self, t_s: np.ndarray, positions: np.ndarray, quaternions: np.ndarray) -> None:
@@ -475,7 +600,7 @@ class LogWriter:
         if t.size and (not np.all(np.isfinite(t)) or t.min() < 0.0):
             raise HavSimError("write_poses: t_s must be finite and >= 0")
         for t_ns, p_row, q_row in zip(np.rint(t * 1e9).astype(np.int64).tolist(), pos.tolist(), quat.tolist()):
-            self._add(TF_TOPIC, t_ns, frame_transforms(t_ns, self.frames, p_row, q_row))
+            self._queue(TF_TOPIC, t_ns, frame_transforms(t_ns, self.frames, p_row, q_row))
 
     @_whole_records
     def write_event(self, topic: str, schema: dict, t_s: float, record: dict) -> None:
@@ -506,7 +631,7 @@ class LogWriter:
             check_topic(topic, set(self._channel_ids))
             self._channel_ids[topic] = self._json_channel(topic, schema)
             self._sequence[self._channel_ids[topic]] = 0
-        self._add(topic, t_ns, json_bytes(record))
+        self._queue(topic, t_ns, json_bytes(record))
 
     @_whole_records
     def add_metadata(self, name: str, data: dict[str, str]) -> None:
@@ -560,7 +685,7 @@ class LogWriter:
             entities.append(entity)
         self._channel_ids[SCENE_TOPIC] = self._json_channel(SCENE_TOPIC, SCENE_UPDATE_SCHEMA)
         self._sequence[self._channel_ids[SCENE_TOPIC]] = 0
-        self._add(SCENE_TOPIC, 0, json_bytes({"deletions": [], "entities": entities}))
+        self._queue(SCENE_TOPIC, 0, json_bytes({"deletions": [], "entities": entities}))
         self._scene_written = True
 
     # -- closing
@@ -596,6 +721,9 @@ class LogWriter:
             "end_time_s": "" if self._end_time_s is None else repr(self._end_time_s),
         }
         try:
+            for t_ns, topic, data in self._plot.finish() if self._plot else ():
+                self._queue(topic, t_ns, data)
+            self._flush()
             self._writer.add_metadata(STATUS_METADATA, status)
             self._writer.finish()
             self._file.close()  # the last flush: a full disk may show only here
@@ -639,64 +767,3 @@ class LogWriter:
         else:
             self.close(complete=False, reason=_one_line(exc))
         return False  # re-raise
-
-
-# ---------------------------------------------------------------- final names
-
-_FINAL: dict[Path, Path] = {}  # requested output -> where its last writer left the file
-
-
-#: How many incomplete names of one output are tried (``.incomplete``, ``.incomplete-2``, ...).
-MAX_INCOMPLETE_NAMES = 1000
-
-
-def partial_path(path: str | Path, number: int = 1) -> Path:
-    """An incomplete log's name when ``path`` is taken.
-
-    Parameters
-    ----------
-    path : str or Path
-        The requested output.
-    number : int
-        Which of the incomplete names: 1 for ``<stem>.incomplete<suffix>``, then
-        ``.incomplete-2``, ...
-
-    Returns
-    -------
-    Path
-        Beside ``path``.
-
-    Examples
-    --------
-    >>> partial_path("out/run.mcap").as_posix()
-    'out/run.incomplete.mcap'
-    >>> partial_path("out/run.mcap", 2).name
-    'run.incomplete-2.mcap'
-    """
-    path = Path(path)
-    tail = "" if number == 1 else f"-{number}"
-    return path.with_name(f"{path.stem}.incomplete{tail}{path.suffix}")
-
-
-def _incomplete_names(path: Path) -> Iterable[Path]:
-    """Where an incomplete log may go, in order: ``path`` itself if free, then its partial names."""
-    yield path
-    for number in range(1, MAX_INCOMPLETE_NAMES + 1):
-        yield partial_path(path, number)
-
-
-def final_path(path: str | Path) -> Path:
-    """Where the last LogWriter of ``path`` in this process left its file.
-
-    Parameters
-    ----------
-    path : str or Path
-        The output the writer was given.
-
-    Returns
-    -------
-    Path
-        ``path`` itself, or the incomplete name its log went to; ``path`` if no writer
-        of it has closed.
-    """
-    return _FINAL.get(Path(path), Path(path))

@@ -9,6 +9,7 @@ model for the frequency domain.
 __all__ = [
     "annotations",
     "assembly",
+    "glove",
     "handle",
     "linear",
     "modal",

@@ -385,3 +385,51 @@ def tendon_stiffness_damping(model: mujoco.MjModel, tendon: str) -> tuple[float,
     """
     tid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TENDON, tendon)
     return float(np.ravel(model.tendon_stiffness[tid])[0]), float(np.ravel(model.tendon_damping[tid])[0])
+
+
+def acceleration_drive(lin: LinearModel) -> tuple[np.ndarray, np.ndarray]:
+    """First-order form of the model whose input is the driven coordinate's acceleration.
+
+    The state is x = [q, dq/dt] (every coordinate, the driven one included, in the model's
+    order) and the input u = d^2 q_b / dt^2, the driven coordinate's acceleration. The
+    driven coordinate integrates u; the free ones obey the same equations as the harmonic
+    solution (Eq. 4.15), M_ff q_f'' + C_f q' + K_f q = -M_fb u, so that
+    (j w I - A)^-1 B u reproduces :func:`base_motion_response` times the handle motion.
+
+    Parameters
+    ----------
+    lin : LinearModel
+        A model with one driven coordinate.
+
+    Returns
+    -------
+    A : ndarray, shape (2 nv, 2 nv)
+        dx/dt = A x + B u. Its lower half, with that of B, gives q'' = A[nv:] x + B[nv:] u.
+    B : ndarray, shape (2 nv, 1)
+
+    Raises
+    ------
+    HavSimError
+        If the model has not exactly one driven coordinate.
+
+    Examples
+    --------
+    >>> from hav_sim.model import assembly
+    >>> asm = assembly.handle_driven("iso10068")
+    >>> A, B = acceleration_drive(linearize(asm.model, asm.driven))
+    >>> A.shape, B.shape
+    ((6, 6), (6, 1))
+    """
+    if lin.driven is None:
+        raise HavSimError("state space needs one driven coordinate (a handle driven along one axis)")
+    nv, b, f = lin.M.shape[0], lin.driven, lin.free
+    A = np.zeros((2 * nv, 2 * nv))
+    B = np.zeros((2 * nv, 1))
+    A[:nv, nv:] = np.eye(nv)
+    B[nv + b, 0] = 1.0
+    # the free accelerations: M_ff q_f'' = -(K_f. q + C_f. q' + M_fb u)
+    solve = np.linalg.solve(lin.M[np.ix_(f, f)], np.hstack([lin.K[f], lin.C[f], lin.M[f][:, [b]]]))
+    A[nv + f, :nv] = -solve[:, :nv]
+    A[nv + f, nv:] = -solve[:, nv : 2 * nv]
+    B[nv + f, 0] = -solve[:, 2 * nv]
+    return A, B

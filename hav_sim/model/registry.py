@@ -25,7 +25,7 @@ HAND_ARM_MODELS = ("iso10068", "bent_arm", "extended_arm", *ISO2012_MODELS)
 #: Holders a hand-arm model can be coupled to.
 HOLDER_MODELS = ("shaker_fixture",)
 #: Tool models (free-running, held by a hand-arm model at their handle).
-TOOL_MODELS = ("chipping_hammer",)
+TOOL_MODELS = ("chipping_hammer", "chipping_hammer_physical")
 
 
 def models_dir() -> Path:

@@ -1,5 +1,6 @@
 """The runner: scenario -> assembly -> excitation -> simulation -> MCAP log."""
 
 __all__ = [
+    "glove",
     "pipeline",
 ]

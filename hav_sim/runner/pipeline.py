@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import json
+import math
 import platform
 import sys
 import time
@@ -22,11 +23,13 @@ import numpy as np
 import scipy
 
 from hav_sim import __version__, excitation
+from hav_sim import progress as progress_reports
 from hav_sim.engine import simulate
 from hav_sim.excitation import triaxial
 from hav_sim.frequency import biodynamics
 from hav_sim.model import assembly, params, registry
 from hav_sim.errors import HavSimError
+from hav_sim.io import mcap_log
 from hav_sim.io.mcap_log import Group, LogWriter
 from hav_sim.io.outputs import OutputError
 from hav_sim.scenario import Scenario
@@ -335,7 +338,7 @@ def build(scn: Scenario) -> Prepared:
 
 
 def output_grid(scn: Scenario) -> simulate.OutputGrid:
-    """The output grid of a scenario: ``simulation.output_rate_hz`` with the log's preview and pose rates.
+    """The output grid of a scenario: ``simulation.output_rate_hz`` with the log's pose rate.
 
     Parameters
     ----------
@@ -347,7 +350,7 @@ def output_grid(scn: Scenario) -> simulate.OutputGrid:
     simulate.OutputGrid
     """
     lc = scn.log
-    return simulate.OutputGrid.at(scn.simulation.output_rate_hz, lc.preview_rate_hz, lc.pose_rate_hz)
+    return simulate.OutputGrid.at(scn.simulation.output_rate_hz, None, lc.pose_rate_hz)  # runs write no preview
 
 
 def _excitation(scn: Scenario) -> excitation.Excitation | triaxial.TriaxialExcitation:
@@ -572,6 +575,71 @@ def default_output(scn: Scenario) -> Path:
 
 PREVIEW_TOPICS = ("/hav/drive", "/hav/acceleration", "/hav/force", "/hav/energy")
 
+# The analysis reads none of the channels ending so (the damper powers and the energy
+# ledger; hav_sim.analysis leaves them out): the README's float64 reason, the weakest
+# transmissibilities, does not apply to them, and a float64 log stores them as float32.
+NOT_ANALYSED = ("_power", "_j", "_w")
+#: Mantissa bits a float64 log keeps of the analysed channels (52: exact; 36: relative error
+#: <= 2**-37 = 7.3e-12, 8192 times finer than float32; see docs/explanation/mcap-schema.md).
+MANTISSA_BITS = 36
+#: The default plot rate: the output rate divided down to this or less.
+PLOT_RATE_HZ = 500.0
+
+
+def as_logged(name: str, values: np.ndarray, precision: str) -> np.ndarray:
+    """A channel's samples as a run log stores them, widened to float64 (what ``read_log`` returns).
+
+    Parameters
+    ----------
+    name : str
+        The channel.
+    values : ndarray
+        Its samples as simulated, float64.
+    precision : {"float32", "float64"}
+        The scenario's ``log.precision``.
+
+    Returns
+    -------
+    ndarray
+        float32 for every channel of a float32 log and for the channels ending in
+        :data:`NOT_ANALYSED`; else float64 rounded to :data:`MANTISSA_BITS` mantissa bits.
+
+    Examples
+    --------
+    >>> as_logged("grip_acc_z", np.array([1.0 + 2.0**-40]), "float64").tolist()
+    [1.0]
+    """
+    values = np.asarray(values, dtype=np.float64)
+    if precision == "float32" or name.endswith(NOT_ANALYSED):
+        return values.astype(np.float32).astype(np.float64)
+    return mcap_log.round_mantissa(values, MANTISSA_BITS)
+
+
+def plot_rate(lc, rate_hz: float) -> float:
+    """The rate of a run's plottable topics: ``log.plot_rate_hz``, or about 500 Hz.
+
+    Parameters
+    ----------
+    lc : LogConfig
+        The scenario's ``[log]``.
+    rate_hz : float
+        The output rate.
+
+    Returns
+    -------
+    float
+        ``lc.plot_rate_hz`` if set, else ``rate_hz / ceil(rate_hz / 500)`` (at most 100).
+
+    Examples
+    --------
+    >>> from hav_sim.scenario.schema import LogConfig
+    >>> plot_rate(LogConfig(), 10_000.0), plot_rate(LogConfig(), 4096.0), plot_rate(LogConfig(plot_rate_hz=1e3), 1e4)
+    (500.0, 455.1111111111111, 1000.0)
+    """
+    if lc.plot_rate_hz is not None:
+        return lc.plot_rate_hz
+    return rate_hz / min(100, max(1, math.ceil(rate_hz / PLOT_RATE_HZ - 1e-9)))
+
 
 def run_scenario(scn: Scenario, out: Path, force: bool = False, progress=None) -> RunSummary:
     """Run a scenario (virtual shaker or free-running tool) and log it to ``out`` (MCAP).
@@ -585,7 +653,9 @@ def run_scenario(scn: Scenario, out: Path, force: bool = False, progress=None) -
     force : bool, optional
         Replace an existing log.
     progress : callable, optional
-        ``progress(simulated_seconds)`` after each block.
+        ``progress(simulated_seconds)`` after each block. The run also reports
+        ``(simulated_seconds, duration_s, "simulated")`` to :mod:`hav_sim.progress` after each
+        block and at its end, for whoever listens there.
 
     Returns
     -------
@@ -605,7 +675,7 @@ def run_scenario(scn: Scenario, out: Path, force: bool = False, progress=None) -
     with writer:
         writer.set_scene(_scene(dm))
         try:
-            energy = _write_blocks(prep, writer, tool_log, progress)
+            energy = _write_blocks(prep, writer, tool_log, _each_block(progress, sim.duration_s))
         except OutputError:
             raise  # the log could not be written: it is removed, there is none to point to
         except HavSimError as exc:
@@ -613,6 +683,7 @@ def run_scenario(scn: Scenario, out: Path, force: bool = False, progress=None) -
             raise HavSimError(f"{exc}; the log up to there is in {writer.path}, marked incomplete") from None
         lines = tool_log.finish() if tool_log else []
         writer.close(complete=True)
+    progress_reports.report(sim.duration_s, sim.duration_s, "simulated")
     # Residual of the energy ledger relative to the energy put in (last sample).
     closure = float(energy[4] / energy[3]) if energy is not None and energy[3] != 0 else None
     if tool_log:
@@ -623,10 +694,13 @@ def run_scenario(scn: Scenario, out: Path, force: bool = False, progress=None) -
 
 
 def _writer(prep: Prepared, out: Path, force: bool) -> LogWriter:
-    """The run's log writer on the output grid: every group, the preview, the frames, the metadata."""
+    """The run's log writer on the output grid: every group, its plot topic, the frames, the metadata."""
     dm, lc, grid = prep.driven, prep.scenario.log, prep.grid
     groups = simulate.channel_groups(dm)
-    topics = PREVIEW_TOPICS + (("/hav/tool",) if dm.tool is not None else ())
+    f64 = lc.precision == "float64"
+    # Layout 2 (byte-shuffled channels) and per-sample topics in time order: see
+    # docs/explanation/mcap-schema.md for what each choice saves.
+    low = {c.name: "float32" for chans in groups.values() for c in chans if f64 and c.name.endswith(NOT_ANALYSED)}
     return LogWriter(
         out,
         [Group(topic, tuple(chans)) for topic, chans in groups.items()],
@@ -634,12 +708,27 @@ def _writer(prep: Prepared, out: Path, force: bool) -> LogWriter:
         precision=lc.precision,
         metadata=_metadata(prep),
         attachments=_attachments(prep),
-        preview=[(topic, c.name) for topic in topics for c in groups[topic]],
-        preview_decimation=grid.preview_decimation,
         frames=[b["name"] for b in dm.bodies],
         force=force,
         compression=lc.compression,
+        plot_rate_hz=plot_rate(lc, grid.rate_hz),
+        layout="shuffled",
+        channel_precision=low,
+        mantissa_bits=MANTISSA_BITS if f64 else None,
     )
+
+
+def _each_block(progress, duration_s: float):
+    """The engine's callback after each block: the caller's ``progress(t)``, and the report to listeners."""
+    if not progress_reports.active():
+        return progress
+
+    def each(t: float) -> None:
+        if progress is not None:
+            progress(t)
+        progress_reports.report(min(t, duration_s), duration_s, "simulated")
+
+    return each
 
 
 def _write_blocks(prep: Prepared, writer: LogWriter, tool_log: _ToolLog | None, progress) -> np.ndarray | None:

@@ -19,13 +19,14 @@ from __future__ import annotations
 import math
 
 import re
+import warnings
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 from hav_sim import validate
 from hav_sim.model import annotations, params, registry
-from hav_sim.errors import HavSimError
+from hav_sim.errors import HavSimError, HavSimWarning
 from hav_sim.io.files import parse_toml, read_toml
 
 INTEGRATORS = ("RK4", "Euler", "implicitfast", "implicit")
@@ -76,10 +77,13 @@ class SimulationConfig:
 class LogConfig:
     block_s: float = 0.5
     precision: str = "float32"
-    compression: str = "lz4"
-    preview_rate_hz: float = 1000.0
+    compression: str = "zstd"  # layout 2 (byte-shuffled blocks) compresses well only under zstd
+    preview_rate_hz: float | None = None  # read from old scenarios (with a warning); nothing uses it
     pose_rate_hz: float = 50.0
     pose_amplification: float = 1000.0
+    #: Rate of the anti-aliased plottable topics /hav/plot/<group>, Hz; None: output_rate_hz
+    #: divided by the smallest whole number that brings it to 500 Hz or less (500 Hz at 10 kHz).
+    plot_rate_hz: float | None = None
 
 
 @dataclass(frozen=True)
@@ -98,14 +102,14 @@ class Scenario:
     overrides: dict = field(default_factory=dict)
 
     def with_overrides(self, **changes: Any) -> Scenario:
-        """Apply command-line overrides (duration_s, settle_s, seed, integrator, timestep_s).
+        """Apply command-line overrides (duration_s, settle_s, seed, integrator, timestep_s, plot_rate_hz).
 
         Parameters
         ----------
         **changes : Any
             ``[simulation]`` keys and their new values (``duration_s`` and ``settle_s`` in s,
-            ``seed``, ``integrator``, ``timestep_s`` in s or ``"auto"``); a value of None is not
-            an override.
+            ``seed``, ``integrator``, ``timestep_s`` in s or ``"auto"``), and ``plot_rate_hz``
+            (``[log]``, Hz); a value of None is not an override.
 
         Returns
         -------
@@ -136,14 +140,17 @@ class Scenario:
         given = {k: validate.plain(v) for k, v in changes.items() if v is not None}
         if not given:
             return self
+        plot = {"plot_rate_hz": given["plot_rate_hz"]} if "plot_rate_hz" in given else {}
         fixed = self.excitation.get("seed")
         if "seed" in given and fixed is not None and given["seed"] != fixed:
             raise HavSimError(
                 f"--seed: the scenario fixes excitation.seed = {fixed}, which the excitation would "
                 f"use instead of {given['seed']} (allowed: --seed {fixed}, or remove excitation.seed)"
             )
-        sim = _simulation({**self.simulation.__dict__, **given}, "command line")
-        return replace(self, simulation=sim, overrides={**self.overrides, **given})
+        sim_keys = {k: v for k, v in {**self.simulation.__dict__, **given}.items() if k not in plot}
+        sim = _simulation(sim_keys, "command line")
+        log = _log({**self.log.__dict__, **plot}, sim) if plot else self.log  # --plot-rate: [log] plot_rate_hz
+        return replace(self, simulation=sim, log=log, overrides={**self.overrides, **given})
 
 
 _TYPES = {float: (int, float), int: (int,), str: (str,), bool: (bool,)}
@@ -352,6 +359,13 @@ def _window(sim: SimulationConfig, where: str) -> None:
 def _log(t: dict, sim: SimulationConfig) -> LogConfig:
     w = "log"
     _check_keys(t, set(LogConfig.__dataclass_fields__), w)
+    if "preview_rate_hz" in t:  # accepted so that old scenarios load; saying so keeps it from looking obeyed
+        warnings.warn(
+            "log.preview_rate_hz is no longer used: run logs write /hav/plot/<group> at log.plot_rate_hz "
+            "(remove preview_rate_hz)",
+            HavSimWarning,
+            stacklevel=2,
+        )
     d = LogConfig()
     log = LogConfig(
         block_s=_get(t, "block_s", float, w, d.block_s, positive=True),
@@ -360,9 +374,19 @@ def _log(t: dict, sim: SimulationConfig) -> LogConfig:
         preview_rate_hz=_get(t, "preview_rate_hz", float, w, d.preview_rate_hz, positive=True),
         pose_rate_hz=_get(t, "pose_rate_hz", float, w, d.pose_rate_hz, positive=True),
         pose_amplification=_get(t, "pose_amplification", float, w, d.pose_amplification, positive=True, maximum=1e6),
+        plot_rate_hz=_get(t, "plot_rate_hz", float, w, d.plot_rate_hz, positive=True),
     )
+    ratio = sim.output_rate_hz / (log.plot_rate_hz or sim.output_rate_hz)
+    if not (math.isfinite(ratio) and 1 <= round(ratio) <= 100 and abs(ratio - round(ratio)) <= 1e-9 * ratio):
+        raise HavSimError(
+            f"log.plot_rate_hz: must divide simulation.output_rate_hz = {sim.output_rate_hz:g} Hz by a whole "
+            f"number from 1 to 100 (allowed: {sim.output_rate_hz / 100:g} to {sim.output_rate_hz:g} Hz), "
+            f"got {log.plot_rate_hz:g} Hz"
+        )
     for key in ("preview_rate_hz", "pose_rate_hz"):
         rate = getattr(log, key)
+        if rate is None:
+            continue
         ratio = sim.output_rate_hz / rate
         if rate > sim.output_rate_hz or not math.isfinite(ratio) or abs(ratio - round(ratio)) > 1e-9 * ratio:
             raise HavSimError(

@@ -50,6 +50,7 @@ import numpy as np
 import tomli_w
 
 from hav_sim import __version__, validate
+from hav_sim import progress as progress_reports
 from hav_sim.io import outputs
 from hav_sim.model import registry
 from hav_sim import scenario as scenario_mod
@@ -486,7 +487,8 @@ def run(
         / 512 MiB)), checked before the cases; never more are started than cases to run.
     progress : callable, optional
         ``progress(done, total)``: once with the cases already finished, then
-        ``progress(None, total)`` after each case.
+        ``progress(None, total)`` after each case. The count of finished cases is also
+        reported to :mod:`hav_sim.progress` (``what`` is ``"cases"``).
     executor : {"processes", "dask"}
     scheduler : str, optional
         Address of a running Dask scheduler (``tcp://host:port``); implies ``dask``.
@@ -516,9 +518,18 @@ def run(
         todo = _plan(out, ids, force)
         if progress:
             progress(len(cases) - len(todo), len(cases))
+        done = [len(cases) - len(todo)]
+        progress_reports.report(done[0], len(cases), "cases")
+
+        def tick(_, total: int) -> None:  # after each case: the caller's progress, and the count reported
+            done[0] += 1
+            if progress:
+                progress(None, total)
+            progress_reports.report(done[0], total, "cases")
+
         tasks = [(base, base_doc, cases[i], i, out, ids[i]) for i in todo]
         try:
-            _run_cases(tasks, workers, executor, scheduler, scheduler_timeout_s, progress, len(cases))
+            _run_cases(tasks, workers, executor, scheduler, scheduler_timeout_s, tick, len(cases))
         except BaseException:
             # Stopped (SIGTERM, Ctrl-C, a failed case): the finished cases go into the table
             # now, as they would at the end, not only at the next run.
@@ -554,7 +565,8 @@ def _run_cases(
         _run_dask(tasks, workers, scheduler, timeout_s, progress, total)
     elif workers == 1:
         for task in tasks:
-            run_case(*task)
+            with progress_reports.quiet():  # the run's simulated seconds are not the sweep's count
+                run_case(*task)
             if progress:
                 progress(None, total)
     else:

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hav_sim import progress as progress_reports
 from hav_sim import validate
 from hav_sim.io import files  # noqa: F401 (reached as tool_fit.files by tests and tools)
 from hav_sim.model import params
@@ -194,8 +195,9 @@ class _Problem:
             (spec.conditions[c], spec.start.path, texts, spec.hand_arm, spec.settle_s, spec.duration_s, self.centres)
             for c in names
         ]
-        done = self.pool.map(_run_task, tasks) if self.pool is not None else map(_run_task, tasks)
-        return dict(zip(names, done))
+        with progress_reports.quiet():  # a run's simulated seconds are not the fit's count of trials
+            done = self.pool.map(_run_task, tasks) if self.pool is not None else map(_run_task, tasks)
+            return dict(zip(names, done))
 
     def __call__(self, u: np.ndarray) -> np.ndarray:
         key = tuple(np.round(u, 12))
@@ -215,6 +217,8 @@ class _Problem:
         self._cache[key] = r
         if self.progress is not None:
             self.progress(len(self.trials), trial)
+        n = len(self.trials)
+        progress_reports.report(n, spec.max_evaluations, f"trial {n}: cost {trial.cost:.4g}")
         return r
 
     def best(self) -> Trial:
@@ -241,7 +245,8 @@ def fit_tool(spec: FitSpec, workers: int = 2, progress=None) -> ToolFitResult:
     workers : int
         Worker processes for the runs of one trial (1: in this process).
     progress : callable, optional
-        ``progress(trial_number, trial)`` after each trial.
+        ``progress(trial_number, trial)`` after each trial. Each trial is also reported to
+        :mod:`hav_sim.progress`, of ``spec.max_evaluations``, and the end as all of them.
 
     Returns
     -------
@@ -270,6 +275,7 @@ def fit_tool(spec: FitSpec, workers: int = 2, progress=None) -> ToolFitResult:
             status, message = int(res.status), str(res.message)
         except _Budget:
             pass
+        progress_reports.report(spec.max_evaluations, spec.max_evaluations, "trials")
         return _result(spec, problem, start, status, message)
 
 

@@ -22,6 +22,12 @@ OPTIONAL_MODULES = {
     "pyuff": ("pyuff", "io"),
     "dask": ("dask[distributed]", "dask"),
     "distributed": ("dask[distributed]", "dask"),
+    # results as tables (to_dataframe, to_xarray) and state space for python-control (to_control)
+    "pandas": ("pandas", "data"),
+    "xarray": ("xarray", "data"),
+    "control": ("control", "control"),
+    # hav-sim run --live (hav_sim.io.live)
+    "foxglove": ("foxglove-sdk", "live"),
 }
 
 

@@ -25,7 +25,7 @@ from matplotlib.patches import StepPatch
 from matplotlib.text import Text
 
 from helpers import ROOT
-from hav_sim.analysis import plots, spectrum_plots
+from hav_sim.analysis import glove_figure, plots, population_plots, spectrum_plots
 from hav_sim.fit import spectrum_id
 
 from test_plots_report import build_result
@@ -192,6 +192,34 @@ def _tool_figures() -> dict:
     }
 
 
+def _glove_results() -> list[dict]:
+    """Two glove tests of the shape GloveTest.to_dict gives (the figure draws any number)."""
+    bands = [25, 31.5, 40, 50, 63, 80, 100, 125, 160, 200, 250, 315, 400, 500, 630, 800, 1000, 1250]
+    bare = {"fingers": 0.02, "palm": 0.04, "hand_back": 0.002, "wrist": 0.11, "elbow": 0.025, "total": 0.2}
+    out = []
+    for name, f_r in (("air_av", 250.0), ("work_thin", 1000.0)):
+        tr = 1.0 / np.abs(1.0 - (np.array(bands) / f_r) ** 2 + 0.3j * np.array(bands) / f_r)
+        doc = {"glove": name, "model": "bent_arm", "bands_hz": bands, "tr": tr, "tr_m": tr[:10].mean()}
+        doc |= {"tr_h": tr[9:].mean(), "criteria": {"tr_m": 0.9, "tr_h": 0.6}}
+        out.append(doc | {"vpa_w": {"bare": bare, "gloved": {**bare, "glove": 0.007}}})
+    return out
+
+
+def _population_doc() -> dict:
+    """A population report of the shape hav_sim.studies.population.document gives."""
+    f = np.linspace(10, 500, 99)
+    bands = np.array([10, 12.5, 16, 20, 25, 31.5, 40, 50, 63, 80, 100, 125, 160, 200, 250, 315, 400, 500])
+    levels = (5, 25, 50, 75, 95)
+    pct = {f"p{p}": (100 + p + 20 * np.sin(f / 60)).tolist() for p in levels}
+    names = ["fingers", "palm", "hand_back", "wrist", "elbow", "shoulder", "trunk", "total"]
+    vpa = {k: {f"p{p}": 10.0 * (i + 1) + p / 10 for p in levels} for i, k in enumerate(names)}
+    limits = (("lower_n_s_m", 80), ("upper_n_s_m", 300), ("mean_n_s_m", 150))
+    flat = {key: (0 * bands + v).tolist() for key, v in limits}
+    iso = {"axis": "z", "frequency_hz": bands.tolist(), "share_inside": np.linspace(0.2, 1, 18).tolist(), **flat}
+    doc = {"model": "bent_arm", "n": 1000, "accepted": 998, "rejected": 2, "frequency_hz": f.tolist()}
+    return doc | {"iso10068": iso, "percentiles": {"dpmi_n_s_m": pct, "vpa_mw": vpa}}
+
+
 @pytest.fixture(scope="module")
 def result() -> dict:
     return build_result()
@@ -220,6 +248,8 @@ def builders(result: dict) -> dict:
         "vpa_vs_ahw": partial(plots.vpa_vs_ahw_figure, a_hw, 14.4 * a_hw**2.12, (14.4, 2.12, 0.99), "sweep"),
         "chipping_hammer_spectra": partial(spectrum_plots.spectrum_figure, spectra),
         "chipping_hammer_vpa": partial(spectrum_plots.vpa_figure, _vpa_rows()),
+        "glove_test": partial(glove_figure.glove_figure, _glove_results()),
+        "population": partial(population_plots.population_figure, _population_doc()),
     }
     return out | _tool_figures()
 

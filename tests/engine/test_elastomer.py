@@ -196,3 +196,41 @@ def test_stop_input_is_checked():
         el.add_elastomer_stop(spec, "ring", {"x": 1.0}, _sls(), base="housing")
     with pytest.raises(HavSimError, match="tau_s: got"):
         el.StandardLinearSolid(1e6, 2e6, 10.0)  # a loss peak at 0.01 Hz
+
+
+def test_the_ring_books_its_loss_in_the_tool_ledger():
+    # The Kelvin-Voigt unit is a tendon: its spring is stored energy 1/2 k stretch^2 and its
+    # damper a loss c (tendon velocity)^2, the two terms the tool's ledger sums over tendons.
+    # Nothing is left on the node's joint, where the ledger would not see it.
+    sls, mass, v0 = _sls(), 1.0, 1.0
+    spec = _mover_spec(mass, STEP_S)
+    stop = el.add_elastomer_stop(spec, "ring", {"x": 1.0}, sls)
+    model = spec.compile()
+    assert not np.any(model.dof_damping) and not np.any(model.jnt_stiffness)
+    kv = model.tendon(stop.kv_tendon).id
+    kv_values = (np.ravel(model.tendon_stiffness[kv])[0], np.ravel(model.tendon_damping[kv])[0])
+    assert kv_values == pytest.approx(sls.series_form()[1:], rel=1e-12)
+    data = mujoco.MjData(model)
+    data.qvel[0] = v0
+    which = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state = np.zeros(mujoco.mj_stateSize(model, which))
+    mujoco.mj_getState(model, data, state, which)
+    n = 1500
+    states = rollout.rollout(model, data, state[None], nstep=n)[0][0]
+    q, v = states[:, 1:3], states[:, 3:5]
+    # ledger: kinetic + every tendon spring (the series spring only while closed) + the
+    # tendon dampers' loss, integrated (Simpson, on the RK4 steps) from the start
+    m_node = stop.node_mass_kg
+    kinetic = 0.5 * mass * v[:, 0] ** 2 + 0.5 * m_node * v[:, 1] ** 2
+    k_s, k_p, c_p = sls.series_form()
+    closure = np.minimum(q[:, 1] - q[:, 0], 0.0)
+    stored = 0.5 * k_s * closure**2 + 0.5 * k_p * q[:, 1] ** 2
+    power = c_p * v[:, 1] ** 2
+    from scipy.integrate import cumulative_simpson
+
+    lost = cumulative_simpson(power, dx=STEP_S, initial=0.0)
+    e0 = 0.5 * mass * v0 * v0
+    ledger = kinetic + stored + lost
+    # the start is the first sample after the first step; every later one must keep its sum
+    assert np.max(np.abs(ledger[1:] - ledger[1])) < 2e-4 * e0
+    assert lost[-1] > 0.2 * e0  # it did dissipate (the rebound is 0.5-0.9 of v0)

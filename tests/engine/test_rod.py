@@ -274,3 +274,33 @@ def test_bad_contact_and_clashing_names_are_one_line_errors():
         with pytest.raises(HavSimError) as err:
             call()
         assert "\n" not in str(err.value) and str(err.value).startswith(field), str(err.value)
+
+
+def test_the_tool_timestep_rule_takes_the_rods_fastest_mode(tmp_path):
+    from hav_sim.engine import _timestep, simulate
+    from hav_sim.model import assembly, registry
+
+    # the physical hammer with every face elastic (the tip's restitution 0.2 set to 1): no lumped
+    # contact is left to bound the step, so the chisel rod's fastest mode must
+    text = registry.model_file("chipping_hammer_physical").read_text()
+    elastic = text.replace(
+        'name="hav:restitution:chisel_anvil" data="0.2"', 'name="hav:restitution:chisel_anvil" data="1"'
+    )
+    assert elastic != text
+    path = tmp_path / "elastic_faces.xml"
+    path.write_text(elastic)
+    point = simulate.ToolPoint(1830.0, 78.0)
+    dm = simulate.prepare(assembly.tool_held(path, "bent_arm"), "RK4", None, point)
+    rods = _timestep.rod_steps(dm.model)
+    # each rod's h = 0.2 sqrt(2) dx / c (a fifth of RK4's limit): the 0.30 m chisel in 8
+    # segments, the 0.40 kg striker (40.5 mm in the 40 mm bore) in 4
+    dx = {"chisel": 0.30 / 8, "striker": rod.striker_length(0.40, 0.040) / 4}
+    assert rods == {k: pytest.approx(0.2 * math.sqrt(2.0) * v / rod.wave_speed(), rel=1e-12) for k, v in dx.items()}
+    h, rule = _timestep.tool_timestep(dm, 1e4)
+    # the largest whole fraction of the 0.1 ms output period within the striker's
+    assert h == pytest.approx(1e-4 / math.ceil(1e-4 / rods["striker"]), rel=1e-12)
+    assert "set by the rods limit" in rule and "rod striker" in rule
+    # a lumped tool declares no rods: its rule is the contact's, as before
+    lumped = simulate.prepare(assembly.tool_held("chipping_hammer", "bent_arm"), "RK4", None, point)
+    assert _timestep.rod_steps(lumped.model) == {}
+    assert "rods" not in _timestep.tool_timestep(lumped, 1e4)[1]

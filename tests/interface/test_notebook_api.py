@@ -77,6 +77,8 @@ def _results(analysis, mini_log):
         "read_log": hs.read_log(mini_log),
         "exposure": hs.exposure([(4.6, 2.0)]),
         "validate_model": hs.validate_model("bent_arm"),
+        "frf_curve": analysis["frf"]["dpmi"],
+        "state_space": arm.to_state_space(),
     }
 
 
@@ -102,7 +104,7 @@ def test_analysis_result_stays_a_dict(analysis):
     assert isinstance(analysis, dict)
     text = repr(analysis)
     assert "a_hw = 5 m/s^2" in text and "VPA total, time domain" in text and len(text.splitlines()) <= 20
-    assert analysis["frf"]["dpmi"]["magnitude"].shape == analysis["frf"]["frequency_hz"].shape
+    assert analysis["frf"]["dpmi"].magnitude.shape == analysis["frf"]["frequency_hz"].shape
     plain = analysis.to_dict()
     assert type(plain) is dict and isinstance(plain["frf"]["dpmi"]["magnitude"], list)
     back = json.loads(json.dumps(plain))

@@ -48,7 +48,7 @@ def _set(text: str, table: str, key: str, value) -> str:
 
 
 SIM_KEYS = ("duration_s", "settle_s", "seed", "timestep_s", "output_rate_hz")
-LOG_KEYS = ("block_s", "preview_rate_hz", "pose_rate_hz", "pose_amplification")
+LOG_KEYS = ("block_s", "plot_rate_hz", "pose_rate_hz", "pose_amplification")
 
 
 @SETTINGS
@@ -61,7 +61,8 @@ LOG_KEYS = ("block_s", "preview_rate_hz", "pose_rate_hz", "pose_amplification")
     value=values,
 )
 # Found by this test: a rate so small that the output rate over it overflows to inf.
-@example(table_key=("log", "preview_rate_hz"), value=2.2e-308)
+@example(table_key=("log", "plot_rate_hz"), value=2.2e-308)
+@example(table_key=("log", "pose_rate_hz"), value=2.2e-308)
 @example(table_key=("log", "block_s"), value=1e308)
 def test_scenario_validator_accepts_only_finite_bounded_values(table_key, value):
     table, key = table_key

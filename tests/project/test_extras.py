@@ -28,6 +28,9 @@ OPTIONAL = {
     "pyuff": ("pyuff", "io"),
     "dask": ("dask[distributed]", "dask"),
     "distributed": ("dask[distributed]", "dask"),
+    "pandas": ("pandas", "data"),
+    "xarray": ("xarray", "data"),
+    "control": ("control", "control"),
 }
 
 
@@ -58,7 +61,10 @@ def test_pyproject_keeps_the_optional_libraries_out_of_the_core():
     assert not packages & names(project["dependencies"])
     for package, extra in OPTIONAL.values():
         assert package.split("[")[0].lower() in names(extras[extra]), (package, extra)
-    assert {"hav-sim[all]"} <= set(extras["test"]) and {"hav-sim[dask,io]"} <= set(extras["all"])
+    assert {"hav-sim[all]"} <= set(extras["test"])
+    # [all] names every extra that brings an optional library
+    (everything,) = (r for r in extras["all"] if r.startswith("hav-sim["))
+    assert {extra for _, extra in OPTIONAL.values()} <= set(everything[len("hav-sim[") : -1].split(","))
 
 
 @pytest.mark.parametrize("suffix, module", [(".tdms", "nptdms"), (".wav", "soundfile")])
@@ -98,6 +104,34 @@ def test_a_dask_sweep_without_dask_names_the_extra(monkeypatch, tmp_path, flags,
         "hav-sim: error: " + _expected(what, "distributed")
     ], done.stderr
     assert not out.exists()  # refused before the folder is made
+
+
+@pytest.fixture(scope="module")
+def tables():
+    """A model's FRFs, modes, matrices and state space: what the [data] and [control] extras convert."""
+    import hav_sim as hs
+
+    arm = hs.load_model("iso10068")
+    return {"Result": arm.frf([10.0, 100.0]), "Modes": arm.modes(), "Matrices": arm.matrices()}, arm
+
+
+@pytest.mark.parametrize("method, module", [("to_dataframe", "pandas"), ("to_xarray", "xarray")])
+def test_tables_without_pandas_or_xarray_name_the_extra(monkeypatch, tables, method, module):
+    results, _ = tables
+    _missing(monkeypatch, module)
+    for kind, result in results.items():
+        with pytest.raises(HavSimError) as info:
+            getattr(result, method)()
+        assert str(info.value) == _expected(f"{kind}.{method}()", module)
+
+
+def test_state_space_without_control_names_the_extra(monkeypatch, tables):
+    _, arm = tables
+    ss = arm.to_state_space()  # the matrices need numpy only
+    _missing(monkeypatch, "control")
+    with pytest.raises(HavSimError) as info:
+        ss.to_control()
+    assert str(info.value) == _expected("StateSpace.to_control()", "control")
 
 
 def _module_level_imports(tree: ast.AST):

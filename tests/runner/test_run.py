@@ -13,6 +13,7 @@ import pytest
 from helpers import ROOT, run_cli
 from hav_sim import scenario
 from hav_sim.engine import simulate
+from hav_sim.errors import HavSimWarning
 from hav_sim.io import mcap_log
 from hav_sim.runner import pipeline
 
@@ -55,7 +56,7 @@ def test_default_scenario_reads_back_bit_exact(default_run):
     for topic, chans in groups.items():
         data = np.vstack([b.data[topic] for b in blocks])
         for j, ch in enumerate(chans):
-            stored = data[:, j].astype(scn.log.precision).astype(np.float64)  # as the scenario logs them
+            stored = pipeline.as_logged(ch.name, data[:, j], scn.log.precision)  # as the scenario logs them
             np.testing.assert_array_equal(log.channels[ch.name], stored, err_msg=ch.name)
             assert log.units[ch.name] == ch.unit
 
@@ -169,7 +170,6 @@ def _timestep(text: str, value: str) -> str:
                 _timestep(s, "5e-3")
                 .replace("output_rate_hz = 10000.0", "output_rate_hz = 200.0")
                 .replace("band_hz = [2.5, 2500.0]", "band_hz = [2.5, 50.0]")
-                .replace("preview_rate_hz = 1000.0", "preview_rate_hz = 100.0")
             ),
             ["timestep_s", "stability limit"],
         ),
@@ -204,3 +204,11 @@ def test_scenario_errors(tmp_path, edit, words):
 def test_missing_scenario_file():
     res = run_cli("run", "nope.toml")
     assert res.returncode == 2 and "does not exist" in res.stderr
+
+
+def test_an_old_preview_rate_is_said_to_be_unused():
+    """``log.preview_rate_hz`` (logs before layout 2) still loads, with one warning that it does nothing."""
+    text = DEFAULT.read_text().replace("[log]", "[log]\npreview_rate_hz = 1000.0")
+    with pytest.warns(HavSimWarning, match=r"log\.preview_rate_hz is no longer used.*plot_rate_hz"):
+        scn = scenario.parse(text)
+    assert scn.log.plot_rate_hz is None  # the plot topics keep their own default

@@ -179,4 +179,4 @@ def test_dask_without_address_starts_a_local_cluster(tmp_path, reference):
     )
     assert res.returncode == 0, res.stderr
     assert _rows(tmp_path / "out" / "results.csv") == reference
-    assert "3/3" in res.stderr  # the progress bar reached every case
+    assert res.stderr == ""  # not a terminal: no progress bar (its count: tests/interface/test_progress.py)
