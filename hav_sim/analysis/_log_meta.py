@@ -55,9 +55,14 @@ def _model(run: dict, warnings: list[str], attachments: dict[str, bytes] | None 
     from hav_sim import scenario  # the simulation stack, only when a model is needed
     from hav_sim.runner import pipeline
 
+    import warnings as _warnings
+
     path = Path(run["scenario_path"]) if run.get("scenario_path") else None
     try:
-        scn = scenario.parse(run["scenario_toml"], path if path and path.exists() else None)
+        with _warnings.catch_warnings():
+            # an older log's scenario may name log.preview_rate_hz: a note for whoever runs it, not its reader
+            _warnings.filterwarnings("ignore", message=r"log\.preview_rate_hz is no longer used")
+            scn = scenario.parse(run["scenario_toml"], path if path and path.exists() else None)
         asm = pipeline.analysis_assembly(scn)
     except (HavSimError, KeyError) as exc:
         warnings.append(f"the model could not be rebuilt from the log ({exc}); model results are left out")

@@ -140,6 +140,16 @@ def test_shipped_examples_from_another_folder(installed):
     assert (work / "mine" / "sweep_tool_design.toml").is_file()
 
 
+def test_gloves_and_populations_from_the_installed_package(installed):
+    """The shipped gloves travel in the wheel; a population runs on the core alone."""
+    bin_, work, env = installed
+    gloves = json.loads(_run([str(bin_ / "hav-sim"), "glove", "--list", "--json"], work, env))
+    names = {g["name"] for g in gloves["gloves"]}
+    assert {"work_thin", "gel_av", "air_av"} <= names
+    pop = json.loads(_run([str(bin_ / "hav-sim"), "population", "bent_arm", "--n", "200", "--json"], work, env))
+    assert pop["n"] == 200
+
+
 def test_api_lists_its_names(installed):
     bin_, work, env = installed
     count = _run([str(bin_ / "python"), "-c", "import hav_sim as hs; print(len(dir(hs)))"], work, env)
@@ -157,7 +167,7 @@ def _fails(cmd: list[str], cwd: Path, env: dict) -> str:
 
 def test_the_install_has_no_extras(installed):
     bin_, work, env = installed
-    optional = ("dask", "distributed", "soundfile", "nptdms", "pyuff")
+    optional = ("dask", "distributed", "soundfile", "nptdms", "pyuff", "pandas", "xarray", "control", "foxglove")
     code = f"import importlib.util as u; print([m for m in {optional!r} if u.find_spec(m)])"
     assert _run([str(bin_ / "python"), "-c", code], work, env).strip() == "[]"
 

@@ -212,3 +212,14 @@ def test_an_old_preview_rate_is_said_to_be_unused():
     with pytest.warns(HavSimWarning, match=r"log\.preview_rate_hz is no longer used.*plot_rate_hz"):
         scn = scenario.parse(text)
     assert scn.log.plot_rate_hz is None  # the plot topics keep their own default
+
+
+def test_the_reader_of_an_old_scenario_is_not_told_to_edit_it(tmp_path):
+    """The warning is for whoever runs the scenario; analysing its log says nothing of it."""
+    text = DEFAULT.read_text().replace("[log]", "[log]\npreview_rate_hz = 1000.0")
+    (tmp_path / "old.toml").write_text(text)
+    log = tmp_path / "old.mcap"
+    ran = run_cli("run", str(tmp_path / "old.toml"), "--duration", "1", "--settle", "0.5", "-o", str(log))
+    assert ran.returncode == 0 and "preview_rate_hz is no longer used" in ran.stderr, ran.stderr
+    read = run_cli("analyze", str(log), "--json")
+    assert read.returncode == 0 and "preview_rate_hz" not in read.stderr, read.stderr
