@@ -75,6 +75,18 @@ def run_cli(*args: str, fresh: bool = False) -> subprocess.CompletedProcess:
     return subprocess.CompletedProcess(["hav-sim", *args], rc, out.getvalue(), err.getvalue())
 
 
+def mini_scenario(duration_s: float = 0.5, settle_s: float = 0.25, extra: str = "") -> str:
+    """Scenario TOML of a short bent-arm run under 2.5-500 Hz random excitation at a_hw 5 m/s^2.
+
+    ``extra`` (more tables, such as a ``[log]``) is appended as it stands.
+    """
+    return (
+        'name = "mini"\n[model]\nhand_arm = "bent_arm"\n'
+        '[excitation]\ntype = "random"\nband_hz = [2.5, 500.0]\na_hw = 5.0\n'
+        f"[simulation]\nduration_s = {duration_s!r}\nsettle_s = {settle_s!r}\n{extra}"
+    )
+
+
 def assert_rel(actual, desired, rtol: float, what: str = "") -> None:
     """Relative agreement measured against the largest entry (matrices with zeros)."""
     actual, desired = np.asarray(actual), np.asarray(desired)

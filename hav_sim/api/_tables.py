@@ -250,12 +250,8 @@ def to_xarray(t: Table, what: str, title: str = ""):
 
     Parameters
     ----------
-    t : Table
-        The table.
-    what : str
-        What asked (``"Result.to_xarray()"``), for the missing-extra message.
-    title : str
-        The result's title, kept in ``attrs["title"]``.
+    t, what, title
+        As :func:`to_dataframe` (``what``: ``"Result.to_xarray()"``).
 
     Returns
     -------

@@ -39,7 +39,7 @@ import numpy as np
 
 from hav_sim import validate
 from hav_sim.engine.elastomer import shore_a_modulus
-from hav_sim.engine.rod import _in_range, _vector
+from hav_sim.engine.rod import _in_range, _new_body_parent, _vector
 
 __all__ = [
     "HANDLE_MASS_RANGE_KG",
@@ -419,11 +419,7 @@ def _mass_on_spring(spec, name, mass, k, c, base_terms, parent, axis, pos) -> Is
     for joint in base_terms:
         if spec.joint(joint) is None:
             raise validate.fail("base_terms", joint, "joints of the specification")
-    body = spec.worldbody if parent == "world" else spec.body(parent) if isinstance(parent, str) else None
-    if body is None:
-        raise validate.fail("parent", parent, "'world' or the name of a body of the specification")
-    if spec.body(name) is not None:
-        raise validate.fail("name", name, "a name not yet used in this specification")
+    body = _new_body_parent(spec, parent, name)
     direction, origin = _vector("axis", axis, True), _vector("pos", pos, False)
     child = body.add_body(name=name, pos=origin)
     # a point mass: the inertia only makes the body valid (it moves on a slide joint)

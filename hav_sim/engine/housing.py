@@ -37,7 +37,7 @@ import mujoco
 import numpy as np
 
 from hav_sim import validate
-from hav_sim.engine.rod import _in_range
+from hav_sim.engine.rod import _in_range, _new_body_parent
 
 __all__ = [
     "HOUSING_MASS_RANGE_KG",
@@ -328,11 +328,7 @@ def add_planar_housing(
         raise validate.fail("pitch_inertia_kg_m2", pitch_inertia_kg_m2, f"m r^2 with r = {lo:g}-{hi:g} m")
     e = _in_range("com_offset_m", com_offset_m, COM_OFFSET_RANGE_M, "m")
     n = validate.count("modes", modes, *MODES_RANGE)
-    body = spec.worldbody if parent == "world" else spec.body(parent) if isinstance(parent, str) else None
-    if body is None:
-        raise validate.fail("parent", parent, "'world' or the name of a body of the specification")
-    if spec.body(name) is not None:
-        raise validate.fail("name", name, "a name not yet used in this specification")
+    body = _new_body_parent(spec, parent, name)
     housing = body.add_body(name=name, pos=list(pos))
     # Only the pitch inertia (about y) is used by the planar joints; the other two make it valid.
     housing.mass, housing.inertia, housing.explicitinertial = m, [inertia, inertia, inertia], True

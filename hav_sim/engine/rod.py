@@ -510,6 +510,16 @@ def rod_segments(
     return n
 
 
+def _new_body_parent(spec: mujoco.MjSpec, parent, name: str) -> mujoco.MjsBody:
+    """The body to hold a new body ``name``: ``"world"`` or a body's name in ``spec``, ``name`` not yet used."""
+    body = spec.worldbody if parent == "world" else spec.body(parent) if isinstance(parent, str) else None
+    if body is None:
+        raise validate.fail("parent", parent, "'world' or the name of a body of the specification")
+    if spec.body(name) is not None:
+        raise validate.fail("name", name, "a name not yet used in this specification")
+    return body
+
+
 def _parent_body(spec: mujoco.MjSpec, parent) -> mujoco.MjsBody:
     """The parent body: an MjsBody, or the name of one in ``spec``."""
     if isinstance(parent, mujoco.MjsBody):

@@ -119,7 +119,7 @@ def base_motion(
     """
     n, nv = M.shape[0], M.shape[1]
     freqs_hz = np.asarray(freqs_hz, dtype=float)
-    free = np.array([i for i in range(nv) if i != drive], dtype=int)
+    free = _free(nv, drive)
     out = np.zeros((n, freqs_hz.size, nv), dtype=complex)
     out[:, :, drive] = 1.0
     # (variant, frequency, matrix entry) with the entries flattened: the ufuncs' inner loops then
@@ -136,6 +136,11 @@ def base_motion(
         np.negative(rhs, out=rhs)
         out[part][:, :, free] = np.linalg.solve(D, rhs[..., None])[..., 0]
     return out
+
+
+def _free(nv: int, drive: int) -> np.ndarray:
+    """The coordinates other than the driven one, in order: the unknowns of a base-motion system."""
+    return np.array([i for i in range(nv) if i != drive], dtype=int)
 
 
 def _dynamic_stiffness(M: np.ndarray, C: np.ndarray, K: np.ndarray, w: np.ndarray, w2: np.ndarray) -> np.ndarray:
@@ -199,12 +204,8 @@ def base_motion_vectorized(
 
     Parameters
     ----------
-    M, C, K : ndarray, shape (n, nv, nv)
-        Mass, damping and stiffness matrices of each variant.
-    drive : int
-        Index of the driven coordinate (the same in every variant).
-    freqs_hz : ndarray, shape (nf,)
-        Frequencies, Hz (> 0).
+    M, C, K, drive, freqs_hz
+        The variants' matrices, the driven coordinate and the frequencies, as :func:`base_motion`.
     max_bytes : int, optional
         Memory bound of one chunk of variants, decided before allocating.
     project : ndarray, shape (r, nv), optional
@@ -229,7 +230,7 @@ def base_motion_vectorized(
     """
     n, nv = M.shape[0], M.shape[1]
     freqs_hz = np.asarray(freqs_hz, dtype=float)
-    free = np.array([i for i in range(nv) if i != drive], dtype=int)
+    free = _free(nv, drive)
     nf, d = freqs_hz.size, free.size
     P = np.eye(nv) if project is None else np.asarray(project, dtype=float).reshape(-1, nv)
     out = np.empty((n, nf, len(P)), dtype=complex)
@@ -383,7 +384,7 @@ def backward_error(
     0.0
     """
     n, nv = M.shape[0], M.shape[1]
-    free = np.array([i for i in range(nv) if i != drive], dtype=int)
+    free = _free(nv, drive)
     w = 2.0 * np.pi * np.asarray(freqs_hz, dtype=float)[None, :, None, None]
     out = np.zeros((n, w.size))
     step = chunk_size(w.size, free.size, max_bytes)

@@ -346,10 +346,14 @@ def preview_dtype(n_fields: int) -> np.dtype:
     numpy.dtype
         Fields ``k1, v1, k2, v2, ...``.
     """
+    return _keyed_dtype(n_fields, WIRE_FIXED64, "<f8")
+
+
+def _keyed_dtype(n_fields: int, wire_type: int, value_format: str) -> np.dtype:
+    """Packed fields ``k1, v1, k2, v2, ...``: each field's tag bytes, then its fixed-size value."""
     fields = []
     for number in range(1, n_fields + 1):
-        fields.append((f"k{number}", f"S{len(tag(number, WIRE_FIXED64))}"))
-        fields.append((f"v{number}", "<f8"))
+        fields += [(f"k{number}", f"S{len(tag(number, wire_type))}"), (f"v{number}", value_format)]
     return np.dtype(fields)
 
 
@@ -502,7 +506,4 @@ def sample_dtype(n_fields: int) -> np.dtype:
     numpy.dtype
         Fields ``k1, v1, k2, v2, ...``.
     """
-    fields = []
-    for number in range(1, n_fields + 1):
-        fields += [(f"k{number}", f"S{len(tag(number, WIRE_FIXED32))}"), (f"v{number}", "<f4")]
-    return np.dtype(fields)
+    return _keyed_dtype(n_fields, WIRE_FIXED32, "<f4")

@@ -24,6 +24,7 @@ from mcap.writer import IndexType, Writer
 from hav_sim import __version__
 from hav_sim.errors import HavSimError
 from hav_sim.io import outputs
+from hav_sim.io._closing import Closing
 from hav_sim.io._foxglove import (
     FRAME_TRANSFORMS_SCHEMA,
     SCENE_UPDATE_SCHEMA,
@@ -140,7 +141,7 @@ def _whole_records(method):
 MIRROR: contextvars.ContextVar = contextvars.ContextVar("hav_sim_log_mirror", default=None)
 
 
-class LogWriter:
+class LogWriter(Closing):
     """Write a run's sensor log to an MCAP file.
 
     Parameters
@@ -735,32 +736,10 @@ class LogWriter:
             raise
         self._place(complete)
 
-    def __enter__(self) -> LogWriter:
-        """Enter the context.
-
-        Returns
-        -------
-        LogWriter
-            The writer itself.
-        """
-        return self
-
     def __exit__(self, exc_type, exc, tb) -> bool:
         """Close; on an exception, as incomplete with the exception as reason, and re-raise.
 
-        Parameters
-        ----------
-        exc_type : type or None
-            The exception's type, if one leaves the ``with`` block.
-        exc : BaseException or None
-            The exception.
-        tb : traceback or None
-            Its traceback.
-
-        Returns
-        -------
-        bool
-            False: an exception is never swallowed.
+        Parameters and return as ``Closing.__exit__``.
         """
         if exc is None:
             self.close()

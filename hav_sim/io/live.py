@@ -23,6 +23,7 @@ import threading
 import time
 
 from hav_sim.errors import HavSimError
+from hav_sim.io._closing import Closing
 from hav_sim.io._mcap_writer import MIRROR
 from hav_sim.validate import optional
 
@@ -121,7 +122,7 @@ def _free_port(host: str, port: int, field: str) -> int:
         return probe.getsockname()[1]
 
 
-class LiveServer:
+class LiveServer(Closing):
     """A Foxglove WebSocket server that mirrors the logs written while it runs.
 
     Parameters
@@ -355,30 +356,6 @@ class LiveServer:
             server, self._server = self._server, None
         if server is not None:
             server.stop()
-
-    def __enter__(self) -> LiveServer:
-        """Enter the context.
-
-        Returns
-        -------
-        LiveServer
-            The server itself.
-        """
-        return self
-
-    def __exit__(self, exc_type, exc, tb) -> None:
-        """Close the server, whatever ends the block.
-
-        Parameters
-        ----------
-        exc_type : type or None
-            The exception's type, if one leaves the ``with`` block.
-        exc : BaseException or None
-            The exception.
-        tb : traceback or None
-            Its traceback.
-        """
-        self.close()
 
 
 @contextlib.contextmanager

@@ -381,6 +381,8 @@ def test_constant_off_axis_force_pitches_and_pushes_as_the_closed_form():
         (lambda s: hm.add_handle_isolator(s, "h", 0.6, K_N_M, ZETA, {}, parent="nobody"), "parent"),
         (lambda s: hm.add_handle_isolator(s, "h", 0.6, K_N_M, ZETA, {}, axis=(0, 0, 0)), "axis"),
         (lambda s: hm.add_handle_isolator(s, "../h", 0.6, K_N_M, ZETA, {}), "name"),
+        (lambda s: [hm.add_handle_isolator(s, "h", 0.6, K_N_M, ZETA, {}) for _ in range(2)], "name"),
+        (lambda s: [hs.add_planar_housing(s, "b", 6.0, 0.06, 0.045) for _ in range(2)], "name"),
         (lambda s: hm.isolator_stiffness(0.6, 2.0), "frequency_hz"),
         (lambda s: hm.coil_spring_stiffness(2e-3, 4e-3, 8.0), "coil_diameter_m"),
         (lambda s: hm.shear_mount_stiffness(50.0, 1e-4, 0.01), "area_m2"),

@@ -17,19 +17,9 @@ import pytest
 import hav_sim as hs
 from hav_sim import analysis as analysis_mod
 from hav_sim.frequency import biodynamics
+from helpers import mini_scenario
 
-MINI = """
-name = "mini"
-[model]
-hand_arm = "bent_arm"
-[excitation]
-type = "random"
-band_hz = [2.5, 500.0]
-a_hw = 5.0
-[simulation]
-duration_s = 0.5
-settle_s = 0.25
-"""
+MINI = mini_scenario()
 F = np.geomspace(2.5, 1000.0, 40)
 
 

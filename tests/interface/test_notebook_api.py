@@ -17,21 +17,11 @@ import pytest
 import hav_sim as hs
 from hav_sim.fit.identify import Targets
 from hav_sim.model import assembly, params
+from helpers import mini_scenario
 
 MAX_REPR = 2000
 SUBPACKAGES = "io spectral model scenario frequency fit excitation engine runner analysis studies cli validate".split()
-MINI = """
-name = "mini"
-[model]
-hand_arm = "bent_arm"
-[excitation]
-type = "random"
-band_hz = [2.5, 500.0]
-a_hw = 5.0
-[simulation]
-duration_s = 0.5
-settle_s = 0.25
-"""
+MINI = mini_scenario()
 
 
 @pytest.fixture(scope="module")

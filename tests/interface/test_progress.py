@@ -22,22 +22,10 @@ from hav_sim import cli, progress
 from hav_sim.errors import HavSimError
 from hav_sim.model import assembly
 from hav_sim.runner import pipeline
+from helpers import mini_scenario
 
 #: A 0.3 s run in blocks of 0.1 s: three blocks, so a report per block shows as three.
-MINI = """
-name = "mini"
-[model]
-hand_arm = "bent_arm"
-[excitation]
-type = "random"
-band_hz = [2.5, 500.0]
-a_hw = 5.0
-[simulation]
-duration_s = 0.3
-settle_s = 0.05
-[log]
-block_s = 0.1
-"""
+MINI = mini_scenario(0.3, 0.05, "[log]\nblock_s = 0.1\n")
 
 
 class Recorder:
