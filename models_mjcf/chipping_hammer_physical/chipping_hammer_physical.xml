@@ -2,7 +2,7 @@
      this folder: the parameter table); do not edit by hand: change the tool and run it. -->
 <mujoco model="chipping_hammer_physical">
   <compiler angle="radian" autolimits="true" inertiafromgeom="false"/>
-  <option gravity="0 0 0" timestep="6.896551724137931e-07" integrator="RK4"/>
+  <option gravity="0 0 0" timestep="5.319148936170213e-07" integrator="RK4"/>
   <worldbody>
     <light name="key" pos="0.5 -1 2.5" dir="-0.2 0.4 -1"/>
     <body name="grip" pos="0.36 -0.19 1.215">
@@ -16,24 +16,24 @@
       <inertial pos="0 0 0" mass="4.65" diaginertia="0.011 0.033 0.033"/>
       <geom type="box" size="0.14 0.045 0.06" contype="0" conaffinity="0" group="1" rgba="0.2 0.35 0.7 1"/>
       <site name="housing_accel" type="box" size="0.005 0.005 0.005" pos="0 0 0.065" group="2"/>
-      <body name="collar_stop_node" gravcomp="1"><joint name="collar_stop_node" type="slide" axis="1 0 0"/><inertial pos="0 0 0" mass="0.0030924313415401495" diaginertia="3.0924313415401495e-09 3.0924313415401495e-09 3.0924313415401495e-09"/></body>
+      <body name="collar_stop_node" gravcomp="1"><joint name="collar_stop_node" type="slide" axis="1 0 0"/><inertial pos="0 0 0" mass="0.002385119917677243" diaginertia="2.3851199176772427e-09 2.3851199176772427e-09 2.3851199176772427e-09"/></body>
     </body>
     <body name="piston" pos="0.50 -0.19 1.215">
       <joint name="piston_z" type="slide" axis="1 0 0"/>
       <inertial pos="0 0 0" mass="0.12" diaginertia="1e-5 1e-5 1e-5"/>
     </body>
-    <body name="striker_seg0" pos="0.5650686287608885 -0.19 1.215"><joint name="striker_u0" type="slide" axis="1 0 0"/><inertial pos="0 0 0" mass="0.1" diaginertia="2e-05 1.0856366583856834e-05 1.0856366583856834e-05"/><site name="striker_site0" type="cylinder" zaxis="1 0 0" size="0.02 0.0050686287608883865" group="1"/></body>
-    <body name="striker_seg1" pos="0.5752058862826652 -0.19 1.215"><joint name="striker_u1" type="slide" axis="1 0 0"/><inertial pos="0 0 0" mass="0.1" diaginertia="2e-05 1.0856366583856834e-05 1.0856366583856834e-05"/><site name="striker_site1" type="cylinder" zaxis="1 0 0" size="0.02 0.0050686287608883865" group="1"/></body>
-    <body name="striker_seg2" pos="0.585343143804442 -0.19 1.215"><joint name="striker_u2" type="slide" axis="1 0 0"/><inertial pos="0 0 0" mass="0.1" diaginertia="2e-05 1.0856366583856834e-05 1.0856366583856834e-05"/><site name="striker_site2" type="cylinder" zaxis="1 0 0" size="0.02 0.0050686287608883865" group="1"/></body>
-    <body name="striker_seg3" pos="0.5954804013262187 -0.19 1.215"><joint name="striker_u3" type="slide" axis="1 0 0"/><inertial pos="0 0 0" mass="0.1" diaginertia="2e-05 1.0856366583856834e-05 1.0856366583856834e-05"/><site name="striker_site3" type="cylinder" zaxis="1 0 0" size="0.02 0.0050686287608883865" group="1"/></body>
-    <body name="chisel_seg0" pos="0.6192990300871072 -0.19 1.215"><joint name="chisel_u0" type="slide" axis="1 0 0"/><inertial pos="0 0 0" mass="0.0749093133294401" diaginertia="3.0338271898423238e-06 1.0295348750714922e-05 1.0295348750714922e-05"/><site name="chisel_site0" type="cylinder" zaxis="1 0 0" size="0.009 0.01875" group="1"/><site name="chisel_accel" type="box" size="0.005 0.005 0.005" group="2"/></body>
-    <body name="chisel_seg1" pos="0.6567990300871072 -0.19 1.215"><joint name="chisel_u1" type="slide" axis="1 0 0"/><inertial pos="0 0 0" mass="0.0749093133294401" diaginertia="3.0338271898423238e-06 1.0295348750714922e-05 1.0295348750714922e-05"/><site name="chisel_site1" type="cylinder" zaxis="1 0 0" size="0.009 0.01875" group="1"/></body>
-    <body name="chisel_seg2" pos="0.6942990300871071 -0.19 1.215"><joint name="chisel_u2" type="slide" axis="1 0 0"/><inertial pos="0 0 0" mass="0.0749093133294401" diaginertia="3.0338271898423238e-06 1.0295348750714922e-05 1.0295348750714922e-05"/><site name="chisel_site2" type="cylinder" zaxis="1 0 0" size="0.009 0.01875" group="1"/></body>
-    <body name="chisel_seg3" pos="0.7317990300871071 -0.19 1.215"><joint name="chisel_u3" type="slide" axis="1 0 0"/><inertial pos="0 0 0" mass="0.0749093133294401" diaginertia="3.0338271898423238e-06 1.0295348750714922e-05 1.0295348750714922e-05"/><site name="chisel_site3" type="cylinder" zaxis="1 0 0" size="0.009 0.01875" group="1"/></body>
-    <body name="chisel_seg4" pos="0.7692990300871071 -0.19 1.215"><joint name="chisel_u4" type="slide" axis="1 0 0"/><inertial pos="0 0 0" mass="0.0749093133294401" diaginertia="3.0338271898423238e-06 1.0295348750714922e-05 1.0295348750714922e-05"/><site name="chisel_site4" type="cylinder" zaxis="1 0 0" size="0.009 0.01875" group="1"/></body>
-    <body name="chisel_seg5" pos="0.8067990300871071 -0.19 1.215"><joint name="chisel_u5" type="slide" axis="1 0 0"/><inertial pos="0 0 0" mass="0.0749093133294401" diaginertia="3.0338271898423238e-06 1.0295348750714922e-05 1.0295348750714922e-05"/><site name="chisel_site5" type="cylinder" zaxis="1 0 0" size="0.009 0.01875" group="1"/></body>
-    <body name="chisel_seg6" pos="0.8442990300871072 -0.19 1.215"><joint name="chisel_u6" type="slide" axis="1 0 0"/><inertial pos="0 0 0" mass="0.0749093133294401" diaginertia="3.0338271898423238e-06 1.0295348750714922e-05 1.0295348750714922e-05"/><site name="chisel_site6" type="cylinder" zaxis="1 0 0" size="0.009 0.01875" group="1"/></body>
-    <body name="chisel_seg7" pos="0.8817990300871071 -0.19 1.215"><joint name="chisel_u7" type="slide" axis="1 0 0"/><inertial pos="0 0 0" mass="0.0749093133294401" diaginertia="3.0338271898423238e-06 1.0295348750714922e-05 1.0295348750714922e-05"/><site name="chisel_site7" type="cylinder" zaxis="1 0 0" size="0.009 0.01875" group="1"/></body>
+    <body name="striker_seg0" pos="0.5648872096160502 -0.19 1.215"><joint name="striker_u0" type="slide" axis="1 0 0"/><inertial pos="0 0 0" mass="0.0825" diaginertia="1.4117812499999998e-05 7.715738740358362e-06 7.715738740358362e-06"/><site name="striker_site0" type="cylinder" zaxis="1 0 0" size="0.0185 0.004887209616050161" group="1"/></body>
+    <body name="striker_seg1" pos="0.5746616288481505 -0.19 1.215"><joint name="striker_u1" type="slide" axis="1 0 0"/><inertial pos="0 0 0" mass="0.0825" diaginertia="1.4117812499999998e-05 7.715738740358362e-06 7.715738740358362e-06"/><site name="striker_site1" type="cylinder" zaxis="1 0 0" size="0.0185 0.004887209616050161" group="1"/></body>
+    <body name="striker_seg2" pos="0.5844360480802508 -0.19 1.215"><joint name="striker_u2" type="slide" axis="1 0 0"/><inertial pos="0 0 0" mass="0.0825" diaginertia="1.4117812499999998e-05 7.715738740358362e-06 7.715738740358362e-06"/><site name="striker_site2" type="cylinder" zaxis="1 0 0" size="0.0185 0.004887209616050161" group="1"/></body>
+    <body name="striker_seg3" pos="0.5942104673123512 -0.19 1.215"><joint name="striker_u3" type="slide" axis="1 0 0"/><inertial pos="0 0 0" mass="0.0825" diaginertia="1.4117812499999998e-05 7.715738740358362e-06 7.715738740358362e-06"/><site name="striker_site3" type="cylinder" zaxis="1 0 0" size="0.0185 0.004887209616050161" group="1"/></body>
+    <body name="chisel_seg0" pos="0.6178476769284014 -0.19 1.215"><joint name="chisel_u0" type="slide" axis="1 0 0"/><inertial pos="0 0 0" mass="0.0749093133294401" diaginertia="3.0338271898423238e-06 1.0295348750714922e-05 1.0295348750714922e-05"/><site name="chisel_site0" type="cylinder" zaxis="1 0 0" size="0.009 0.01875" group="1"/><site name="chisel_accel" type="box" size="0.005 0.005 0.005" group="2"/></body>
+    <body name="chisel_seg1" pos="0.6553476769284013 -0.19 1.215"><joint name="chisel_u1" type="slide" axis="1 0 0"/><inertial pos="0 0 0" mass="0.0749093133294401" diaginertia="3.0338271898423238e-06 1.0295348750714922e-05 1.0295348750714922e-05"/><site name="chisel_site1" type="cylinder" zaxis="1 0 0" size="0.009 0.01875" group="1"/></body>
+    <body name="chisel_seg2" pos="0.6928476769284013 -0.19 1.215"><joint name="chisel_u2" type="slide" axis="1 0 0"/><inertial pos="0 0 0" mass="0.0749093133294401" diaginertia="3.0338271898423238e-06 1.0295348750714922e-05 1.0295348750714922e-05"/><site name="chisel_site2" type="cylinder" zaxis="1 0 0" size="0.009 0.01875" group="1"/></body>
+    <body name="chisel_seg3" pos="0.7303476769284013 -0.19 1.215"><joint name="chisel_u3" type="slide" axis="1 0 0"/><inertial pos="0 0 0" mass="0.0749093133294401" diaginertia="3.0338271898423238e-06 1.0295348750714922e-05 1.0295348750714922e-05"/><site name="chisel_site3" type="cylinder" zaxis="1 0 0" size="0.009 0.01875" group="1"/></body>
+    <body name="chisel_seg4" pos="0.7678476769284013 -0.19 1.215"><joint name="chisel_u4" type="slide" axis="1 0 0"/><inertial pos="0 0 0" mass="0.0749093133294401" diaginertia="3.0338271898423238e-06 1.0295348750714922e-05 1.0295348750714922e-05"/><site name="chisel_site4" type="cylinder" zaxis="1 0 0" size="0.009 0.01875" group="1"/></body>
+    <body name="chisel_seg5" pos="0.8053476769284014 -0.19 1.215"><joint name="chisel_u5" type="slide" axis="1 0 0"/><inertial pos="0 0 0" mass="0.0749093133294401" diaginertia="3.0338271898423238e-06 1.0295348750714922e-05 1.0295348750714922e-05"/><site name="chisel_site5" type="cylinder" zaxis="1 0 0" size="0.009 0.01875" group="1"/></body>
+    <body name="chisel_seg6" pos="0.8428476769284013 -0.19 1.215"><joint name="chisel_u6" type="slide" axis="1 0 0"/><inertial pos="0 0 0" mass="0.0749093133294401" diaginertia="3.0338271898423238e-06 1.0295348750714922e-05 1.0295348750714922e-05"/><site name="chisel_site6" type="cylinder" zaxis="1 0 0" size="0.009 0.01875" group="1"/></body>
+    <body name="chisel_seg7" pos="0.8803476769284013 -0.19 1.215"><joint name="chisel_u7" type="slide" axis="1 0 0"/><inertial pos="0 0 0" mass="0.0749093133294401" diaginertia="3.0338271898423238e-06 1.0295348750714922e-05 1.0295348750714922e-05"/><site name="chisel_site7" type="cylinder" zaxis="1 0 0" size="0.009 0.01875" group="1"/></body>
     <body name="anvil" pos="0.95 -0.19 1.215">
       <joint name="anvil_z" type="slide" axis="1 0 0"/>
       <inertial pos="0 0 0" mass="1.0" diaginertia="1e-3 1e-3 1e-3"/>
@@ -50,9 +50,9 @@
     <fixed name="absorber" stiffness="2e5" damping="2000" springlength="0">
       <joint joint="anvil_z" coef="1"/>
     </fixed>
-    <fixed name="striker_k0" stiffness="26032068568.313293" springlength="0 0"><joint joint="striker_u0" coef="-1"/><joint joint="striker_u1" coef="1"/></fixed>
-    <fixed name="striker_k1" stiffness="26032068568.313293" springlength="0 0"><joint joint="striker_u1" coef="-1"/><joint joint="striker_u2" coef="1"/></fixed>
-    <fixed name="striker_k2" stiffness="26032068568.313293" springlength="0 0"><joint joint="striker_u2" coef="-1"/><joint joint="striker_u3" coef="1"/></fixed>
+    <fixed name="striker_k0" stiffness="23100514990.55805" springlength="0 0"><joint joint="striker_u0" coef="-1"/><joint joint="striker_u1" coef="1"/></fixed>
+    <fixed name="striker_k1" stiffness="23100514990.55805" springlength="0 0"><joint joint="striker_u1" coef="-1"/><joint joint="striker_u2" coef="1"/></fixed>
+    <fixed name="striker_k2" stiffness="23100514990.55805" springlength="0 0"><joint joint="striker_u2" coef="-1"/><joint joint="striker_u3" coef="1"/></fixed>
     <fixed name="chisel_k0" stiffness="1425026427.6683302" springlength="0 0"><joint joint="chisel_u0" coef="-1"/><joint joint="chisel_u1" coef="1"/></fixed>
     <fixed name="chisel_k1" stiffness="1425026427.6683302" springlength="0 0"><joint joint="chisel_u1" coef="-1"/><joint joint="chisel_u2" coef="1"/></fixed>
     <fixed name="chisel_k2" stiffness="1425026427.6683302" springlength="0 0"><joint joint="chisel_u2" coef="-1"/><joint joint="chisel_u3" coef="1"/></fixed>
@@ -60,7 +60,7 @@
     <fixed name="chisel_k4" stiffness="1425026427.6683302" springlength="0 0"><joint joint="chisel_u4" coef="-1"/><joint joint="chisel_u5" coef="1"/></fixed>
     <fixed name="chisel_k5" stiffness="1425026427.6683302" springlength="0 0"><joint joint="chisel_u5" coef="-1"/><joint joint="chisel_u6" coef="1"/></fixed>
     <fixed name="chisel_k6" stiffness="1425026427.6683302" springlength="0 0"><joint joint="chisel_u6" coef="-1"/><joint joint="chisel_u7" coef="1"/></fixed>
-    <fixed name="striker_chisel" stiffness="2702134780.2562227" springlength="0 1000000000"><joint joint="striker_u3" coef="-1"/><joint joint="chisel_u0" coef="1"/></fixed>
+    <fixed name="striker_chisel" stiffness="2684454038.5827904" springlength="0 1000000000"><joint joint="striker_u3" coef="-1"/><joint joint="chisel_u0" coef="1"/></fixed>
     <fixed name="chisel_anvil" stiffness="1175266719.9082832" springlength="0 1000000000"><joint joint="chisel_u7" coef="-1"/><joint joint="anvil_z" coef="1"/></fixed>
     <fixed name="collar_stop_kv" stiffness="4192458.375235742" damping="4484.0254452332165" springlength="0 0"><joint joint="collar_stop_node" coef="1"/></fixed>
     <fixed name="collar_stop" stiffness="3380875.53534105" springlength="0 1000000000"><joint joint="collar_stop_node" coef="1"/><joint joint="housing_z" coef="-1"/><joint joint="chisel_u1" coef="1"/></fixed>
@@ -72,8 +72,8 @@
   <custom>
     <numeric name="hav:axis:z" data="1 0 0"/>
     <numeric name="hav:axis:y" data="0 0 -1"/>
-    <numeric name="hav:gas:air_cushion" data="0.0012566370614359175 0.06 101325 1.35 0.04"/>
-    <numeric name="hav:crank:crank_drive" data="0.02 0.075 5000000 150"/>
+    <numeric name="hav:gas:air_cushion" data="0.0010752100856911066 0.069 101325 1.35 0.041"/>
+    <numeric name="hav:crank:crank_drive" data="0.021 0.075 5000000 150"/>
     <numeric name="hav:restitution:striker_chisel" data="1"/>
     <numeric name="hav:restitution:chisel_anvil" data="0.2"/>
     <numeric name="hav:restitution:chisel_retainer" data="0.3"/>
@@ -84,10 +84,10 @@
     <numeric name="hav:initial:striker_u1" data="-0.03"/>
     <numeric name="hav:initial:striker_u2" data="-0.03"/>
     <numeric name="hav:initial:striker_u3" data="-0.03"/>
-    <numeric name="hav:rod:striker" data="0.04054903008710709 0.04 4 210000000000 7850"/>
+    <numeric name="hav:rod:striker" data="0.03909767692840129 0.037 4 210000000000 7850"/>
     <numeric name="hav:rod:chisel" data="0.3 0.018 8 210000000000 7850"/>
     <numeric name="hav:elastomer:collar_stop" data="1871590.5202561826 3380875.53534105 0.0005920807795059585"/>
-    <text name="hav:vent:air_cushion" data="striker_travel 0.004"/>
+    <text name="hav:vent:air_cushion" data="striker_travel 0.012"/>
     <text name="hav:blow" data="striker_chisel striker_u0 striker_u1 striker_u2 striker_u3"/>
     <text name="hav:workpiece" data="chisel_anvil"/>
     <text name="hav:output:handle_z" data="handle_accel z"/>

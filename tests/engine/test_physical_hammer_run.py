@@ -22,6 +22,8 @@ from hav_sim.io import mcap_log
 from hav_sim.runner import pipeline
 
 SCENARIO = Path(__file__).resolve().parents[2] / "scenarios" / "chipping_hammer_coupled_high_speed_78N.toml"
+#: The striker the model states (tools/build_physical_hammer.py, params [source.dimensions]).
+BORE_M, STRIKER_KG = 0.037, 0.33
 
 
 @pytest.fixture(scope="module")
@@ -57,9 +59,9 @@ def test_newton_for_the_tool_and_the_striker_rods_mass(run):
     # hand - work = dp/dt over the window, up to the quadrature of the step-start forces
     assert abs(p["balance_residual_n"]) < 0.01 * p["push_n"]
     # the striker is the whole rod: its mass from each blow's energy and speed
-    m_rod = rod.rod_mass(0.040, rod.striker_length(0.40, 0.040))
+    m_rod = rod.rod_mass(BORE_M, rod.striker_length(STRIKER_KG, BORE_M))
     assert inv["blow_momentum"]["striker_mass_kg"] == pytest.approx(m_rod, rel=1e-9)
     fast = [b for b in blows if b["impact_velocity_m_s"] > 1.0]
     assert fast
     for b in fast:
-        assert 2 * b["energy_j"] / b["impact_velocity_m_s"] ** 2 == pytest.approx(0.40, rel=1e-6)
+        assert 2 * b["energy_j"] / b["impact_velocity_m_s"] ** 2 == pytest.approx(STRIKER_KG, rel=1e-6)

@@ -293,8 +293,8 @@ def test_the_tool_timestep_rule_takes_the_rods_fastest_mode(tmp_path):
     dm = simulate.prepare(assembly.tool_held(path, "bent_arm"), "RK4", None, point)
     rods = _timestep.rod_steps(dm.model)
     # each rod's h = 0.2 sqrt(2) dx / c (a fifth of RK4's limit): the 0.30 m chisel in 8
-    # segments, the 0.40 kg striker (40.5 mm in the 40 mm bore) in 4
-    dx = {"chisel": 0.30 / 8, "striker": rod.striker_length(0.40, 0.040) / 4}
+    # segments, the 0.33 kg striker (39.1 mm in the 37 mm bore, v2) in 4
+    dx = {"chisel": 0.30 / 8, "striker": rod.striker_length(0.33, 0.037) / 4}
     assert rods == {k: pytest.approx(0.2 * math.sqrt(2.0) * v / rod.wave_speed(), rel=1e-12) for k, v in dx.items()}
     h, rule = _timestep.tool_timestep(dm, 1e4)
     # the largest whole fraction of the 0.1 ms output period within the striker's

@@ -108,6 +108,7 @@ def test_the_model_is_built_from_the_stated_dimensions():
         "shore_ring": build.RING["shore_a"],
         "eta_ring": build.RING_LOSS_PEAK,
         "f_ring": build.RING_PEAK_HZ,
+        "x_vent": build.VENT_OPEN_M,
     }
     assert built == pytest.approx(dim, rel=1e-12)
     m = mujoco.MjModel.from_xml_path(str(path))
@@ -129,6 +130,8 @@ def test_the_model_is_built_from_the_stated_dimensions():
     # the chisel's first free-free axial mode c / 2L within 1 % on its segments
     f1 = rod.chain_frequencies(length, build.CHISEL_SEGMENTS)[1]
     assert f1 == pytest.approx(rod.wave_speed() / (2 * length), rel=0.01)
+    # the idle port the model states is the stated one (v2: beyond the retainer catch)
+    assert f"striker_travel {dim['x_vent']:g}" in path.read_text()
     tool_kg = mass("") - m.body("anvil").mass[0]
     assert 5.5 <= tool_kg <= 7.1
 
