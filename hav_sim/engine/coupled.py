@@ -339,12 +339,11 @@ class ToolSetup:
     act: dict[str, int]
     program: np.ndarray
     impact: str
-    striker_dof: int
+    #: Every dof of the striker: one for a rigid striker, a rod's segments for an elastic one
+    #: (``hav:blow`` names them after the impact tendon).
+    striker_dofs: tuple
     tip: str
     loss_group: dict[str, str] = field(default_factory=dict)
-    #: Every dof of the striker: one for a rigid striker, a rod's segments for an elastic one
-    #: (``hav:blow`` names them after the impact tendon); empty: ``striker_dof`` alone.
-    striker_dofs: tuple = ()
 
     @property
     def crank_hz(self) -> float:
@@ -412,7 +411,6 @@ def setup(model: mujoco.MjModel, hand_tendons: list[str], blows_per_min: float, 
     for name, sj in zip(blow[1:], joints):
         if sj < 0:
             raise HavSimError(f"model: hav:blow names joint {name!r}, which does not exist")
-    sj = joints[0]
     tip = (annotations.model_text(model, "hav:workpiece") or "").split()
     acts, first = accumulators(model)
     els = tool.elements(model)
@@ -424,9 +422,8 @@ def setup(model: mujoco.MjModel, hand_tendons: list[str], blows_per_min: float, 
         acts,
         np.zeros(0),
         impact=blow[0],
-        striker_dof=int(model.jnt_dofadr[sj]),
-        tip=tip[0] if tip else "",
         striker_dofs=tuple(int(model.jnt_dofadr[j]) for j in joints),
+        tip=tip[0] if tip else "",
     )
     ts.program = tool.program(model, els, ts.omega, acts, first)
     tool.write_program(model, ts.program)
@@ -515,7 +512,7 @@ def striker_weights(ts: ToolSetup, mass: np.ndarray) -> tuple[np.ndarray, float]
     mass_kg : float
         The striker's mass, kg.
     """
-    dofs = list(ts.striker_dofs or (ts.striker_dof,))
+    dofs = list(ts.striker_dofs)
     m = np.array([float(mass[i, i]) for i in dofs])
     if len(dofs) == 1:
         return np.ones(1), float(m[0])
@@ -548,8 +545,7 @@ class BlowTracker:
         self.coef = linear.tendon_coefficients(model, ts.impact)
         self.tip = ts.element("restitution", ts.tip) if ts.tip else None
         self.tip_coef = linear.tendon_coefficients(model, ts.tip) if ts.tip else None
-        self.striker = ts.striker_dof
-        self.dofs = list(ts.striker_dofs or (ts.striker_dof,))
+        self.dofs = list(ts.striker_dofs)
         self.weights, self.m_striker = striker_weights(ts, mass)
         self.vin = ts.act[f"v_in:{ts.impact}"]
         self.blows: list[Blow] = []
@@ -571,7 +567,8 @@ class BlowTracker:
         depth = self.lo - q @ self.coef
         rate = -(v @ self.coef)
         k0 = len(self.tail)
-        ext = np.vstack([self.tail, np.column_stack([t, depth, v[:, self.dofs] @ self.weights])])
+        vs = v[:, self.dofs] @ self.weights  # the striker's (centre-of-mass) velocity
+        ext = np.vstack([self.tail, np.column_stack([t, depth, vs])])
         closed = ext[:, 1] > 0
         starts = np.flatnonzero(closed[1:] & ~closed[:-1]) + 1
         ends = np.flatnonzero(~closed[1:] & closed[:-1]) + 1 - k0  # block index of the first open step
@@ -579,7 +576,6 @@ class BlowTracker:
         vin = act_after[:, self.vin]
         ok = vin > 0  # the closing speed is known (set at a stage of an earlier step)
         force = self.k * depth * np.maximum(1.0 + self.chi * rate / np.where(ok, vin, 1.0), 0.0)
-        vs = v[:, self.dofs] @ self.weights
         if self.current is not None:  # a blow still in contact at the end of the last block
             self._close_or_carry(t, force, ok, vs, 0, ends[0] if ends.size else len(t))
         for a in starts:
