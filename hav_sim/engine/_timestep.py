@@ -264,7 +264,7 @@ def _elastic(dm: DrivenModel, tendon: str, rods) -> bool:
     for e in dm.tool.elements:
         if e.kind == "restitution" and e.tendon == tendon and e.params[2] == 0.0:
             joints = [_name(m, mujoco.mjtObj.mjOBJ_JOINT, m.dof_jntid[d]) for d in e.dofs]
-            return all(any(j.startswith(f"{r}_u") and j[len(r) + 2 :].isdigit() for r in rods) for j in joints)
+            return all(any(rod.is_segment_joint(j, r) for r in rods) for j in joints)
     return False
 
 

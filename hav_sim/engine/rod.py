@@ -63,6 +63,8 @@ __all__ = [
     "impedance",
     "chain_frequencies",
     "rod_timestep",
+    "segment_joint",
+    "is_segment_joint",
     "rod_segments",
     "add_rod",
     "face_stiffness",
@@ -520,6 +522,49 @@ def _new_body_parent(spec: mujoco.MjSpec, parent, name: str) -> mujoco.MjsBody:
     return body
 
 
+def segment_joint(rod_name: str, i: int) -> str:
+    """The name of segment ``i``'s slide joint in the rod ``rod_name`` (:func:`add_rod` names them so).
+
+    Parameters
+    ----------
+    rod_name : str
+        The rod.
+    i : int
+        The segment, from 0 at the rod's rear.
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> segment_joint("chisel", 3)
+    'chisel_u3'
+    """
+    return f"{rod_name}_u{i}"
+
+
+def is_segment_joint(joint: str, rod_name: str) -> bool:
+    """Whether ``joint`` is a segment's slide joint of the rod ``rod_name`` (:func:`segment_joint`).
+
+    Parameters
+    ----------
+    joint, rod_name : str
+        A joint's name, and a rod's.
+
+    Returns
+    -------
+    bool
+
+    Examples
+    --------
+    >>> is_segment_joint("chisel_u3", "chisel"), is_segment_joint("chisel_up", "chisel")
+    (True, False)
+    """
+    index = joint.rpartition("_u")[2]
+    return index.isdigit() and joint == segment_joint(rod_name, int(index))
+
+
 def _parent_body(spec: mujoco.MjSpec, parent) -> mujoco.MjsBody:
     """The parent body: an MjsBody, or the name of one in ``spec``."""
     if isinstance(parent, mujoco.MjsBody):
@@ -611,10 +656,10 @@ def add_rod(
     for i in range(n):
         seg = body.add_body(name=f"{name}_seg{i}", pos=origin + (i + 0.5) * dx * direction)
         seg.mass, seg.inertia, seg.iquat, seg.explicitinertial = mass, inertia, quat, True
-        seg.add_joint(name=f"{name}_u{i}", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=direction)
+        seg.add_joint(name=segment_joint(name, i), type=mujoco.mjtJoint.mjJNT_SLIDE, axis=direction)
         seg.add_site(name=f"{name}_site{i}", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[radius, dx / 2, 0], quat=quat)
         bodies.append(seg.name)
-        joints.append(f"{name}_u{i}")
+        joints.append(segment_joint(name, i))
         sites.append(f"{name}_site{i}")
     for i in range(n - 1):
         springs.append(_spring(spec, f"{name}_k{i}", joints[i], joints[i + 1], k, (0.0, 0.0)))
